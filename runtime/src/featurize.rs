@@ -1,0 +1,383 @@
+//! Raw observation → network features (feature spec version [`FEATURE_SPEC_VERSION`]).
+//!
+//! Everything is expressed in the goal-aligned frame ([`GoalFrame`]) and scaled to order 1.
+//!
+//! Own features (`D_OWN` = 13):
+//! | i | feature |
+//! |---|---|
+//! | 0 | horizontal goal distance / [`GOAL_SCALE_M`] |
+//! | 1 | goal height difference / [`HEIGHT_SCALE_M`] |
+//! | 2..5 | own velocity in the goal frame / [`VEL_SCALE_MPS`] |
+//! | 5, 6 | cos, sin of the goal heading (so the world-axis walls can be placed) |
+//! | 7..13 | wall clearances `[x_lo, x_hi, y_lo, y_hi, z_lo, z_hi]`, min(c, [`CLEARANCE_CAP_M`]) / cap |
+//!
+//! Entity features (`D_ENT` = 10), kind passed separately:
+//! | i | feature |
+//! |---|---|
+//! | 0..3 | relative position in the goal frame / [`POS_SCALE_M`] |
+//! | 3..6 | relative velocity in the goal frame / [`VEL_SCALE_MPS`] |
+//! | 6 | surface distance (centre distance − both radii) / [`POS_SCALE_M`] |
+//! | 7 | entity radius / 1 m |
+//! | 8 | closing speed (positive when approaching) / [`VEL_SCALE_MPS`] |
+//! | 9 | predicted surface distance at closest approach within [`CPA_HORIZON_S`] / [`POS_SCALE_M`] |
+//!
+//! At most [`MAX_UAVS_SENSED`] UAVs and [`MAX_OBSTACLES_SENSED`] obstacles are kept: the
+//! nearest by surface distance, ties broken by position in the input slice. Output order is
+//! UAVs nearest-first, then obstacles nearest-first (the network does not depend on order).
+//! Every feature is clamped to ±[`FEATURE_CLIP`].
+
+use crate::frame::GoalFrame;
+use crate::observation::{Entity, EntityKind, Observation};
+
+/// Version of this feature definition; recorded in every model file and checked at load.
+pub const FEATURE_SPEC_VERSION: u16 = 1;
+/// Own feature size `d_s`.
+pub const D_OWN: usize = 13;
+/// Entity feature size `d_e`.
+pub const D_ENT: usize = 10;
+/// Most neighbouring UAVs kept.
+pub const MAX_UAVS_SENSED: usize = 8;
+/// Most obstacles kept.
+pub const MAX_OBSTACLES_SENSED: usize = 8;
+/// Most entities in one feature set (`K_max`).
+pub const MAX_ENTITIES: usize = MAX_UAVS_SENSED + MAX_OBSTACLES_SENSED;
+
+/// Scale of relative positions and distances (the sensing radius), metres.
+pub const POS_SCALE_M: f32 = 5.0;
+/// Scale of velocities (the UAV speed limit), m/s.
+pub const VEL_SCALE_MPS: f32 = 2.0;
+/// Scale of the horizontal goal distance (the corridor length), metres.
+pub const GOAL_SCALE_M: f32 = 40.0;
+/// Scale of the goal height difference (the corridor height), metres.
+pub const HEIGHT_SCALE_M: f32 = 6.0;
+/// Wall clearances beyond this are reported as this, metres.
+pub const CLEARANCE_CAP_M: f32 = 5.0;
+/// Horizon of the closest-approach prediction, seconds.
+pub const CPA_HORIZON_S: f32 = 3.0;
+/// Every feature is clamped to ±this.
+pub const FEATURE_CLIP: f32 = 10.0;
+/// Largest accepted |position| component, metres; beyond it the input is rejected.
+pub const MAX_ABS_POS_M: f32 = 10_000.0;
+/// Largest accepted |velocity| component, m/s.
+pub const MAX_ABS_VEL_MPS: f32 = 1_000.0;
+/// Largest accepted radius, metres.
+pub const MAX_RADIUS_M: f32 = 100.0;
+
+/// Why an observation could not be featurized; the runtime then hovers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum FallbackReason {
+    /// A NaN or infinite value in the own state.
+    NonFiniteOwnState,
+    /// A NaN or infinite value in an entity.
+    NonFiniteEntity,
+    /// A finite value outside the accepted range (see the `MAX_*` constants).
+    OutOfRange,
+}
+
+impl core::fmt::Display for FallbackReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            FallbackReason::NonFiniteOwnState => "own state holds a NaN or infinite value",
+            FallbackReason::NonFiniteEntity => "an entity holds a NaN or infinite value",
+            FallbackReason::OutOfRange => "an input value is outside the accepted range",
+        })
+    }
+}
+
+/// Fixed-capacity network input for one UAV.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Features {
+    /// Own features.
+    pub own: [f32; D_OWN],
+    /// Entity features; rows `n_entities..` are zero and unused.
+    pub entities: [[f32; D_ENT]; MAX_ENTITIES],
+    /// Kind of each entity row.
+    pub kinds: [EntityKind; MAX_ENTITIES],
+    /// Number of valid entity rows.
+    pub n_entities: usize,
+}
+
+impl Default for Features {
+    fn default() -> Self {
+        Features {
+            own: [0.0; D_OWN],
+            entities: [[0.0; D_ENT]; MAX_ENTITIES],
+            kinds: [EntityKind::Uav; MAX_ENTITIES],
+            n_entities: 0,
+        }
+    }
+}
+
+impl Features {
+    /// The valid entity rows.
+    pub fn entity_rows(&self) -> &[[f32; D_ENT]] {
+        &self.entities[..self.n_entities]
+    }
+}
+
+fn clip(x: f32) -> f32 {
+    x.clamp(-FEATURE_CLIP, FEATURE_CLIP)
+}
+
+fn norm3(v: [f32; 3]) -> f32 {
+    libm::sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+}
+
+fn dot3(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn all_finite(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn within(v: &[f32], limit: f32) -> bool {
+    v.iter().all(|x| x.abs() <= limit)
+}
+
+fn check_entity(e: &Entity) -> Result<(), FallbackReason> {
+    if !(all_finite(&e.rel_pos_m) && all_finite(&e.rel_vel_mps) && e.radius_m.is_finite()) {
+        return Err(FallbackReason::NonFiniteEntity);
+    }
+    if !within(&e.rel_pos_m, MAX_ABS_POS_M)
+        || !within(&e.rel_vel_mps, MAX_ABS_VEL_MPS)
+        || !(0.0..=MAX_RADIUS_M).contains(&e.radius_m)
+    {
+        return Err(FallbackReason::OutOfRange);
+    }
+    Ok(())
+}
+
+/// Surface distance used for nearest-first selection.
+fn surface_distance_m(e: &Entity, own_radius_m: f32) -> f32 {
+    norm3(e.rel_pos_m) - e.radius_m - own_radius_m
+}
+
+/// Indices of the `K` nearest entities of `kind`, nearest first, ties by slice position.
+struct Nearest<const K: usize> {
+    key: [f32; K],
+    idx: [usize; K],
+    len: usize,
+}
+
+impl<const K: usize> Nearest<K> {
+    fn new() -> Self {
+        Nearest {
+            key: [0.0; K],
+            idx: [0; K],
+            len: 0,
+        }
+    }
+
+    /// Offers entity `i` with distance `d`; entities arrive in slice order, so a later one with
+    /// an equal distance never displaces an earlier one (strict `<`).
+    fn offer(&mut self, d: f32, i: usize) {
+        if self.len == K && d.total_cmp(&self.key[K - 1]).is_ge() {
+            return;
+        }
+        let mut pos = if self.len < K { self.len } else { K - 1 };
+        if self.len < K {
+            self.len += 1;
+        }
+        while pos > 0 && d.total_cmp(&self.key[pos - 1]).is_lt() {
+            self.key[pos] = self.key[pos - 1];
+            self.idx[pos] = self.idx[pos - 1];
+            pos -= 1;
+        }
+        self.key[pos] = d;
+        self.idx[pos] = i;
+    }
+}
+
+/// Feature row of one entity as seen from an observer of radius `own_radius_m`.
+fn entity_features(e: &Entity, frame: &GoalFrame, own_radius_m: f32) -> [f32; D_ENT] {
+    let p = frame.to_local(e.rel_pos_m);
+    let v = frame.to_local(e.rel_vel_mps);
+    let dist = norm3(p);
+    let surface = dist - e.radius_m - own_radius_m;
+    let closing = if dist > 1e-6 { -dot3(p, v) / dist } else { 0.0 };
+    let v2 = dot3(v, v);
+    let t_cpa = if v2 > 1e-9 {
+        (-dot3(p, v) / v2).clamp(0.0, CPA_HORIZON_S)
+    } else {
+        0.0
+    };
+    let cpa = [p[0] + v[0] * t_cpa, p[1] + v[1] * t_cpa, p[2] + v[2] * t_cpa];
+    let cpa_surface = norm3(cpa) - e.radius_m - own_radius_m;
+    [
+        clip(p[0] / POS_SCALE_M),
+        clip(p[1] / POS_SCALE_M),
+        clip(p[2] / POS_SCALE_M),
+        clip(v[0] / VEL_SCALE_MPS),
+        clip(v[1] / VEL_SCALE_MPS),
+        clip(v[2] / VEL_SCALE_MPS),
+        clip(surface / POS_SCALE_M),
+        clip(e.radius_m),
+        clip(closing / VEL_SCALE_MPS),
+        clip(cpa_surface / POS_SCALE_M),
+    ]
+}
+
+/// Featurizes `obs` into `out`; on `Err` the contents of `out` are unspecified.
+pub fn featurize(obs: &Observation<'_>, out: &mut Features) -> Result<(), FallbackReason> {
+    let own = &obs.own;
+    if !(all_finite(&own.vel_mps)
+        && all_finite(&own.goal_rel_m)
+        && all_finite(&own.wall_clearance_m)
+        && own.radius_m.is_finite())
+    {
+        return Err(FallbackReason::NonFiniteOwnState);
+    }
+    if !within(&own.vel_mps, MAX_ABS_VEL_MPS)
+        || !within(&own.goal_rel_m, MAX_ABS_POS_M)
+        || !within(&own.wall_clearance_m, MAX_ABS_POS_M)
+        || !(0.0..=MAX_RADIUS_M).contains(&own.radius_m)
+    {
+        return Err(FallbackReason::OutOfRange);
+    }
+
+    let frame = GoalFrame::from_goal(own.goal_rel_m);
+    let g = frame.to_local(own.goal_rel_m);
+    let v = frame.to_local(own.vel_mps);
+    out.own[0] = clip(g[0] / GOAL_SCALE_M);
+    out.own[1] = clip(g[2] / HEIGHT_SCALE_M);
+    out.own[2] = clip(v[0] / VEL_SCALE_MPS);
+    out.own[3] = clip(v[1] / VEL_SCALE_MPS);
+    out.own[4] = clip(v[2] / VEL_SCALE_MPS);
+    out.own[5] = frame.cos_heading;
+    out.own[6] = frame.sin_heading;
+    for (dst, c) in out.own[7..13].iter_mut().zip(own.wall_clearance_m) {
+        *dst = clip(c.min(CLEARANCE_CAP_M) / CLEARANCE_CAP_M);
+    }
+
+    let mut uavs = Nearest::<MAX_UAVS_SENSED>::new();
+    let mut obstacles = Nearest::<MAX_OBSTACLES_SENSED>::new();
+    for (i, e) in obs.entities.iter().enumerate() {
+        check_entity(e)?;
+        let d = surface_distance_m(e, own.radius_m);
+        match e.kind {
+            EntityKind::Uav => uavs.offer(d, i),
+            EntityKind::Obstacle => obstacles.offer(d, i),
+        }
+    }
+
+    let mut n = 0;
+    let chosen = uavs.idx[..uavs.len]
+        .iter()
+        .chain(obstacles.idx[..obstacles.len].iter());
+    for &i in chosen {
+        let e = &obs.entities[i];
+        out.entities[n] = entity_features(e, &frame, own.radius_m);
+        out.kinds[n] = e.kind;
+        n += 1;
+    }
+    for row in out.entities[n..].iter_mut() {
+        *row = [0.0; D_ENT];
+    }
+    out.n_entities = n;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observation::OwnState;
+
+    fn own() -> OwnState {
+        OwnState {
+            vel_mps: [1.0, 0.0, 0.0],
+            goal_rel_m: [20.0, 0.0, 1.0],
+            wall_clearance_m: [3.0, 30.0, 6.0, 6.0, 2.0, 4.0],
+            radius_m: 0.2,
+        }
+    }
+
+    fn uav_at(x: f32) -> Entity {
+        Entity {
+            kind: EntityKind::Uav,
+            rel_pos_m: [x, 0.0, 0.0],
+            rel_vel_mps: [-1.0, 0.0, 0.0],
+            radius_m: 0.2,
+        }
+    }
+
+    #[test]
+    fn keeps_nearest_per_kind_in_order() {
+        let mut ents = [uav_at(0.0); 12];
+        for (i, e) in ents.iter_mut().enumerate() {
+            *e = uav_at(12.0 - i as f32);
+        }
+        let obs = Observation {
+            own: own(),
+            entities: &ents,
+        };
+        let mut f = Features::default();
+        featurize(&obs, &mut f).unwrap();
+        assert_eq!(f.n_entities, MAX_UAVS_SENSED);
+        let xs: [f32; MAX_UAVS_SENSED] = core::array::from_fn(|k| f.entities[k][0] * POS_SCALE_M);
+        for (k, x) in xs.iter().enumerate() {
+            assert!((x - (1.0 + k as f32)).abs() < 1e-5, "{xs:?}");
+        }
+    }
+
+    #[test]
+    fn ties_keep_earliest_and_result_is_order_independent_of_far_ones() {
+        let mut ents = [uav_at(2.0); 10];
+        ents[0] = uav_at(9.0);
+        // Nine entities tie at 2 m: the first eight by slice position are kept.
+        let obs = Observation {
+            own: own(),
+            entities: &ents,
+        };
+        let mut f = Features::default();
+        featurize(&obs, &mut f).unwrap();
+        assert_eq!(f.n_entities, 8);
+        assert!(f.entity_rows().iter().all(|r| (r[0] * POS_SCALE_M - 2.0).abs() < 1e-5));
+    }
+
+    #[test]
+    fn head_on_neighbour_closes_and_predicts_contact() {
+        let ents = [uav_at(3.0)];
+        let obs = Observation {
+            own: own(),
+            entities: &ents,
+        };
+        let mut f = Features::default();
+        featurize(&obs, &mut f).unwrap();
+        let r = f.entities[0];
+        assert!(r[8] > 0.0, "closing speed positive: {r:?}");
+        assert!(r[9] < 0.0, "predicted overlap at closest approach: {r:?}");
+    }
+
+    #[test]
+    fn bad_inputs_are_rejected() {
+        let mut f = Features::default();
+        let mut o = own();
+        o.vel_mps[1] = f32::NAN;
+        let obs = Observation {
+            own: o,
+            entities: &[],
+        };
+        assert_eq!(
+            featurize(&obs, &mut f),
+            Err(FallbackReason::NonFiniteOwnState)
+        );
+        let mut e = uav_at(1.0);
+        e.rel_vel_mps[2] = f32::INFINITY;
+        let ents = [e];
+        let obs = Observation {
+            own: own(),
+            entities: &ents,
+        };
+        assert_eq!(featurize(&obs, &mut f), Err(FallbackReason::NonFiniteEntity));
+        let mut e = uav_at(1.0);
+        e.radius_m = -1.0;
+        let ents = [e];
+        let obs = Observation {
+            own: own(),
+            entities: &ents,
+        };
+        assert_eq!(featurize(&obs, &mut f), Err(FallbackReason::OutOfRange));
+    }
+}

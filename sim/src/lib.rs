@@ -1,0 +1,1 @@
+//! The `pathway-v1` UAV swarm world (see issue 3).

@@ -1,0 +1,2 @@
+//! The `dsrnet` command line.
+fn main() {}

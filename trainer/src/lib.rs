@@ -1,0 +1,1 @@
+//! The DSRNet-QMIX trainer (see issue 4).
