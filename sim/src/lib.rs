@@ -1,1 +1,53 @@
-//! The `pathway-v1` UAV swarm world (see issue 3).
+//! `dsrnet-sim`: the `pathway-v1` UAV swarm world, its metrics, and the straight-line and
+//! ORCA baselines.
+//!
+//! # The world
+//! A corridor x ∈ [0, 40] m, y ∈ [−6, 6] m, z ∈ [0, 6] m whose walls, floor and ceiling are
+//! obstacles; UAVs start at both ends (even indices west, odd east) and fly to a goal at the
+//! opposite end, past 12 pillars and 6 bouncing balls. All parameters live in
+//! [`ScenarioConfig`]; [`ScenarioConfig::pathway_v1`] is the frozen benchmark.
+//!
+//! Each step (dt = 0.1 s): every flying UAV's velocity moves toward its command by at most
+//! `max_accel · dt` and is capped at `max_speed`; it then moves in a straight line at that
+//! velocity. Collisions are checked over the swept motion ([`collide`](crate::Env)); a UAV
+//! that collides or arrives leaves the world. The episode ends when no UAV is flying or after
+//! 400 steps.
+//!
+//! # Interfaces
+//! - [`Env`]: PyMARL-style `new` / `reset(seed)` / `observation(i)` / `global_state(i)` /
+//!   `step(&[Action])` / `step_velocities(&[[f32; 3]])`. Observations are the runtime's raw
+//!   [`dsrnet_runtime::Observation`] and discrete actions go through
+//!   [`dsrnet_runtime::Action::velocity_command`], so the sim flies what the UAV flies.
+//! - [`Controller`]: anything that turns the env's observations into velocity commands;
+//!   [`DiscreteController`] adapts a per-UAV discrete policy.
+//! - [`evaluate`] → [`Metrics`]: the benchmark metrics with Wilson 95 % intervals.
+//! - [`baselines`]: `straight` and `orca`.
+//! - [`render`]: trajectory recording, JSON export and SVG pictures.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod baselines;
+mod collide;
+mod config;
+mod controller;
+mod env;
+mod error;
+mod geometry;
+mod grid;
+mod metrics;
+pub mod render;
+mod sensing;
+mod world;
+
+#[cfg(test)]
+mod tests;
+
+pub use config::{RewardConfig, ScenarioConfig};
+pub use controller::{Controller, DiscreteController, DiscretePolicy};
+pub use env::{Env, StepOutcome, UavEvent, UavRecord, UavStatus, GLOBAL_STATE_DIM, MAX_UAVS};
+pub use error::SimError;
+pub use metrics::{
+    evaluate, evaluate_seeds, run_episode, wilson_interval, EpisodeStats, Metrics,
+    MetricsAccumulator, Proportion, UavOutcome,
+};
+pub use world::{Ball, GenerationInfo};
