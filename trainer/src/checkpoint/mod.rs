@@ -1,0 +1,357 @@
+//! Checkpoints: everything a run needs to continue exactly where it stopped.
+//!
+//! Contents: the config (as TOML), counters, online and target weights of the agent network
+//! and the mixer (flat, in [`crate::nn::Parameters`] visiting order), the optimizer state,
+//! the random streams' positions, and (unless `checkpoint_replay = false`) the replay
+//! buffer. With the replay buffer, a resumed run is bit-identical to an uninterrupted one;
+//! without it, the run continues with an empty buffer and refills it before learning again.
+
+mod codec;
+mod file;
+
+pub use codec::DecodeError;
+pub use file::{write_atomic, CheckpointError, FORMAT_VERSION, MAGIC};
+
+use std::path::Path;
+
+use codec::{Reader, Writer};
+
+use crate::optim::{OptimizerKind, OptimizerState};
+use crate::replay::Episode;
+use crate::rng::RngState;
+
+/// Progress counters of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// Env (team) steps taken in training episodes.
+    pub env_steps: u64,
+    /// Training episodes completed.
+    pub episodes: u64,
+    /// Learner updates done.
+    pub updates: u64,
+    /// Env steps at which the next evaluation is due.
+    pub next_eval_at: u64,
+    /// Env steps at which the next periodic checkpoint is due.
+    pub next_checkpoint_at: u64,
+}
+
+/// Online and target weights of one network, flat.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct NetWeights {
+    /// Online network.
+    pub online: Vec<f32>,
+    /// Target network.
+    pub target: Vec<f32>,
+}
+
+/// A stored replay buffer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StoredReplay {
+    /// Buffer capacity in episodes.
+    pub capacity: usize,
+    /// Episodes, oldest first.
+    pub episodes: Vec<Episode>,
+}
+
+/// A complete checkpoint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// The run's [`crate::config::TrainConfig`] as TOML.
+    pub config_toml: String,
+    /// Progress.
+    pub counters: Counters,
+    /// Agent network weights.
+    pub agent: NetWeights,
+    /// Mixer weights (empty for independent learners).
+    pub mixer: NetWeights,
+    /// Optimizer over `[agent.online ; mixer.online]`.
+    pub optimizer: OptimizerState,
+    /// Named random-stream positions.
+    pub rngs: Vec<(String, RngState)>,
+    /// Replay buffer, if kept.
+    pub replay: Option<StoredReplay>,
+}
+
+impl Checkpoint {
+    /// The sealed file bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        w.str(&self.config_toml);
+        let c = &self.counters;
+        for v in [
+            c.env_steps,
+            c.episodes,
+            c.updates,
+            c.next_eval_at,
+            c.next_checkpoint_at,
+        ] {
+            w.u64(v);
+        }
+        for net in [&self.agent, &self.mixer] {
+            w.f32s(&net.online);
+            w.f32s(&net.target);
+        }
+        let o = &self.optimizer;
+        w.u8(match o.kind {
+            OptimizerKind::RmsProp => 0,
+            OptimizerKind::Adam => 1,
+        });
+        w.f32(o.lr);
+        w.u64(o.n_steps);
+        w.u64(o.slots.len() as u64);
+        for s in &o.slots {
+            w.f32s(s);
+        }
+        w.u64(self.rngs.len() as u64);
+        for (name, st) in &self.rngs {
+            w.str(name);
+            w.bytes(&st.seed);
+            w.u64(st.stream);
+            w.u128(st.word_pos);
+        }
+        match &self.replay {
+            None => w.u8(0),
+            Some(r) => {
+                w.u8(1);
+                w.u64(r.capacity as u64);
+                w.u64(r.episodes.len() as u64);
+                for ep in &r.episodes {
+                    encode_episode(&mut w, ep);
+                }
+            }
+        }
+        file::seal(&w.bytes)
+    }
+
+    /// Decodes sealed file bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointError> {
+        let payload = file::unseal(bytes)?;
+        let mut r = Reader::new(payload);
+        let config_toml = r.string("config")?;
+        let counters = Counters {
+            env_steps: r.u64("counters.env_steps")?,
+            episodes: r.u64("counters.episodes")?,
+            updates: r.u64("counters.updates")?,
+            next_eval_at: r.u64("counters.next_eval_at")?,
+            next_checkpoint_at: r.u64("counters.next_checkpoint_at")?,
+        };
+        let agent = NetWeights {
+            online: r.f32s("agent.online")?,
+            target: r.f32s("agent.target")?,
+        };
+        let mixer = NetWeights {
+            online: r.f32s("mixer.online")?,
+            target: r.f32s("mixer.target")?,
+        };
+        let kind = match r.u8("optimizer.kind")? {
+            0 => OptimizerKind::RmsProp,
+            1 => OptimizerKind::Adam,
+            t => {
+                return Err(DecodeError::Invalid {
+                    field: "optimizer.kind",
+                    reason: format!("unknown tag {t}"),
+                }
+                .into())
+            }
+        };
+        let lr = r.f32("optimizer.lr")?;
+        let n_steps = r.u64("optimizer.n_steps")?;
+        let n_slots = r.u64("optimizer.slots")?;
+        if n_slots > 2 {
+            return Err(invalid(
+                "optimizer.slots",
+                format!("{n_slots} slots (at most 2)"),
+            ));
+        }
+        let mut slots = Vec::new();
+        for _ in 0..n_slots {
+            slots.push(r.f32s("optimizer.slot")?);
+        }
+        let n_rngs = r.u64("rngs")?;
+        if n_rngs > 64 {
+            return Err(invalid("rngs", format!("{n_rngs} streams")));
+        }
+        let mut rngs = Vec::new();
+        for _ in 0..n_rngs {
+            let name = r.string("rng.name")?;
+            let seed_bytes = r.bytes("rng.seed")?;
+            let seed: [u8; 32] = seed_bytes
+                .try_into()
+                .map_err(|_| invalid("rng.seed", format!("{} bytes, need 32", seed_bytes.len())))?;
+            let stream = r.u64("rng.stream")?;
+            let word_pos = r.u128("rng.word_pos")?;
+            rngs.push((
+                name,
+                RngState {
+                    seed,
+                    stream,
+                    word_pos,
+                },
+            ));
+        }
+        let replay = match r.u8("replay.present")? {
+            0 => None,
+            1 => {
+                let capacity = r.u64("replay.capacity")? as usize;
+                let n = r.u64("replay.len")?;
+                if n > capacity as u64 || n as usize > r.remaining() {
+                    return Err(invalid(
+                        "replay.len",
+                        format!("{n} episodes, capacity {capacity}"),
+                    ));
+                }
+                let mut episodes = Vec::with_capacity(n as usize);
+                for _ in 0..n {
+                    episodes.push(decode_episode(&mut r)?);
+                }
+                Some(StoredReplay { capacity, episodes })
+            }
+            t => return Err(invalid("replay.present", format!("tag {t}"))),
+        };
+        if r.remaining() != 0 {
+            return Err(invalid(
+                "payload",
+                format!("{} bytes left over", r.remaining()),
+            ));
+        }
+        Ok(Checkpoint {
+            config_toml,
+            counters,
+            agent,
+            mixer,
+            optimizer: OptimizerState {
+                kind,
+                lr,
+                n_steps,
+                slots,
+            },
+            rngs,
+            replay,
+        })
+    }
+
+    /// Writes the checkpoint to `path` atomically.
+    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
+        write_atomic(path, &self.to_bytes()).map_err(CheckpointError::Io)
+    }
+
+    /// Reads and validates a checkpoint file.
+    pub fn load(path: &Path) -> Result<Self, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(CheckpointError::Io)?;
+        Checkpoint::from_bytes(&bytes)
+    }
+
+    /// The stored state of the random stream `name`.
+    pub fn rng(&self, name: &str) -> Option<RngState> {
+        self.rngs.iter().find(|(n, _)| n == name).map(|(_, s)| *s)
+    }
+}
+
+/// Whether `bytes` start like a checkpoint (used by `inspect` to pick a reader).
+pub fn looks_like_checkpoint(bytes: &[u8]) -> bool {
+    bytes.starts_with(&MAGIC)
+}
+
+fn invalid(field: &'static str, reason: String) -> CheckpointError {
+    CheckpointError::Decode(DecodeError::Invalid { field, reason })
+}
+
+fn encode_episode(w: &mut Writer, ep: &Episode) {
+    w.u64(ep.n_agents as u64);
+    w.u64(ep.d_global as u64);
+    w.f32s(&ep.own);
+    w.u32s(&ep.ent_offsets);
+    w.f32s(&ep.ent_rows);
+    w.bytes(&ep.ent_kinds);
+    w.f32s(&ep.global);
+    w.bools(&ep.alive);
+    w.bytes(&ep.actions);
+    w.f32s(&ep.rewards);
+    w.bools(&ep.terminal);
+}
+
+fn decode_episode(r: &mut Reader<'_>) -> Result<Episode, CheckpointError> {
+    let ep = Episode {
+        n_agents: r.u64("episode.n_agents")? as usize,
+        d_global: r.u64("episode.d_global")? as usize,
+        own: r.f32s("episode.own")?,
+        ent_offsets: r.u32s("episode.ent_offsets")?,
+        ent_rows: r.f32s("episode.ent_rows")?,
+        ent_kinds: r.bytes("episode.ent_kinds")?.to_vec(),
+        global: r.f32s("episode.global")?,
+        alive: r.bools("episode.alive")?,
+        actions: r.bytes("episode.actions")?.to_vec(),
+        rewards: r.f32s("episode.rewards")?,
+        terminal: r.bools("episode.terminal")?,
+    };
+    if !ep.is_consistent() {
+        return Err(invalid("episode", "inconsistent lengths".into()));
+    }
+    Ok(ep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Checkpoint {
+        let mut ep = Episode::new(2, 2);
+        let f = dsrnet_runtime::Features::default();
+        ep.push_frame(&[f.clone(), f.clone()], &[0.5; 4], &[true, true]);
+        ep.push_step(&[1, 2], 0.25, true);
+        ep.push_frame(&[f.clone(), f], &[0.0; 4], &[false, false]);
+        Checkpoint {
+            config_toml: "seed = 3\n".into(),
+            counters: Counters {
+                env_steps: 10,
+                episodes: 2,
+                updates: 1,
+                next_eval_at: 20,
+                next_checkpoint_at: 30,
+            },
+            agent: NetWeights {
+                online: vec![1.0, 2.0],
+                target: vec![3.0, 4.0],
+            },
+            mixer: NetWeights::default(),
+            optimizer: OptimizerState {
+                kind: OptimizerKind::Adam,
+                lr: 1e-3,
+                n_steps: 4,
+                slots: vec![vec![0.1, 0.2], vec![0.3, 0.4]],
+            },
+            rngs: vec![(
+                "explore".into(),
+                RngState {
+                    seed: [7; 32],
+                    stream: 2,
+                    word_pos: 99,
+                },
+            )],
+            replay: Some(StoredReplay {
+                capacity: 5,
+                episodes: vec![ep],
+            }),
+        }
+    }
+
+    #[test]
+    fn round_trip() {
+        let ck = sample();
+        assert_eq!(Checkpoint::from_bytes(&ck.to_bytes()).unwrap(), ck);
+        let small = Checkpoint { replay: None, ..ck };
+        assert_eq!(Checkpoint::from_bytes(&small.to_bytes()).unwrap(), small);
+    }
+
+    #[test]
+    fn atomic_save_and_load() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck.bin");
+        let ck = sample();
+        ck.save(&path).unwrap();
+        ck.save(&path).unwrap();
+        assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+        let leftovers = std::fs::read_dir(dir.path()).unwrap().count();
+        assert_eq!(leftovers, 1, "temp file left behind");
+    }
+}

@@ -1,0 +1,364 @@
+//! Every hyperparameter of a training run, in one typed struct read from TOML.
+//!
+//! Defaults are PyMARL's QMIX defaults where the design names them (γ 0.99, RMSprop lr 5e-4,
+//! clip 10, hard target copy every 200 updates, ε 1.0 → 0.05 over 50k env steps, 5000
+//! episodes of replay, batch 32 episodes). A TOML file only needs the fields it changes.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::optim::OptimizerKind;
+
+/// Which world the run trains in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scenario {
+    /// The benchmark world `pathway-v1` (pillars, balls, bidirectional traffic).
+    #[default]
+    PathwayV1,
+    /// `pathway-v1`'s corridor with no pillars and no balls: UAVs only avoid each other and
+    /// the walls. For tests and quick sanity runs, never for reported numbers.
+    PathwayV1Open,
+}
+
+impl Scenario {
+    /// The name used in run names and metric files (`pathway-v1`, `pathway-v1-open`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::PathwayV1 => "pathway-v1",
+            Scenario::PathwayV1Open => "pathway-v1-open",
+        }
+    }
+}
+
+/// Which learning algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum LearnerKind {
+    /// QMIX with the N-invariant monotonic mixer and double-Q targets.
+    #[default]
+    Qmix,
+    /// Independent Double DQN: the same agent network, no mixer (the baseline).
+    Iddqn,
+}
+
+/// How the target networks follow the online ones.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum TargetUpdate {
+    /// Copy the online weights every `every_updates` learner updates (PyMARL: 200).
+    Hard {
+        /// Updates between copies.
+        every_updates: u64,
+    },
+    /// After every update, `target ← (1 − tau) target + tau online`.
+    Polyak {
+        /// Interpolation factor in (0, 1].
+        tau: f32,
+    },
+}
+
+impl Default for TargetUpdate {
+    fn default() -> Self {
+        TargetUpdate::Hard { every_updates: 200 }
+    }
+}
+
+/// Size of the DSRNet agent network (see `docs/NETWORK.md`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentNetConfig {
+    /// Token width `d` (default 64, the teacher).
+    pub d_model: usize,
+    /// Attention heads; must divide `d_model` (default 4).
+    pub n_heads: usize,
+    /// MLP hidden sizes after the attention pooling (default [128, 128]).
+    pub mlp_hidden: Vec<usize>,
+}
+
+impl AgentNetConfig {
+    /// The reference teacher: d 64, 4 heads, MLP 128, 128.
+    pub fn teacher() -> Self {
+        AgentNetConfig {
+            d_model: 64,
+            n_heads: 4,
+            mlp_hidden: vec![128, 128],
+        }
+    }
+
+    /// The reference student: d 16, 2 heads, MLP 32, 32.
+    pub fn student() -> Self {
+        AgentNetConfig {
+            d_model: 16,
+            n_heads: 2,
+            mlp_hidden: vec![32, 32],
+        }
+    }
+}
+
+impl Default for AgentNetConfig {
+    fn default() -> Self {
+        AgentNetConfig::teacher()
+    }
+}
+
+/// Size of the N-invariant mixer.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MixerNetConfig {
+    /// Width of the per-agent embedding `p_i = φ(u_i)` (default 32).
+    pub d_embed: usize,
+    /// Width of the mixing layer `h` (default 32, PyMARL's `mixing_embed_dim`).
+    pub d_mix: usize,
+}
+
+impl Default for MixerNetConfig {
+    fn default() -> Self {
+        MixerNetConfig {
+            d_embed: 32,
+            d_mix: 32,
+        }
+    }
+}
+
+/// One training run's complete configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Short experiment name, the middle of the run name `{scenario}__{exp}__{seed}`
+    /// (default "qmix").
+    pub exp_name: String,
+    /// World to train in (default `pathway-v1`).
+    pub scenario: Scenario,
+    /// UAVs per episode (default 4).
+    pub n_uavs: usize,
+    /// Environment steps to train for, counted once per team step (default 500,000).
+    pub total_env_steps: u64,
+    /// Learning algorithm (default `qmix`).
+    pub learner: LearnerKind,
+    /// Agent network size (default: the teacher).
+    pub agent: AgentNetConfig,
+    /// Mixer size (default d_embed 32, d_mix 32; unused by `iddqn`).
+    pub mixer: MixerNetConfig,
+    /// Discount γ (default 0.99).
+    pub gamma: f32,
+    /// Optimizer (default `rms-prop`).
+    pub optimizer: OptimizerKind,
+    /// Learning rate (default 5e-4).
+    pub lr: f32,
+    /// Global gradient-norm clip (default 10).
+    pub grad_clip_norm: f32,
+    /// Target-network update rule (default: hard copy every 200 updates).
+    pub target_update: TargetUpdate,
+    /// ε at the start of training (default 1.0).
+    pub epsilon_start: f32,
+    /// ε after annealing (default 0.05).
+    pub epsilon_end: f32,
+    /// Env steps over which ε falls linearly from start to end (default 50,000).
+    pub epsilon_anneal_steps: u64,
+    /// Replay capacity in episodes, oldest dropped first (default 5000).
+    pub replay_capacity_episodes: usize,
+    /// Episodes per learner batch (default 32).
+    pub batch_episodes: usize,
+    /// Learner updates after each collected episode (default 1).
+    pub updates_per_episode: usize,
+    /// Episodes in replay before the first update (default 32).
+    pub learning_starts_episodes: usize,
+    /// Env steps between greedy evaluations (default 10,000; 0 = never).
+    pub eval_every_steps: u64,
+    /// Episodes per evaluation, seeds 0..E−1 (default 32).
+    pub eval_episodes: u32,
+    /// Run seed: network init, exploration, replay sampling; training episode seeds are
+    /// derived from it and are always ≥ 1,000,000 (default 0).
+    pub seed: u64,
+    /// Env steps between checkpoints (default 50,000; 0 = only at the end).
+    pub checkpoint_every_steps: u64,
+    /// Step limit of an episode (default 400, pathway-v1's limit).
+    pub max_episode_steps: u32,
+    /// Store the replay buffer in checkpoints, so a resumed run is bit-identical to an
+    /// uninterrupted one (default true; false makes checkpoints small but resumes refill
+    /// replay from scratch).
+    pub checkpoint_replay: bool,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            exp_name: "qmix".to_owned(),
+            scenario: Scenario::default(),
+            n_uavs: 4,
+            total_env_steps: 500_000,
+            learner: LearnerKind::default(),
+            agent: AgentNetConfig::default(),
+            mixer: MixerNetConfig::default(),
+            gamma: 0.99,
+            optimizer: OptimizerKind::default(),
+            lr: 5e-4,
+            grad_clip_norm: 10.0,
+            target_update: TargetUpdate::default(),
+            epsilon_start: 1.0,
+            epsilon_end: 0.05,
+            epsilon_anneal_steps: 50_000,
+            replay_capacity_episodes: 5000,
+            batch_episodes: 32,
+            updates_per_episode: 1,
+            learning_starts_episodes: 32,
+            eval_every_steps: 10_000,
+            eval_episodes: 32,
+            seed: 0,
+            checkpoint_every_steps: 50_000,
+            max_episode_steps: 400,
+            checkpoint_replay: true,
+        }
+    }
+}
+
+/// A configuration that cannot be used.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    Io(std::io::Error),
+    /// The TOML did not parse or named an unknown field.
+    Toml(toml::de::Error),
+    /// A value is out of its range.
+    Invalid(String),
+}
+
+impl std::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ConfigError::Io(e) => write!(f, "cannot read config: {e}"),
+            ConfigError::Toml(e) => write!(f, "invalid config TOML: {e}"),
+            ConfigError::Invalid(m) => write!(f, "invalid config: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl TrainConfig {
+    /// Parses TOML text; missing fields take their defaults.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: TrainConfig = toml::from_str(text).map_err(ConfigError::Toml)?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads and parses a TOML file.
+    pub fn from_toml_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(ConfigError::Io)?;
+        TrainConfig::from_toml_str(&text)
+    }
+
+    /// The configuration as TOML (stored in checkpoints and run directories).
+    pub fn to_toml_string(&self) -> String {
+        // Serialising a struct of plain fields cannot fail.
+        toml::to_string(self).expect("TrainConfig serialises to TOML")
+    }
+
+    /// The run name `{scenario}__{exp}__{seed}`.
+    pub fn run_name(&self) -> String {
+        format!("{}__{}__{}", self.scenario.name(), self.exp_name, self.seed)
+    }
+
+    /// Checks ranges the learner relies on.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: String| Err(ConfigError::Invalid(m));
+        if self.n_uavs == 0 {
+            return bad("n_uavs must be at least 1".into());
+        }
+        if self.agent.n_heads == 0 || self.agent.d_model % self.agent.n_heads != 0 {
+            return bad(format!(
+                "agent.n_heads ({}) must divide agent.d_model ({})",
+                self.agent.n_heads, self.agent.d_model
+            ));
+        }
+        if self.agent.mlp_hidden.is_empty() || self.agent.mlp_hidden.contains(&0) {
+            return bad("agent.mlp_hidden needs at least one non-zero size".into());
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad(format!("gamma {} is outside [0, 1]", self.gamma));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return bad(format!("lr {} must be positive", self.lr));
+        }
+        if !(self.grad_clip_norm > 0.0) {
+            return bad(format!(
+                "grad_clip_norm {} must be positive",
+                self.grad_clip_norm
+            ));
+        }
+        match self.target_update {
+            TargetUpdate::Hard { every_updates: 0 } => {
+                return bad("target_update.every_updates must be at least 1".into())
+            }
+            TargetUpdate::Polyak { tau } if !(tau > 0.0 && tau <= 1.0) => {
+                return bad(format!("target_update.tau {tau} is outside (0, 1]"))
+            }
+            _ => {}
+        }
+        if !(0.0..=1.0).contains(&self.epsilon_start) || !(0.0..=1.0).contains(&self.epsilon_end) {
+            return bad("epsilon_start and epsilon_end must lie in [0, 1]".into());
+        }
+        if self.batch_episodes == 0 || self.replay_capacity_episodes < self.batch_episodes {
+            return bad(format!(
+                "need 1 <= batch_episodes ({}) <= replay_capacity_episodes ({})",
+                self.batch_episodes, self.replay_capacity_episodes
+            ));
+        }
+        if self.learning_starts_episodes < self.batch_episodes {
+            return bad("learning_starts_episodes must be at least batch_episodes".into());
+        }
+        if self.max_episode_steps == 0 {
+            return bad("max_episode_steps must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn toml_round_trip_and_partial_files() {
+        let cfg = TrainConfig::default();
+        let back = TrainConfig::from_toml_str(&cfg.to_toml_string()).unwrap();
+        assert_eq!(back, cfg);
+        let partial = TrainConfig::from_toml_str(
+            "n_uavs = 2\nlearner = \"iddqn\"\ntarget_update = { kind = \"polyak\", tau = 0.01 }\n",
+        )
+        .unwrap();
+        assert_eq!(partial.n_uavs, 2);
+        assert_eq!(partial.learner, LearnerKind::Iddqn);
+        assert_eq!(partial.target_update, TargetUpdate::Polyak { tau: 0.01 });
+        assert_eq!(partial.gamma, 0.99);
+    }
+
+    #[test]
+    fn unknown_fields_and_bad_values_are_errors() {
+        assert!(matches!(
+            TrainConfig::from_toml_str("n_uav = 2"),
+            Err(ConfigError::Toml(_))
+        ));
+        assert!(matches!(
+            TrainConfig::from_toml_str("gamma = 1.5"),
+            Err(ConfigError::Invalid(_))
+        ));
+        assert!(matches!(
+            TrainConfig::from_toml_str("[agent]\nd_model = 10\nn_heads = 4\nmlp_hidden = [8]"),
+            Err(ConfigError::Invalid(_))
+        ));
+    }
+
+    #[test]
+    fn run_name_follows_the_convention() {
+        let cfg = TrainConfig {
+            exp_name: "teacher4".into(),
+            ..TrainConfig::default()
+        };
+        assert_eq!(cfg.run_name(), "pathway-v1__teacher4__0");
+    }
+}
