@@ -155,6 +155,9 @@ mod tests {
         for a in ALL_ACTIONS {
             assert!(a.velocity_command(&o, 2.0).iter().all(|c| c.is_finite()));
         }
-        assert_eq!(Action::Forward.velocity_command(&o, f32::INFINITY), [0.0; 3]);
+        assert_eq!(
+            Action::Forward.velocity_command(&o, f32::INFINITY),
+            [0.0; 3]
+        );
     }
 }

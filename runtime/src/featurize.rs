@@ -73,6 +73,8 @@ pub enum FallbackReason {
     NonFiniteEntity,
     /// A finite value outside the accepted range (see the `MAX_*` constants).
     OutOfRange,
+    /// The network produced a NaN or infinite Q-value (an overflow in the weights' range).
+    NonFiniteOutput,
 }
 
 impl core::fmt::Display for FallbackReason {
@@ -81,6 +83,7 @@ impl core::fmt::Display for FallbackReason {
             FallbackReason::NonFiniteOwnState => "own state holds a NaN or infinite value",
             FallbackReason::NonFiniteEntity => "an entity holds a NaN or infinite value",
             FallbackReason::OutOfRange => "an input value is outside the accepted range",
+            FallbackReason::NonFiniteOutput => "the network produced a NaN or infinite Q-value",
         })
     }
 }
@@ -203,7 +206,11 @@ fn entity_features(e: &Entity, frame: &GoalFrame, own_radius_m: f32) -> [f32; D_
     } else {
         0.0
     };
-    let cpa = [p[0] + v[0] * t_cpa, p[1] + v[1] * t_cpa, p[2] + v[2] * t_cpa];
+    let cpa = [
+        p[0] + v[0] * t_cpa,
+        p[1] + v[1] * t_cpa,
+        p[2] + v[2] * t_cpa,
+    ];
     let cpa_surface = norm3(cpa) - e.radius_m - own_radius_m;
     [
         clip(p[0] / POS_SCALE_M),
@@ -333,7 +340,10 @@ mod tests {
         let mut f = Features::default();
         featurize(&obs, &mut f).unwrap();
         assert_eq!(f.n_entities, 8);
-        assert!(f.entity_rows().iter().all(|r| (r[0] * POS_SCALE_M - 2.0).abs() < 1e-5));
+        assert!(f
+            .entity_rows()
+            .iter()
+            .all(|r| (r[0] * POS_SCALE_M - 2.0).abs() < 1e-5));
     }
 
     #[test]
@@ -370,7 +380,10 @@ mod tests {
             own: own(),
             entities: &ents,
         };
-        assert_eq!(featurize(&obs, &mut f), Err(FallbackReason::NonFiniteEntity));
+        assert_eq!(
+            featurize(&obs, &mut f),
+            Err(FallbackReason::NonFiniteEntity)
+        );
         let mut e = uav_at(1.0);
         e.radius_m = -1.0;
         let ents = [e];

@@ -1,0 +1,363 @@
+//! Network architecture: sizes, capacities, the tensor table it implies, and presets.
+//!
+//! The runtime works on fixed-capacity buffers, so every size has a ceiling (`MAX_*`); a
+//! model file whose architecture exceeds one is rejected at load, never at decide time.
+
+use serde::{Deserialize, Serialize};
+
+use crate::action::N_ACTIONS;
+use crate::featurize::{D_ENT, D_OWN, MAX_ENTITIES};
+use crate::format::LoadError;
+
+/// Largest supported model width `d`.
+pub const MAX_D_MODEL: usize = 128;
+/// Largest supported number of attention heads.
+pub const MAX_HEADS: usize = 8;
+/// Largest supported MLP hidden layer width.
+pub const MAX_HIDDEN: usize = 256;
+/// Largest supported number of MLP hidden layers.
+pub const MAX_MLP_LAYERS: usize = 4;
+/// Largest number of tokens attended over: the own token plus every entity.
+pub const MAX_TOKENS: usize = MAX_ENTITIES + 1;
+/// Largest tensor rank in a model file.
+pub const MAX_RANK: usize = 2;
+/// Number of tensors that do not depend on the MLP depth (embeddings and attention).
+pub(crate) const N_FIXED_TENSORS: usize = 13;
+/// Largest number of tensors in a model file.
+pub const MAX_TENSORS: usize = N_FIXED_TENSORS + 2 * MAX_MLP_LAYERS + 2;
+/// Longest tensor name in a model file, bytes.
+pub const MAX_TENSOR_NAME_LEN: usize = 32;
+
+/// A tensor shape, outermost dimension first (`[rows, cols]` for a weight matrix).
+pub type Shape = heapless::Vec<u32, MAX_RANK>;
+
+/// Names of the tensors that every model has, in file order (see `docs/NETWORK.md`).
+const FIXED_TENSOR_NAMES: [&str; N_FIXED_TENSORS] = [
+    "own.w",
+    "own.b",
+    "ent.uav.w",
+    "ent.uav.b",
+    "ent.obstacle.w",
+    "ent.obstacle.b",
+    "attn.q.w",
+    "attn.q.b",
+    "attn.k.w",
+    "attn.v.w",
+    "attn.v.b",
+    "attn.o.w",
+    "attn.o.b",
+];
+const MLP_W_NAMES: [&str; MAX_MLP_LAYERS] = ["mlp.0.w", "mlp.1.w", "mlp.2.w", "mlp.3.w"];
+const MLP_B_NAMES: [&str; MAX_MLP_LAYERS] = ["mlp.0.b", "mlp.1.b", "mlp.2.b", "mlp.3.b"];
+
+/// Position of each fixed tensor in [`Architecture::expected_tensors`].
+pub(crate) mod id {
+    pub const OWN_W: usize = 0;
+    pub const OWN_B: usize = 1;
+    /// `ent.uav.w`; the obstacle kind follows at `+ 2`.
+    pub const ENT_W: usize = 2;
+    /// `ent.uav.b`; the obstacle kind follows at `+ 2`.
+    pub const ENT_B: usize = 3;
+    pub const Q_W: usize = 6;
+    pub const Q_B: usize = 7;
+    pub const K_W: usize = 8;
+    pub const V_W: usize = 9;
+    pub const V_B: usize = 10;
+    pub const O_W: usize = 11;
+    pub const O_B: usize = 12;
+    /// `mlp.{i}.w` is at `MLP + 2 i`, `mlp.{i}.b` at `MLP + 2 i + 1`; the head follows the MLP.
+    pub const MLP: usize = 13;
+}
+
+/// Sizes of a DSRNet agent network, as recorded in the model file.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Architecture {
+    /// Token width `d`.
+    pub d_model: u16,
+    /// Attention heads `H`; must divide `d_model`.
+    pub n_heads: u16,
+    /// MLP hidden layer widths `h_0 .. h_{L-1}` (1 to [`MAX_MLP_LAYERS`] layers).
+    pub mlp_hidden: heapless::Vec<u16, MAX_MLP_LAYERS>,
+    /// Own feature size; must equal [`D_OWN`].
+    pub d_own: u16,
+    /// Entity feature size; must equal [`D_ENT`].
+    pub d_ent: u16,
+    /// Number of Q-values; must equal [`N_ACTIONS`].
+    pub n_actions: u16,
+}
+
+/// One tensor an architecture requires: its name and shape.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExpectedTensor {
+    /// Name as in `docs/NETWORK.md` (`"attn.q.w"`).
+    pub name: &'static str,
+    /// Shape, `[rows, cols]` for weights, `[len]` for biases.
+    pub shape: Shape,
+}
+
+impl ExpectedTensor {
+    /// Number of f32 elements.
+    pub fn len(&self) -> usize {
+        self.shape.iter().map(|&s| s as usize).product()
+    }
+
+    /// True when the tensor has no elements (never for a valid architecture).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+fn shape(dims: &[u32]) -> Shape {
+    // Every caller passes rank 1 or 2, within `MAX_RANK`.
+    Shape::from_slice(dims).unwrap_or_default()
+}
+
+impl Architecture {
+    /// An architecture with the runtime's feature and action sizes.
+    ///
+    /// Returns `Err` when more than [`MAX_MLP_LAYERS`] hidden layers are given or a size is
+    /// outside the runtime's capacities (see [`Architecture::validate`]).
+    pub fn new(d_model: u16, n_heads: u16, mlp_hidden: &[u16]) -> Result<Self, LoadError> {
+        let mlp_hidden =
+            heapless::Vec::from_slice(mlp_hidden).map_err(|_| LoadError::DimensionOutOfRange {
+                field: "mlp layers",
+                min: 1,
+                max: MAX_MLP_LAYERS as u32,
+                found: mlp_hidden.len() as u32,
+            })?;
+        let arch = Architecture {
+            d_model,
+            n_heads,
+            mlp_hidden,
+            d_own: D_OWN as u16,
+            d_ent: D_ENT as u16,
+            n_actions: N_ACTIONS as u16,
+        };
+        arch.validate()?;
+        Ok(arch)
+    }
+
+    /// The reference teacher: d 64, 4 heads, MLP 128, 128 (53,065 parameters).
+    pub fn teacher() -> Self {
+        Self::preset(64, 4, [128, 128])
+    }
+
+    /// The reference student: d 16, 2 heads, MLP 32, 32 (4,057 parameters).
+    pub fn student() -> Self {
+        Self::preset(16, 2, [32, 32])
+    }
+
+    fn preset(d_model: u16, n_heads: u16, mlp: [u16; 2]) -> Self {
+        Architecture {
+            d_model,
+            n_heads,
+            mlp_hidden: heapless::Vec::from_slice(&mlp).unwrap_or_default(),
+            d_own: D_OWN as u16,
+            d_ent: D_ENT as u16,
+            n_actions: N_ACTIONS as u16,
+        }
+    }
+
+    /// Checks the architecture against the runtime: feature and action sizes, capacities,
+    /// and that the heads divide the width.
+    pub fn validate(&self) -> Result<(), LoadError> {
+        let fixed = [
+            ("d_own", D_OWN, self.d_own),
+            ("d_ent", D_ENT, self.d_ent),
+            ("n_actions", N_ACTIONS, self.n_actions),
+        ];
+        for (field, expected, found) in fixed {
+            if usize::from(found) != expected {
+                return Err(LoadError::ArchitectureMismatch {
+                    field,
+                    expected: expected as u32,
+                    found: u32::from(found),
+                });
+            }
+        }
+        let in_range = |field: &'static str, max: usize, found: usize| {
+            if (1..=max).contains(&found) {
+                Ok(())
+            } else {
+                Err(LoadError::DimensionOutOfRange {
+                    field,
+                    min: 1,
+                    max: max as u32,
+                    found: found as u32,
+                })
+            }
+        };
+        in_range("d_model", MAX_D_MODEL, self.d_model.into())?;
+        in_range("n_heads", MAX_HEADS, self.n_heads.into())?;
+        in_range("mlp layers", MAX_MLP_LAYERS, self.mlp_hidden.len())?;
+        for &h in &self.mlp_hidden {
+            in_range("mlp hidden width", MAX_HIDDEN, h.into())?;
+        }
+        if self.d_model % self.n_heads != 0 {
+            return Err(LoadError::HeadsDoNotDivide {
+                d_model: self.d_model.into(),
+                n_heads: self.n_heads.into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Every tensor this architecture requires, in file order: the fixed ones of
+    /// `docs/NETWORK.md`, then `mlp.{i}.w`, `mlp.{i}.b` per layer, then `head.w`, `head.b`.
+    pub fn expected_tensors(&self) -> heapless::Vec<ExpectedTensor, MAX_TENSORS> {
+        let d = u32::from(self.d_model);
+        let (d_own, d_ent) = (u32::from(self.d_own), u32::from(self.d_ent));
+        let fixed_shapes: [&[u32]; N_FIXED_TENSORS] = [
+            &[d, d_own],
+            &[d],
+            &[d, d_ent],
+            &[d],
+            &[d, d_ent],
+            &[d],
+            &[d, d],
+            &[d],
+            &[d, d],
+            &[d, d],
+            &[d],
+            &[d, d],
+            &[d],
+        ];
+        let mut out = heapless::Vec::new();
+        // Capacity is MAX_TENSORS and `mlp_hidden` holds at most MAX_MLP_LAYERS, so no push fails.
+        for (name, dims) in FIXED_TENSOR_NAMES.iter().zip(fixed_shapes) {
+            let _ = out.push(ExpectedTensor {
+                name,
+                shape: shape(dims),
+            });
+        }
+        let mut fan_in = 2 * d;
+        for (i, &h) in self.mlp_hidden.iter().enumerate() {
+            let h = u32::from(h);
+            let _ = out.push(ExpectedTensor {
+                name: MLP_W_NAMES[i],
+                shape: shape(&[h, fan_in]),
+            });
+            let _ = out.push(ExpectedTensor {
+                name: MLP_B_NAMES[i],
+                shape: shape(&[h]),
+            });
+            fan_in = h;
+        }
+        let a = u32::from(self.n_actions);
+        let _ = out.push(ExpectedTensor {
+            name: "head.w",
+            shape: shape(&[a, fan_in]),
+        });
+        let _ = out.push(ExpectedTensor {
+            name: "head.b",
+            shape: shape(&[a]),
+        });
+        out
+    }
+
+    /// Total number of parameters (f32 weights and biases).
+    pub fn param_count(&self) -> usize {
+        self.expected_tensors()
+            .iter()
+            .map(ExpectedTensor::len)
+            .sum()
+    }
+
+    /// Floating-point operations (multiply and add counted separately) of one forward pass
+    /// with `n_entities` entities, reassociated attention; softmax exponentials count as one.
+    pub fn flops_per_forward(&self, n_entities: usize) -> u64 {
+        let d = u64::from(self.d_model);
+        let heads = u64::from(self.n_heads);
+        let n_tok = n_entities.min(MAX_ENTITIES) as u64 + 1;
+        let affine = |rows: u64, cols: u64| 2 * rows * cols;
+        let mut flops = affine(d, u64::from(self.d_own))
+            + (n_tok - 1) * affine(d, u64::from(self.d_ent))
+            + affine(d, d) // q
+            + affine(d, d) // r_h = W_k,hᵀ q_h over all heads
+            + heads * affine(n_tok, d) // scores
+            + heads * 3 * n_tok // softmax: max, exp, normalise
+            + heads * affine(n_tok, d) // pooling
+            + affine(d, d) // value projection over all heads
+            + affine(d, d); // output projection
+        let mut fan_in = 2 * d;
+        for &h in &self.mlp_hidden {
+            flops += affine(u64::from(h), fan_in);
+            fan_in = u64::from(h);
+        }
+        flops + affine(u64::from(self.n_actions), fan_in)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_parameter_counts() {
+        assert_eq!(Architecture::teacher().param_count(), 53_065);
+        assert_eq!(Architecture::student().param_count(), 4_057);
+        assert_eq!(Architecture::teacher().validate(), Ok(()));
+        assert_eq!(Architecture::student().validate(), Ok(()));
+    }
+
+    #[test]
+    fn tensor_table_matches_network_doc() {
+        let t = Architecture::student().expected_tensors();
+        assert_eq!(t.len(), 19);
+        assert_eq!(t[id::OWN_W].name, "own.w");
+        assert_eq!(t[id::OWN_W].shape.as_slice(), &[16, 13]);
+        assert_eq!(t[id::ENT_W + 2].name, "ent.obstacle.w");
+        assert_eq!(t[id::K_W].name, "attn.k.w");
+        assert_eq!(t[id::O_B].name, "attn.o.b");
+        assert_eq!(t[id::MLP].shape.as_slice(), &[32, 32]);
+        assert_eq!(t[id::MLP + 2].shape.as_slice(), &[32, 32]);
+        assert_eq!(t[id::MLP + 4].name, "head.w");
+        assert_eq!(t[id::MLP + 4].shape.as_slice(), &[9, 32]);
+    }
+
+    #[test]
+    fn capacities_are_enforced() {
+        assert!(matches!(
+            Architecture::new(129, 1, &[8]),
+            Err(LoadError::DimensionOutOfRange {
+                field: "d_model",
+                ..
+            })
+        ));
+        assert!(matches!(
+            Architecture::new(12, 5, &[8]),
+            Err(LoadError::HeadsDoNotDivide { .. })
+        ));
+        assert!(matches!(
+            Architecture::new(16, 2, &[]),
+            Err(LoadError::DimensionOutOfRange {
+                field: "mlp layers",
+                ..
+            })
+        ));
+        assert!(matches!(
+            Architecture::new(16, 2, &[8, 8, 8, 8, 8]),
+            Err(LoadError::DimensionOutOfRange {
+                field: "mlp layers",
+                ..
+            })
+        ));
+        assert!(matches!(
+            Architecture::new(16, 2, &[257]),
+            Err(LoadError::DimensionOutOfRange {
+                field: "mlp hidden width",
+                ..
+            })
+        ));
+        let mut a = Architecture::student();
+        a.d_own = 12;
+        assert!(matches!(
+            a.validate(),
+            Err(LoadError::ArchitectureMismatch {
+                field: "d_own",
+                expected: 13,
+                found: 12
+            })
+        ));
+    }
+}

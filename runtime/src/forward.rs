@@ -1,0 +1,209 @@
+//! The DSRNet forward pass of `docs/NETWORK.md`, reassociated, over any [`Kernels`] backend.
+//!
+//! Single-query attention never projects the tokens: `q_h·(W_{k,h} t_j) = t_j·(W_{k,h}ᵀ q_h)`
+//! and `Σ_j α_hj (W_{v,h} t_j + b_{v,h}) = W_{v,h} (Σ_j α_hj t_j) + b_{v,h}` (the weights sum
+//! to one), so attention costs `O(d² + n·d·H)` rather than `O(n·d²)`.
+
+use crate::action::N_ACTIONS;
+use crate::arch::{id, Architecture, MAX_MLP_LAYERS, MAX_TENSORS};
+use crate::featurize::{Features, MAX_ENTITIES};
+use crate::format::validate::TensorRange;
+use crate::kernels::Kernels;
+use crate::scratch::Buffers;
+
+/// Sizes of a validated architecture, as `usize`, precomputed once at load.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Dims {
+    pub d_model: usize,
+    pub n_heads: usize,
+    pub d_head: usize,
+    pub mlp: [usize; MAX_MLP_LAYERS],
+    pub n_mlp: usize,
+    pub inv_sqrt_d_head: f32,
+}
+
+impl Dims {
+    /// Sizes of `arch`, which must have passed [`Architecture::validate`].
+    pub fn new(arch: &Architecture) -> Self {
+        let d_model = usize::from(arch.d_model);
+        let n_heads = usize::from(arch.n_heads).max(1);
+        let d_head = d_model / n_heads;
+        let mut mlp = [0; MAX_MLP_LAYERS];
+        for (m, &h) in mlp.iter_mut().zip(&arch.mlp_hidden) {
+            *m = usize::from(h);
+        }
+        Dims {
+            d_model,
+            n_heads,
+            d_head,
+            mlp,
+            n_mlp: arch.mlp_hidden.len(),
+            inv_sqrt_d_head: 1.0 / libm::sqrtf(d_head as f32),
+        }
+    }
+}
+
+/// Every tensor of a model as a slice, resolved once per call from the validated ranges.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Weights<'w> {
+    pub own_w: &'w [f32],
+    pub own_b: &'w [f32],
+    /// Indexed by [`crate::EntityKind::index`].
+    pub ent_w: [&'w [f32]; 2],
+    pub ent_b: [&'w [f32]; 2],
+    pub q_w: &'w [f32],
+    pub q_b: &'w [f32],
+    pub k_w: &'w [f32],
+    pub v_w: &'w [f32],
+    pub v_b: &'w [f32],
+    pub o_w: &'w [f32],
+    pub o_b: &'w [f32],
+    pub mlp_w: [&'w [f32]; MAX_MLP_LAYERS],
+    pub mlp_b: [&'w [f32]; MAX_MLP_LAYERS],
+    pub head_w: &'w [f32],
+    pub head_b: &'w [f32],
+}
+
+impl<'w> Weights<'w> {
+    /// Slices of `data` at `ranges` (validated, so always in bounds; empty otherwise).
+    pub fn resolve(data: &'w [f32], ranges: &[TensorRange; MAX_TENSORS], n_mlp: usize) -> Self {
+        let t = |i: usize| -> &'w [f32] {
+            ranges
+                .get(i)
+                .and_then(|r| data.get(r.start as usize..r.end() as usize))
+                .unwrap_or_default()
+        };
+        let head = id::MLP + 2 * n_mlp;
+        Weights {
+            own_w: t(id::OWN_W),
+            own_b: t(id::OWN_B),
+            ent_w: [t(id::ENT_W), t(id::ENT_W + 2)],
+            ent_b: [t(id::ENT_B), t(id::ENT_B + 2)],
+            q_w: t(id::Q_W),
+            q_b: t(id::Q_B),
+            k_w: t(id::K_W),
+            v_w: t(id::V_W),
+            v_b: t(id::V_B),
+            o_w: t(id::O_W),
+            o_b: t(id::O_B),
+            mlp_w: core::array::from_fn(|i| if i < n_mlp { t(id::MLP + 2 * i) } else { &[] }),
+            mlp_b: core::array::from_fn(|i| {
+                if i < n_mlp {
+                    t(id::MLP + 2 * i + 1)
+                } else {
+                    &[]
+                }
+            }),
+            head_w: t(head),
+            head_b: t(head + 1),
+        }
+    }
+}
+
+/// `softmax(scale · s)` in place, shifted by the maximum so `exp` cannot overflow.
+fn softmax_scaled(s: &mut [f32], scale: f32) {
+    let mut max = f32::NEG_INFINITY;
+    for v in s.iter_mut() {
+        *v *= scale;
+        max = max.max(*v);
+    }
+    let mut sum = 0.0;
+    for v in s.iter_mut() {
+        *v = libm::expf(*v - max);
+        sum += *v;
+    }
+    let inv = 1.0 / sum;
+    for v in s {
+        *v *= inv;
+    }
+}
+
+/// Q-values for `f`. `w` and `dims` come from a validated model, so every slice has the
+/// length its kernel expects.
+pub(crate) fn forward<K: Kernels>(
+    w: &Weights<'_>,
+    dims: &Dims,
+    f: &Features,
+    b: &mut Buffers,
+) -> [f32; N_ACTIONS] {
+    let (d, d_head) = (dims.d_model, dims.d_head);
+    let n = f.n_entities.min(MAX_ENTITIES);
+    let n_tok = n + 1;
+
+    // 1. Tokens: the own token e_0, then one per entity with its kind's embedding.
+    let (e0, ents) = b.tokens[..n_tok * d].split_at_mut(d);
+    K::affine(w.own_w, w.own_b, &f.own, e0, true);
+    for ((row, x), kind) in ents
+        .chunks_exact_mut(d)
+        .zip(&f.entities[..n])
+        .zip(&f.kinds[..n])
+    {
+        let k = kind.index();
+        K::affine(w.ent_w[k], w.ent_b[k], x, row, true);
+    }
+    let tokens = &b.tokens[..n_tok * d];
+    let e0 = &tokens[..d];
+
+    // 2. Query from the own token.
+    let q = &mut b.query[..d];
+    K::affine(w.q_w, w.q_b, e0, q, false);
+
+    // 3. Per head: reassociated key r_h, scores over all tokens, softmax, pooled token p_h,
+    //    then the value projection of the pooled token only.
+    for h in 0..dims.n_heads {
+        let head_rows = h * d_head..(h + 1) * d_head;
+        let head_block = h * d_head * d..(h + 1) * d_head * d;
+        let r = &mut b.keys[h * d..(h + 1) * d];
+        K::matvec_t(&w.k_w[head_block.clone()], &q[head_rows.clone()], r);
+        let alpha = &mut b.scores[h * n_tok..(h + 1) * n_tok];
+        K::matvec(tokens, r, alpha);
+        softmax_scaled(alpha, dims.inv_sqrt_d_head);
+        let p = &mut b.pooled[h * d..(h + 1) * d];
+        K::matvec_t(tokens, alpha, p);
+        K::affine(
+            &w.v_w[head_block],
+            &w.v_b[head_rows.clone()],
+            p,
+            &mut b.heads[head_rows],
+            false,
+        );
+    }
+
+    // 4. z = [e_0; c], c = W_o concat_h(o_h) + b_o.
+    let (z_own, z_c) = b.z[..2 * d].split_at_mut(d);
+    z_own.copy_from_slice(e0);
+    K::affine(w.o_w, w.o_b, &b.heads[..d], z_c, false);
+
+    // 5. MLP (relu), ping-ponging between the two hidden buffers, then the linear head.
+    let [h0, h1] = &mut b.hidden;
+    K::affine(
+        w.mlp_w[0],
+        w.mlp_b[0],
+        &b.z[..2 * d],
+        &mut h0[..dims.mlp[0]],
+        true,
+    );
+    for i in 1..dims.n_mlp {
+        let (src, dst) = if i % 2 == 1 {
+            (&*h0, &mut *h1)
+        } else {
+            (&*h1, &mut *h0)
+        };
+        K::affine(
+            w.mlp_w[i],
+            w.mlp_b[i],
+            &src[..dims.mlp[i - 1]],
+            &mut dst[..dims.mlp[i]],
+            true,
+        );
+    }
+    let last_width = dims.mlp[dims.n_mlp.saturating_sub(1)];
+    let last = if dims.n_mlp % 2 == 1 {
+        &h0[..]
+    } else {
+        &h1[..]
+    };
+    let mut out = [0.0; N_ACTIONS];
+    K::affine(w.head_w, w.head_b, &last[..last_width], &mut out, false);
+    out
+}

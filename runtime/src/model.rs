@@ -1,0 +1,279 @@
+//! A loaded, validated model and the decision it makes for one observation.
+
+use core::fmt;
+
+use crate::action::{Action, N_ACTIONS};
+use crate::arch::{Architecture, MAX_TENSORS};
+use crate::featurize::{featurize, FallbackReason, Features};
+use crate::format::header;
+use crate::format::validate::{validate, TensorRange, Validated};
+use crate::format::{LoadError, ModelSpec};
+use crate::forward::{forward, Dims, Weights};
+use crate::kernels::{Kernels, Nalgebra};
+use crate::observation::Observation;
+use crate::scratch::Scratch;
+
+/// Where the weights live.
+enum Storage<'a> {
+    /// In the loaded bytes themselves (no copy).
+    InPlace(&'a [f32]),
+    /// Copied into a caller buffer.
+    Copied(&'a [f32]),
+    /// On the heap, owned by the model.
+    #[cfg(feature = "alloc")]
+    Owned(alloc::vec::Vec<f32>),
+}
+
+/// A validated DSRNet policy, ready to decide.
+///
+/// Everything is checked once, at load; afterwards [`Model::decide`] cannot fail, allocate
+/// or panic. Three ways to load:
+/// - [`Model::from_bytes`]: weights used **in place**, no copy (flash on a microcontroller).
+///   Needs the tensor data 4-byte aligned in memory (true when the file starts at a
+///   4-aligned address) and a little-endian target.
+/// - [`Model::from_bytes_in`]: weights copied into a caller buffer of
+///   [`Model::required_buffer_len`] f32s; any alignment, any endianness.
+/// - `Model::from_bytes_owned` (feature `alloc`): weights copied to the heap.
+pub struct Model<'a> {
+    spec: ModelSpec,
+    dims: Dims,
+    ranges: [TensorRange; MAX_TENSORS],
+    storage: Storage<'a>,
+}
+
+/// What the policy decided for one observation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The action to fly: the argmax of `q` (lowest index on ties), or [`Action::Hover`] on a
+    /// fallback.
+    pub action: Action,
+    /// The Q-values, indexed like [`crate::ALL_ACTIONS`]. All zero when the input was
+    /// rejected; the (non-finite) network output on [`FallbackReason::NonFiniteOutput`].
+    pub q: [f32; N_ACTIONS],
+    /// Why the safe action was returned instead of the policy's, if it was.
+    pub fallback: Option<FallbackReason>,
+}
+
+impl Decision {
+    fn fallback(reason: FallbackReason, q: [f32; N_ACTIONS]) -> Self {
+        Decision {
+            action: Action::Hover,
+            q,
+            fallback: Some(reason),
+        }
+    }
+}
+
+/// Index of the largest value, the lowest index on ties (the input is finite).
+fn argmax(q: &[f32; N_ACTIONS]) -> usize {
+    let mut best = 0;
+    for (i, &v) in q.iter().enumerate().skip(1) {
+        if v > q[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+impl<'a> Model<'a> {
+    fn assemble(v: Validated, storage: Storage<'a>) -> Self {
+        Model {
+            dims: Dims::new(&v.spec.architecture),
+            spec: v.spec,
+            ranges: v.ranges,
+            storage,
+        }
+    }
+
+    /// Validates `bytes` and uses its tensors in place, without copying.
+    ///
+    /// Fails with [`LoadError::UnalignedData`] when the tensor data is not 4-byte aligned in
+    /// memory and with [`LoadError::InPlaceUnsupported`] on big-endian targets; use
+    /// [`Model::from_bytes_in`] or [`Model::from_bytes_or_copy`] then.
+    pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, LoadError> {
+        let v = validate(bytes)?;
+        let data = bytes
+            .get(v.data_start..v.data_start + 4 * v.data_len_elems)
+            .unwrap_or_default();
+        let weights = in_place(data)?;
+        Ok(Self::assemble(v, Storage::InPlace(weights)))
+    }
+
+    /// Validates `bytes` and copies its tensors into `buffer`, which must hold at least
+    /// [`Model::required_buffer_len`] elements; `bytes` may be dropped afterwards.
+    pub fn from_bytes_in(bytes: &[u8], buffer: &'a mut [f32]) -> Result<Self, LoadError> {
+        let v = validate(bytes)?;
+        let n = v.data_len_elems;
+        let found = buffer.len();
+        let Some(dst) = buffer.get_mut(..n) else {
+            return Err(LoadError::BufferTooSmall { expected: n, found });
+        };
+        let data = bytes
+            .get(v.data_start..v.data_start + 4 * n)
+            .unwrap_or_default();
+        copy_le(data, dst);
+        let weights: &'a [f32] = dst;
+        Ok(Self::assemble(v, Storage::Copied(weights)))
+    }
+
+    /// In place when possible ([`Model::from_bytes`]), copied into `buffer` otherwise.
+    pub fn from_bytes_or_copy(bytes: &'a [u8], buffer: &'a mut [f32]) -> Result<Self, LoadError> {
+        match Self::from_bytes(bytes) {
+            Err(LoadError::UnalignedData { .. } | LoadError::InPlaceUnsupported) => {
+                Self::from_bytes_in(bytes, buffer)
+            }
+            other => other,
+        }
+    }
+
+    /// Number of f32 elements [`Model::from_bytes_in`] needs, from the header alone.
+    pub fn required_buffer_len(bytes: &[u8]) -> Result<usize, LoadError> {
+        Ok((header::parse(bytes)?.data_len / 4) as usize)
+    }
+
+    /// The file's spec: architecture, versions, tensor table.
+    pub fn spec(&self) -> &ModelSpec {
+        &self.spec
+    }
+
+    /// The network's sizes.
+    pub fn architecture(&self) -> &Architecture {
+        &self.spec.architecture
+    }
+
+    /// Number of parameters.
+    pub fn param_count(&self) -> usize {
+        self.spec.architecture.param_count()
+    }
+
+    /// True when the weights are read from the loaded bytes themselves (no copy).
+    pub fn is_in_place(&self) -> bool {
+        matches!(self.storage, Storage::InPlace(_))
+    }
+
+    /// All weights, in file order.
+    fn data(&self) -> &[f32] {
+        match &self.storage {
+            Storage::InPlace(w) | Storage::Copied(w) => w,
+            #[cfg(feature = "alloc")]
+            Storage::Owned(w) => w,
+        }
+    }
+
+    /// The named tensor (row-major), or `None` when the architecture has no such tensor.
+    pub fn tensor(&self, name: &str) -> Option<&[f32]> {
+        let i = self
+            .spec
+            .architecture
+            .expected_tensors()
+            .iter()
+            .position(|t| t.name == name)?;
+        let r = self.ranges.get(i)?;
+        self.data().get(r.start as usize..r.end() as usize)
+    }
+
+    pub(crate) fn weights(&self) -> Weights<'_> {
+        Weights::resolve(self.data(), &self.ranges, self.dims.n_mlp)
+    }
+
+    pub(crate) fn dims(&self) -> &Dims {
+        &self.dims
+    }
+
+    /// Featurizes `obs`, runs the network and picks the action (nalgebra backend).
+    ///
+    /// Never fails, allocates or panics: unusable input (non-finite, out of range) or a
+    /// non-finite network output gives [`Action::Hover`] with the reason in `fallback`.
+    pub fn decide(&self, obs: &Observation<'_>, scratch: &mut Scratch) -> Decision {
+        self.decide_with::<Nalgebra>(obs, scratch)
+    }
+
+    /// [`Model::decide`] on the kernel backend `K`.
+    pub fn decide_with<K: Kernels>(
+        &self,
+        obs: &Observation<'_>,
+        scratch: &mut Scratch,
+    ) -> Decision {
+        if let Err(reason) = featurize(obs, &mut scratch.features) {
+            return Decision::fallback(reason, [0.0; N_ACTIONS]);
+        }
+        let q = forward::<K>(
+            &self.weights(),
+            &self.dims,
+            &scratch.features,
+            &mut scratch.buffers,
+        );
+        if !q.iter().all(|v| v.is_finite()) {
+            return Decision::fallback(FallbackReason::NonFiniteOutput, q);
+        }
+        Decision {
+            // `argmax` is below N_ACTIONS, so `from_index` always succeeds.
+            action: Action::from_index(argmax(&q)).unwrap_or(Action::Hover),
+            q,
+            fallback: None,
+        }
+    }
+
+    /// Q-values for already featurized input (nalgebra backend); for parity tests and
+    /// trainers. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
+    /// non-finite Q-values.
+    pub fn q_values(&self, features: &Features, scratch: &mut Scratch) -> [f32; N_ACTIONS] {
+        self.q_values_with::<Nalgebra>(features, scratch)
+    }
+
+    /// [`Model::q_values`] on the kernel backend `K`.
+    pub fn q_values_with<K: Kernels>(
+        &self,
+        features: &Features,
+        scratch: &mut Scratch,
+    ) -> [f32; N_ACTIONS] {
+        forward::<K>(&self.weights(), &self.dims, features, &mut scratch.buffers)
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl Model<'static> {
+    /// Validates `bytes` and copies its tensors to the heap.
+    pub fn from_bytes_owned(bytes: &[u8]) -> Result<Self, LoadError> {
+        let v = validate(bytes)?;
+        let data = bytes
+            .get(v.data_start..v.data_start + 4 * v.data_len_elems)
+            .unwrap_or_default();
+        let mut weights = alloc::vec![0.0; v.data_len_elems];
+        copy_le(data, &mut weights);
+        Ok(Self::assemble(v, Storage::Owned(weights)))
+    }
+}
+
+/// Little-endian bytes → f32s (any alignment, any target endianness).
+fn copy_le(bytes: &[u8], out: &mut [f32]) {
+    for (o, le) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+        *o = f32::from_le_bytes([le[0], le[1], le[2], le[3]]);
+    }
+}
+
+/// The tensor data as f32s without copying: a checked cast, so alignment is verified, not
+/// assumed. Only on little-endian targets, where the file's byte order is the native one.
+#[cfg(target_endian = "little")]
+fn in_place(data: &[u8]) -> Result<&[f32], LoadError> {
+    bytemuck::try_cast_slice(data).map_err(|_| LoadError::UnalignedData {
+        address_mod_4: (data.as_ptr() as usize % 4) as u8,
+    })
+}
+
+#[cfg(target_endian = "big")]
+fn in_place(_data: &[u8]) -> Result<&[f32], LoadError> {
+    Err(LoadError::InPlaceUnsupported)
+}
+
+impl fmt::Debug for Model<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Model")
+            .field("architecture", &self.spec.architecture)
+            .field("feature_spec_version", &self.spec.feature_spec_version)
+            .field("action_set_version", &self.spec.action_set_version)
+            .field("param_count", &self.param_count())
+            .field("in_place", &self.is_in_place())
+            .finish_non_exhaustive()
+    }
+}
