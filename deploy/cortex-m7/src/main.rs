@@ -1,0 +1,180 @@
+//! Cortex-M7 flight-controller firmware for the golden-decision check.
+//!
+//! Boots on QEMU's `mps2-an500` (Cortex-M7, thumbv7em-none-eabihf), loads the student
+//! policy embedded in flash **in place** (no copy, no heap), decides on the fixed observation
+//! set of `dsrnet-deploy-fixtures`, and prints over semihosting:
+//!
+//! ```text
+//! model <file bytes> params <n> in_place <true|false>
+//! out <case> <input hash> <action> <fallback> <q bits> ..   (one line per case)
+//! stack_high_water_bytes load <n> decide <n> room <n>
+//! sizes_bytes model <n> scratch <n> case <n> outcomes <n>
+//! done
+//! ```
+//!
+//! then leaves QEMU through the semihosting exit call (status 0, or 1 on any failure).
+//! `.ci/deploy.sh` compares the `out` lines with the host's golden file.
+#![no_std]
+#![no_main]
+#![deny(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+mod stack;
+
+use core::fmt::Write;
+
+use core::mem::size_of;
+use cortex_m_rt::{entry, exception, ExceptionFrame};
+use cortex_m_semihosting::{debug, hio};
+
+use dsrnet_deploy_fixtures::{case, fallback_code, input_hash, write_decision_line, Case, N_CASES};
+use dsrnet_runtime::{LoadError, Model, Scratch, N_ACTIONS};
+
+/// Byte wrapper that gives the embedded `.dsr` file the alignment in-place loading needs
+/// (the format pads the tensor data to a multiple of 16 from the file start).
+#[repr(C, align(16))]
+struct Aligned<Bytes: ?Sized> {
+    bytes: Bytes,
+}
+
+/// The policy, in flash (`.rodata`). The path is given at build time by `DSRNET_MODEL`.
+static MODEL: &Aligned<[u8]> = &Aligned {
+    bytes: *include_bytes!(env!("DSRNET_MODEL")),
+};
+
+/// One decision, kept until printing so that printing does not count in the stack figure.
+#[derive(Clone, Copy)]
+struct Outcome {
+    input_hash: u32,
+    action_index: u8,
+    fallback_code: u8,
+    q: [f32; N_ACTIONS],
+}
+
+const NO_OUTCOME: Outcome = Outcome {
+    input_hash: 0,
+    action_index: 0,
+    fallback_code: 0,
+    q: [0.0; N_ACTIONS],
+};
+
+#[entry]
+fn main() -> ! {
+    let ok = run().is_ok();
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    // Only reached when no debugger is attached to take the exit.
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+fn run() -> Result<(), ()> {
+    let mut out = hio::hstdout()?;
+    // Statics (`.bss`), not stack: the working memory and the results are sized at link time.
+    let scratch: &'static mut Scratch =
+        cortex_m::singleton!(: Scratch = Scratch::new()).ok_or(())?;
+    let outcomes: &'static mut [Outcome; N_CASES] =
+        cortex_m::singleton!(: [Outcome; N_CASES] = [NO_OUTCOME; N_CASES]).ok_or(())?;
+
+    stack::paint();
+    let loaded = load();
+    let load_high_water = stack::high_water_bytes();
+    let model = match loaded {
+        Ok(m) => m,
+        Err(e) => {
+            // The error says what was expected and what was found.
+            let _ = writeln!(out, "load error: {e}");
+            return Err(());
+        }
+    };
+    writeln!(
+        out,
+        "model {} params {} in_place {}",
+        MODEL.bytes.len(),
+        model.param_count(),
+        model.is_in_place()
+    )
+    .map_err(|_| ())?;
+
+    stack::paint();
+    decide_all(&model, scratch, outcomes);
+    let decide_high_water = stack::high_water_bytes();
+
+    for (i, o) in outcomes.iter().enumerate() {
+        write_decision_line(
+            &mut out,
+            i,
+            o.input_hash,
+            usize::from(o.action_index),
+            o.fallback_code,
+            &o.q,
+        )
+        .map_err(|_| ())?;
+    }
+    writeln!(
+        out,
+        "stack_high_water_bytes load {load_high_water} decide {decide_high_water} room {}",
+        stack::stack_room_bytes()
+    )
+    .map_err(|_| ())?;
+    writeln!(
+        out,
+        "sizes_bytes model {} scratch {} case {} outcomes {}",
+        size_of::<Model<'static>>(),
+        size_of::<Scratch>(),
+        size_of::<Case>(),
+        size_of::<[Outcome; N_CASES]>()
+    )
+    .map_err(|_| ())?;
+    writeln!(out, "done").map_err(|_| ())
+}
+
+/// Validates the embedded file and maps its weights in place (no copy: they stay in flash).
+/// Not inlined, so its temporaries are measured as the load's stack, not the decisions'.
+#[inline(never)]
+fn load() -> Result<Model<'static>, LoadError> {
+    Model::from_bytes(&MODEL.bytes)
+}
+
+/// Decides on every case of the fixed set; the part whose stack use is reported.
+#[inline(never)]
+fn decide_all(model: &Model<'_>, scratch: &mut Scratch, outcomes: &mut [Outcome; N_CASES]) {
+    for (i, slot) in outcomes.iter_mut().enumerate() {
+        let c = case(i);
+        let obs = c.observation();
+        let d = model.decide(&obs, scratch);
+        *slot = Outcome {
+            input_hash: input_hash(&obs),
+            action_index: d.action.index() as u8,
+            fallback_code: fallback_code(d.fallback),
+            q: d.q,
+        };
+    }
+}
+
+/// A fault ends the run at once with a failure status instead of hanging until the timeout.
+#[exception]
+unsafe fn HardFault(frame: &ExceptionFrame) -> ! {
+    if let Ok(mut out) = hio::hstderr() {
+        let _ = writeln!(out, "hard fault at pc {:#010x}", frame.pc());
+    }
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
+    if let Ok(mut out) = hio::hstderr() {
+        let _ = writeln!(out, "panic: {info}");
+    }
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}

@@ -1,0 +1,373 @@
+//! Golden-decision fixture for the deployment targets.
+//!
+//! The host (x86_64) decides on the fixed observation set of `dsrnet-deploy-fixtures` and
+//! writes a *golden file*: every case's raw inputs (so a C program can rebuild them without
+//! Rust) and the host's decision line. Every target then prints its own decision lines, and
+//! [`compare`] checks them against the golden ones.
+//!
+//! Golden file (text; every float is its IEEE-754 bit pattern in hex, so nothing is lost in
+//! printing):
+//!
+//! ```text
+//! dsrnet-golden 1
+//! model_len <bytes> model_fnv1a <hex8> cases <n>
+//! in <case> own <13 x hex8: vel_mps[3] goal_rel_m[3] wall_clearance_m[6] radius_m> n <count>
+//! ent <kind: 0 uav, 1 obstacle> <7 x hex8: rel_pos_m[3] rel_vel_mps[3] radius_m>   (count lines)
+//! out <case> <input hash> <action> <fallback> <9 x hex8 q>
+//! ```
+//!
+//! Q-values are compared **bit-exactly** by default: the runtime is plain Rust `f32`
+//! arithmetic (Rust never contracts `a * b + c` into a fused multiply-add, and the
+//! transcendental functions come from the pure-Rust `libm` crate), so every IEEE-754 target
+//! must produce the same bits. A relative tolerance can be allowed for a platform that
+//! breaks this (e.g. a C toolchain or a flush-to-zero FPU mode); actions, fallbacks and input
+//! hashes must always match exactly.
+#![deny(missing_docs)]
+
+use std::collections::BTreeMap;
+use std::fmt::{self, Write as _};
+
+use dsrnet_deploy_fixtures::{
+    case, fallback_code, input_hash, write_decision_line, Fnv1a, N_CASES,
+};
+use dsrnet_runtime::{Decision, LoadError, Model, Scratch, N_ACTIONS};
+
+/// Format version on the golden file's first line.
+pub const GOLDEN_VERSION: u32 = 1;
+
+/// FNV-1a over a byte string, identifying the model a golden file was made with.
+pub fn bytes_fnv1a(bytes: &[u8]) -> u32 {
+    let mut h = Fnv1a::default();
+    for chunk in bytes.chunks(4) {
+        let mut w = [0u8; 4];
+        w[..chunk.len()].copy_from_slice(chunk);
+        h.word(u32::from_le_bytes(w));
+    }
+    h.finish()
+}
+
+/// A model loaded for deciding, its weights copied to the heap (any alignment of `bytes`;
+/// the in-place path is what the firmware and the C test exercise).
+pub fn load(bytes: &[u8]) -> Result<Model<'static>, LoadError> {
+    Model::from_bytes_owned(bytes)
+}
+
+/// One case's decision, as the targets print it.
+fn decision_line(i: usize, d: &Decision, hash: u32) -> String {
+    let mut s = String::new();
+    // Writing into a String cannot fail.
+    let _ = write_decision_line(
+        &mut s,
+        i,
+        hash,
+        d.action.index(),
+        fallback_code(d.fallback),
+        &d.q,
+    );
+    s
+}
+
+/// The decision lines of `model` on the whole fixed set (what every target prints).
+pub fn decision_lines(model: &Model<'_>) -> String {
+    let mut scratch = Scratch::new();
+    let mut out = String::new();
+    for i in 0..N_CASES {
+        let c = case(i);
+        let obs = c.observation();
+        let d = model.decide(&obs, &mut scratch);
+        out.push_str(&decision_line(i, &d, input_hash(&obs)));
+    }
+    out
+}
+
+/// The golden file for `model` (loaded from `model_bytes`).
+pub fn golden_file(model_bytes: &[u8], model: &Model<'_>) -> String {
+    let mut scratch = Scratch::new();
+    let mut s = String::new();
+    let _ = writeln!(s, "dsrnet-golden {GOLDEN_VERSION}");
+    let _ = writeln!(
+        s,
+        "model_len {} model_fnv1a {:08x} cases {N_CASES}",
+        model_bytes.len(),
+        bytes_fnv1a(model_bytes)
+    );
+    for i in 0..N_CASES {
+        let c = case(i);
+        let obs = c.observation();
+        let own = &obs.own;
+        let _ = write!(s, "in {i} own");
+        own.vel_mps
+            .iter()
+            .chain(&own.goal_rel_m)
+            .chain(&own.wall_clearance_m)
+            .chain(std::iter::once(&own.radius_m))
+            .for_each(|x| {
+                let _ = write!(s, " {:08x}", x.to_bits());
+            });
+        let _ = writeln!(s, " n {}", obs.entities.len());
+        for e in obs.entities {
+            let _ = write!(s, "ent {}", e.kind.index());
+            e.rel_pos_m
+                .iter()
+                .chain(&e.rel_vel_mps)
+                .chain(std::iter::once(&e.radius_m))
+                .for_each(|x| {
+                    let _ = write!(s, " {:08x}", x.to_bits());
+                });
+            s.push('\n');
+        }
+        let d = model.decide(&obs, &mut scratch);
+        s.push_str(&decision_line(i, &d, input_hash(&obs)));
+    }
+    s
+}
+
+/// One parsed `out` line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecisionLine {
+    /// Hash of the raw inputs the target decided on.
+    pub input_hash: u32,
+    /// Action index.
+    pub action: usize,
+    /// Fallback code (0 = none).
+    pub fallback: u8,
+    /// Q-values.
+    pub q: [f32; N_ACTIONS],
+}
+
+/// A malformed `out` line.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What was wrong.
+    pub what: String,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "line {}: {}", self.line, self.what)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+fn hex_u32(tok: Option<&str>, what: &str) -> Result<u32, String> {
+    let t = tok.ok_or_else(|| format!("missing {what}"))?;
+    u32::from_str_radix(t, 16).map_err(|_| format!("{what}: {t:?} is not hex"))
+}
+
+fn parse_out(rest: &str) -> Result<(usize, DecisionLine), String> {
+    let mut it = rest.split_ascii_whitespace();
+    let case: usize = it
+        .next()
+        .and_then(|t| t.parse().ok())
+        .ok_or("bad case index")?;
+    let input_hash = hex_u32(it.next(), "input hash")?;
+    let action: usize = it.next().and_then(|t| t.parse().ok()).ok_or("bad action")?;
+    let fallback: u8 = it
+        .next()
+        .and_then(|t| t.parse().ok())
+        .ok_or("bad fallback")?;
+    let mut q = [0.0f32; N_ACTIONS];
+    for (k, slot) in q.iter_mut().enumerate() {
+        *slot = f32::from_bits(hex_u32(it.next(), &format!("q[{k}]"))?);
+    }
+    if let Some(t) = it.next() {
+        return Err(format!("unexpected trailing token {t:?}"));
+    }
+    Ok((
+        case,
+        DecisionLine {
+            input_hash,
+            action,
+            fallback,
+            q,
+        },
+    ))
+}
+
+/// The `out` lines of a golden file or a target's output, by case; other lines are ignored
+/// (targets print banners and memory figures around them).
+pub fn parse_decisions(text: &str) -> Result<BTreeMap<usize, DecisionLine>, ParseError> {
+    let mut map = BTreeMap::new();
+    for (n, line) in text.lines().enumerate() {
+        let Some(rest) = line.trim_end().strip_prefix("out ") else {
+            continue;
+        };
+        let (case, d) = parse_out(rest).map_err(|what| ParseError { line: n + 1, what })?;
+        if map.insert(case, d).is_some() {
+            return Err(ParseError {
+                line: n + 1,
+                what: format!("case {case} appears twice"),
+            });
+        }
+    }
+    Ok(map)
+}
+
+/// Result of comparing a target's decisions with the golden ones.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Comparison {
+    /// Cases in the golden file.
+    pub cases: usize,
+    /// Cases identical to the golden ones, Q-values bit for bit.
+    pub bit_exact: usize,
+    /// Cases with equal action, fallback and inputs whose Q-values differ by at most the
+    /// allowed relative tolerance (never counted when the tolerance is 0).
+    pub within_tolerance: usize,
+    /// Largest relative Q-value difference seen, `|a - g| / max(|g|, 1e-30)`.
+    pub max_rel_diff: f64,
+    /// One line per failed case (missing, different inputs, action, fallback or Q-values).
+    pub failures: Vec<String>,
+}
+
+impl Comparison {
+    /// True when every golden case was matched.
+    pub fn passed(&self) -> bool {
+        self.failures.is_empty() && self.bit_exact + self.within_tolerance == self.cases
+    }
+}
+
+fn rel_diff(a: f32, g: f32) -> f64 {
+    if a.to_bits() == g.to_bits() {
+        return 0.0;
+    }
+    let (a, g) = (f64::from(a), f64::from(g));
+    let d = (a - g).abs() / g.abs().max(1e-30);
+    if d.is_nan() {
+        f64::INFINITY
+    } else {
+        d
+    }
+}
+
+/// Compares `actual` with `golden` case by case; Q-values may differ by at most
+/// `q_rel_tol` relatively (0 = bit-exact).
+pub fn compare(
+    golden: &BTreeMap<usize, DecisionLine>,
+    actual: &BTreeMap<usize, DecisionLine>,
+    q_rel_tol: f64,
+) -> Comparison {
+    let mut c = Comparison {
+        cases: golden.len(),
+        ..Comparison::default()
+    };
+    for (case, g) in golden {
+        let Some(a) = actual.get(case) else {
+            c.failures.push(format!("case {case}: missing"));
+            continue;
+        };
+        if a.input_hash != g.input_hash {
+            c.failures.push(format!(
+                "case {case}: decided on different inputs (hash {:08x}, golden {:08x})",
+                a.input_hash, g.input_hash
+            ));
+            continue;
+        }
+        let worst =
+            a.q.iter()
+                .zip(&g.q)
+                .map(|(&x, &y)| rel_diff(x, y))
+                .fold(0.0, f64::max);
+        c.max_rel_diff = c.max_rel_diff.max(worst);
+        if a.action != g.action || a.fallback != g.fallback {
+            c.failures.push(format!(
+                "case {case}: action {} fallback {} (golden: action {} fallback {}), max Q rel diff {worst:.3e}",
+                a.action, a.fallback, g.action, g.fallback
+            ));
+        } else if worst == 0.0 {
+            c.bit_exact += 1;
+        } else if worst <= q_rel_tol {
+            c.within_tolerance += 1;
+        } else {
+            c.failures.push(format!(
+                "case {case}: Q-values differ, max rel diff {worst:.3e} > allowed {q_rel_tol:e}"
+            ));
+        }
+    }
+    for case in actual.keys().filter(|k| !golden.contains_key(k)) {
+        c.failures
+            .push(format!("case {case}: not in the golden file"));
+    }
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dsrnet_runtime::{random_model_bytes, Architecture};
+
+    fn student() -> (Vec<u8>, Model<'static>) {
+        let bytes = random_model_bytes(&Architecture::student(), 11).unwrap();
+        let model = load(&bytes).unwrap();
+        (bytes, model)
+    }
+
+    #[test]
+    fn golden_file_round_trips_and_matches_itself() {
+        let (bytes, model) = student();
+        let golden = golden_file(&bytes, &model);
+        assert!(golden.starts_with("dsrnet-golden 1\n"));
+        let g = parse_decisions(&golden).unwrap();
+        assert_eq!(g.len(), N_CASES);
+        let a = parse_decisions(&decision_lines(&model)).unwrap();
+        let c = compare(&g, &a, 0.0);
+        assert!(c.passed(), "{c:?}");
+        assert_eq!(c.bit_exact, N_CASES);
+        // The unusable inputs at the end of the set all fell back to hover.
+        for case in 60..64 {
+            assert_ne!(g[&case].fallback, 0, "case {case}");
+            assert_eq!(g[&case].action, 0);
+        }
+        assert!(g.values().filter(|d| d.fallback == 0).count() >= 60);
+    }
+
+    #[test]
+    fn compare_catches_every_kind_of_difference() {
+        let (_, model) = student();
+        let g = parse_decisions(&decision_lines(&model)).unwrap();
+        let mut a = g.clone();
+        // One ulp on a Q-value: fails bit-exact, passes a tolerance.
+        let q0 = a.get_mut(&3).unwrap().q[2];
+        a.get_mut(&3).unwrap().q[2] = f32::from_bits(q0.to_bits() + 1);
+        let strict = compare(&g, &a, 0.0);
+        assert!(!strict.passed());
+        assert_eq!(strict.bit_exact, N_CASES - 1);
+        let loose = compare(&g, &a, 1e-6);
+        assert!(loose.passed(), "{loose:?}");
+        assert_eq!(loose.within_tolerance, 1);
+        // A different action fails whatever the tolerance.
+        let mut b = g.clone();
+        let d = b.get_mut(&5).unwrap();
+        d.action = (d.action + 1) % N_ACTIONS;
+        assert!(!compare(&g, &b, 1.0).passed());
+        // Different inputs and a missing case fail too.
+        let mut h = g.clone();
+        h.get_mut(&6).unwrap().input_hash ^= 1;
+        assert!(!compare(&g, &h, 1.0).passed());
+        let mut m = g.clone();
+        m.remove(&0);
+        let missing = compare(&g, &m, 0.0);
+        assert!(!missing.passed());
+        assert!(missing.failures[0].contains("missing"));
+    }
+
+    #[test]
+    fn parse_rejects_malformed_lines_and_skips_banners() {
+        let ok = "banner\nout 0 0000002a 1 0 3f800000 0 0 0 0 0 0 0 0\ndone\n";
+        let m = parse_decisions(ok).unwrap();
+        assert_eq!(m[&0].q[0], 1.0);
+        assert_eq!(m[&0].input_hash, 42);
+        assert!(parse_decisions("out 0 zz 1 0 0 0 0 0 0 0 0 0 0\n").is_err());
+        assert!(parse_decisions("out 0 2a 1 0 0 0 0\n").is_err());
+        let dup = "out 0 2a 1 0 0 0 0 0 0 0 0 0 0\nout 0 2a 1 0 0 0 0 0 0 0 0 0 0\n";
+        assert_eq!(parse_decisions(dup).unwrap_err().line, 2);
+    }
+
+    #[test]
+    fn fnv_identifies_the_model() {
+        assert_ne!(bytes_fnv1a(b"abcd"), bytes_fnv1a(b"abce"));
+        assert_ne!(bytes_fnv1a(b"abc"), bytes_fnv1a(b"abcd\0"));
+    }
+}
