@@ -8,35 +8,28 @@ use dsrnet_runtime::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Bytes of a seeded random model, copied into a `u32` buffer so they are 4-byte aligned.
-pub struct AlignedBytes {
+/// A copy of some bytes at a chosen address alignment: `offset` bytes past a 4-aligned one.
+pub struct PlacedBytes {
     words: Vec<u32>,
+    offset: usize,
     len: usize,
 }
 
-impl AlignedBytes {
-    pub fn new(bytes: &[u8]) -> Self {
-        let mut words = vec![0u32; bytes.len().div_ceil(4)];
-        for (i, b) in bytes.iter().enumerate() {
-            let shift = 8 * (i % 4);
-            words[i / 4] |= u32::from(*b) << shift;
-        }
-        AlignedBytes {
+impl PlacedBytes {
+    pub fn new(bytes: &[u8], offset: usize) -> Self {
+        let mut words = vec![0u32; (bytes.len() + offset).div_ceil(4) + 1];
+        bytemuck::cast_slice_mut::<u32, u8>(&mut words)[offset..offset + bytes.len()]
+            .copy_from_slice(bytes);
+        PlacedBytes {
             words,
+            offset,
             len: bytes.len(),
         }
     }
 
     pub fn bytes(&self) -> &[u8] {
-        &bytemuck_bytes(&self.words)[..self.len]
+        &bytemuck::cast_slice::<u32, u8>(&self.words)[self.offset..self.offset + self.len]
     }
-}
-
-/// `&[u32]` as bytes (little-endian test hosts only, checked).
-fn bytemuck_bytes(words: &[u32]) -> &[u8] {
-    assert!(cfg!(target_endian = "little"));
-    // Safe reinterpretation through a checked cast provided by the runtime's dependency.
-    bytemuck::cast_slice(words)
 }
 
 pub fn model_bytes(arch: &Architecture, seed: u64) -> Vec<u8> {

@@ -1,0 +1,214 @@
+//! `Model::decide`: agreement with featurize + reference, invariance to entity order and to
+//! swarm size beyond the sensing cap, fallbacks, tie-breaking.
+
+mod common;
+
+use common::{assert_close, model_bytes, random_entities, random_own, rng};
+use dsrnet_runtime::{
+    featurize, random_tensors, reference, write_model, Action, Architecture, Entity, EntityKind,
+    FallbackReason, Features, Model, Observation, Scratch, ALL_ACTIONS,
+};
+use proptest::prelude::*;
+use rand::seq::SliceRandom;
+
+fn student() -> Model<'static> {
+    Model::from_bytes_owned(&model_bytes(&Architecture::student(), 21)).unwrap()
+}
+
+/// Index of the largest value, lowest on ties.
+fn argmax(q: &[f32]) -> usize {
+    (0..q.len()).fold(0, |b, i| if q[i] > q[b] { i } else { b })
+}
+
+/// Gap between the best and second-best Q-value.
+fn margin(q: &[f32]) -> f32 {
+    let best = argmax(q);
+    let second = (0..q.len())
+        .filter(|&i| i != best)
+        .map(|i| q[i])
+        .fold(f32::NEG_INFINITY, f32::max);
+    q[best] - second
+}
+
+#[test]
+fn decide_is_featurize_then_forward_then_argmax() {
+    let mut scratch = Scratch::new();
+    for (arch, seed) in [(Architecture::student(), 3), (Architecture::teacher(), 4)] {
+        let model = Model::from_bytes_owned(&model_bytes(&arch, seed)).unwrap();
+        let mut r = rng(seed);
+        for n in [0, 1, 3, 8, 16, 17, 40] {
+            let ents = random_entities(&mut r, n);
+            let obs = Observation {
+                own: random_own(&mut r),
+                entities: &ents,
+            };
+            let d = model.decide(&obs, &mut scratch);
+            assert_eq!(d.fallback, None);
+            let mut f = Features::default();
+            featurize(&obs, &mut f).unwrap();
+            assert_eq!(f.n_entities, scratch.features().n_entities);
+            let slow = reference::q_values(&model, &f);
+            assert_close(&d.q, &slow, 1e-5, &format!("n={n}"));
+            assert_eq!(d.action, ALL_ACTIONS[argmax(&d.q)]);
+            if margin(&slow) > 1e-4 {
+                assert_eq!(d.action.index(), argmax(&slow));
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn entity_order_does_not_matter(seed in any::<u64>(), n in 0usize..=24) {
+        let model = student();
+        let mut r = rng(seed);
+        let mut ents = random_entities(&mut r, n);
+        let own = random_own(&mut r);
+        let mut scratch = Scratch::new();
+        let a = model.decide(&Observation { own, entities: &ents }, &mut scratch);
+        ents.shuffle(&mut r);
+        let b = model.decide(&Observation { own, entities: &ents }, &mut scratch);
+        // Shuffling can only change the summation order (and which of equally distant
+        // entities the featurizer keeps, which random positions make impossible).
+        assert_close(&a.q, &b.q, 1e-5, "shuffled");
+        if margin(&a.q) > 1e-4 {
+            prop_assert_eq!(a.action, b.action);
+        }
+    }
+
+    #[test]
+    fn uavs_beyond_the_cap_do_not_change_the_decision(seed in any::<u64>(), n_far in 0usize..40) {
+        let model = student();
+        let mut r = rng(seed);
+        let own = random_own(&mut r);
+        // A full kept set: 8 UAVs and 8 obstacles within 3 m.
+        let mut near: Vec<Entity> = (0..16)
+            .map(|i| {
+                let mut e = random_entities(&mut r, 1)[0];
+                e.kind = if i % 2 == 0 { EntityKind::Uav } else { EntityKind::Obstacle };
+                e.rel_pos_m = [e.rel_pos_m[0] * 0.3, e.rel_pos_m[1] * 0.3, e.rel_pos_m[2] * 0.3];
+                e.radius_m = 0.2;
+                e
+            })
+            .collect();
+        let mut scratch = Scratch::new();
+        let alone = model.decide(&Observation { own, entities: &near }, &mut scratch);
+        // A bigger swarm: more UAVs, all farther than every kept one, interleaved anywhere.
+        for k in 0..n_far {
+            let mut e = random_entities(&mut r, 1)[0];
+            e.kind = EntityKind::Uav;
+            e.rel_pos_m = [4.0 + k as f32 * 0.1, 0.5, 0.0];
+            e.radius_m = 0.2;
+            let at = r.random_range(0..=near.len());
+            near.insert(at, e);
+        }
+        let crowded = model.decide(&Observation { own, entities: &near }, &mut scratch);
+        // Same kept set in the same (nearest-first) order: bit-identical.
+        prop_assert_eq!(alone, crowded);
+    }
+}
+
+use rand::Rng;
+
+#[test]
+fn unusable_input_hovers_with_a_reason() {
+    let model = student();
+    let mut scratch = Scratch::new();
+    let mut r = rng(8);
+    let ents = random_entities(&mut r, 4);
+    let mut own = random_own(&mut r);
+    own.goal_rel_m[0] = f32::NAN;
+    let d = model.decide(
+        &Observation {
+            own,
+            entities: &ents,
+        },
+        &mut scratch,
+    );
+    assert_eq!(d.action, Action::Hover);
+    assert_eq!(d.fallback, Some(FallbackReason::NonFiniteOwnState));
+    assert_eq!(d.q, [0.0; 9]);
+
+    let own = random_own(&mut r);
+    let mut bad = ents.clone();
+    bad[2].rel_vel_mps[1] = f32::INFINITY;
+    let d = model.decide(
+        &Observation {
+            own,
+            entities: &bad,
+        },
+        &mut scratch,
+    );
+    assert_eq!(
+        (d.action, d.fallback),
+        (Action::Hover, Some(FallbackReason::NonFiniteEntity))
+    );
+
+    let mut far = ents.clone();
+    far[0].rel_pos_m[2] = 1e6;
+    let d = model.decide(
+        &Observation {
+            own,
+            entities: &far,
+        },
+        &mut scratch,
+    );
+    assert_eq!(
+        (d.action, d.fallback),
+        (Action::Hover, Some(FallbackReason::OutOfRange))
+    );
+}
+
+/// A student whose tensors are the seeded random ones, edited by `edit`.
+fn edited_student(edit: impl Fn(&str, &mut Vec<f32>)) -> Vec<u8> {
+    let arch = Architecture::student();
+    let mut tensors = random_tensors(&arch, 2);
+    for (name, v) in &mut tensors {
+        edit(name, v);
+    }
+    let named: Vec<(&str, &[f32])> = tensors.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+    write_model(&arch, &named).unwrap()
+}
+
+#[test]
+fn overflowing_output_hovers_with_a_reason() {
+    // Finite but enormous weights: every layer multiplies the scale until Q overflows.
+    let bytes = edited_student(|_, v| v.iter_mut().for_each(|w| *w = w.signum() * 1e30));
+    let model = Model::from_bytes_owned(&bytes).unwrap();
+    let mut r = rng(5);
+    let ents = random_entities(&mut r, 5);
+    let d = model.decide(
+        &Observation {
+            own: random_own(&mut r),
+            entities: &ents,
+        },
+        &mut Scratch::new(),
+    );
+    assert_eq!(d.action, Action::Hover);
+    assert_eq!(d.fallback, Some(FallbackReason::NonFiniteOutput));
+    assert!(d.q.iter().any(|q| !q.is_finite()));
+}
+
+#[test]
+fn ties_go_to_the_lowest_action_index() {
+    // Zero head weights: Q is the head bias, with a tie between actions 2 and 5.
+    let bytes = edited_student(|name, v| match name {
+        "head.w" => v.iter_mut().for_each(|w| *w = 0.0),
+        "head.b" => v.copy_from_slice(&[0.0, -1.0, 3.0, 1.0, 2.0, 3.0, 0.5, 3.0 - 1e-6, -2.0]),
+        _ => {}
+    });
+    let model = Model::from_bytes_owned(&bytes).unwrap();
+    let mut r = rng(6);
+    let ents = random_entities(&mut r, 3);
+    let d = model.decide(
+        &Observation {
+            own: random_own(&mut r),
+            entities: &ents,
+        },
+        &mut Scratch::new(),
+    );
+    assert_eq!(d.fallback, None);
+    assert_eq!(d.action, Action::ForwardLeft);
+}
