@@ -1,1 +1,4 @@
 //! The DSRNet-QMIX trainer (see issue 4).
+#![deny(missing_docs)]
+
+pub mod nn;

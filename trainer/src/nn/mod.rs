@@ -1,0 +1,27 @@
+//! Neural-network layers with hand-written backward, the DSRNet agent and the QMIX mixer.
+//!
+//! Every layer owns row-major `Vec<f32>` weights (`W[out][in]`, so they map 1:1 onto the
+//! runtime's tensor table), runs `forward(&self, x) -> (y, Cache)` and
+//! `backward(&self, &Cache, dy, &mut Grads) -> dx`, where backward *adds* into the parameter
+//! gradients. Gradients are the model's own type ([`ParametersExt::zeros_like`]).
+
+pub mod activation;
+pub mod attention;
+pub mod batch;
+pub mod dsrnet;
+pub mod embedding;
+pub mod kernels;
+pub mod linear;
+pub mod mlp;
+pub mod params;
+
+#[cfg(test)]
+pub(crate) mod gradcheck;
+
+pub use attention::{AttentionCache, AttentionPool};
+pub use batch::{AgentBatch, TooManyEntities};
+pub use dsrnet::{ConfigError, DsrCache, DsrNet, DsrNetConfig};
+pub use embedding::{EmbeddingCache, KindEmbedding, KIND_NAMES};
+pub use linear::{Linear, LinearCache};
+pub use mlp::{Mlp, MlpCache};
+pub use params::{ParamError, Parameters, ParametersExt};
