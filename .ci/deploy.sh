@@ -1,0 +1,174 @@
+#!/usr/bin/env bash
+# Deployment checks for dsrnet (issue 6), called by .ci/run as `bash .ci/deploy.sh`.
+#
+# Proves the runtime runs on UAV processors and decides exactly as on the host:
+#   1. host (x86_64): a test student model and its golden decisions on a fixed observation set
+#   2. aarch64 Linux (companion computer), under qemu-user: the runtime's tests, the golden
+#      decisions, and the C ABI test program cross-compiled with aarch64-linux-gnu-gcc
+#   3. Cortex-M7 (flight controller, thumbv7em-none-eabihf), under qemu-system-arm
+#      (mps2-an500): firmware with the model in flash, golden decisions, flash/RAM figures
+#   4. C ABI: the committed header is cbindgen's output; the C test program (golden decisions
+#      and bad input) against the static library; the library also builds without std for
+#      thumbv7em
+#
+# Runs as root on a fresh Debian 12 machine (CI=true, no stdin) and installs what it needs;
+# idempotent; stops at the first failure with a message saying what failed.
+#
+# Environment (all optional):
+#   DSRNET_DEPLOY_MODEL    .dsr file to deploy (default: models/pathway-v1/student.dsr when it
+#                          exists, else a seeded random student, seed DSRNET_DEPLOY_SEED=7)
+#   DSRNET_DEPLOY_BUDGETS  `report` (default) prints whether the Cortex-M7 firmware meets the
+#                          64 KiB flash / 16 KiB RAM targets; `enforce` also fails when not
+#   CARGO_TARGET_DIR       host target dir (default: target/); artifacts go to $it/deploy
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+start_s=$(date +%s)
+step() { echo; echo "=== deploy: $* ($(( $(date +%s) - start_s )) s)"; }
+fail() { echo "deploy: FAILED: $*" >&2; exit 1; }
+
+export CARGO_TERM_COLOR=never
+HOST_TARGET_DIR=${CARGO_TARGET_DIR:-$ROOT/target}
+OUT=$HOST_TARGET_DIR/deploy
+mkdir -p "$OUT"
+FLASH_TARGET_BYTES=65536
+RAM_TARGET_BYTES=16384
+CBINDGEN_VERSION=0.29.4
+BUDGETS=${DSRNET_DEPLOY_BUDGETS:-report}
+case "$BUDGETS" in report|enforce) ;; *) fail "DSRNET_DEPLOY_BUDGETS must be report or enforce, not '$BUDGETS'";; esac
+
+# ---------------------------------------------------------------------------------------------
+step "toolchains"
+APT_PACKAGES="gcc libc6-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user qemu-system-arm binutils-arm-none-eabi"
+missing=""
+for tool in cc aarch64-linux-gnu-gcc qemu-aarch64 qemu-system-arm arm-none-eabi-size arm-none-eabi-readelf; do
+  command -v "$tool" >/dev/null 2>&1 || missing="$missing $tool"
+done
+[ -e /usr/aarch64-linux-gnu/lib/libc.so.6 ] || missing="$missing aarch64-libc"
+if [ -n "$missing" ]; then
+  echo "installing Debian packages (missing:$missing)"
+  [ "$(id -u)" = 0 ] || fail "need root to apt-get install $APT_PACKAGES"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -q || fail "apt-get update"
+  # shellcheck disable=SC2086
+  apt-get install -y -q --no-install-recommends $APT_PACKAGES </dev/null || fail "apt-get install $APT_PACKAGES"
+fi
+rustup target add aarch64-unknown-linux-gnu thumbv7em-none-eabihf || fail "rustup target add"
+if [ "$(cbindgen --version 2>/dev/null || true)" != "cbindgen $CBINDGEN_VERSION" ]; then
+  echo "installing cbindgen $CBINDGEN_VERSION"
+  CARGO_TARGET_DIR=$HOST_TARGET_DIR/cbindgen-build cargo install -q cbindgen --locked --version "$CBINDGEN_VERSION" \
+    || fail "cargo install cbindgen"
+fi
+rustc --version
+qemu-aarch64 --version | head -1
+qemu-system-arm --version | head -1
+aarch64-linux-gnu-gcc --version | head -1
+cbindgen --version
+
+# ---------------------------------------------------------------------------------------------
+step "host (x86_64): model and golden decisions"
+cargo build -q -p dsrnet-deploy-golden || fail "build dsrnet-golden"
+GOLDEN_TOOL=$HOST_TARGET_DIR/debug/dsrnet-golden
+MODEL=${DSRNET_DEPLOY_MODEL:-}
+if [ -z "$MODEL" ] && [ -f models/pathway-v1/student.dsr ]; then MODEL=$ROOT/models/pathway-v1/student.dsr; fi
+if [ -z "$MODEL" ]; then
+  MODEL=$OUT/student-seed${DSRNET_DEPLOY_SEED:-7}.dsr
+  "$GOLDEN_TOOL" model --seed "${DSRNET_DEPLOY_SEED:-7}" --out "$MODEL"
+fi
+MODEL=$(realpath "$MODEL")
+[ -f "$MODEL" ] || fail "model $MODEL not found"
+GOLDEN=$OUT/golden.txt
+"$GOLDEN_TOOL" write --model "$MODEL" --out "$GOLDEN"
+echo "model: $MODEL ($(stat -c %s "$MODEL") bytes); golden: $GOLDEN ($(grep -c '^out ' "$GOLDEN") cases)"
+compare() { "$GOLDEN_TOOL" compare --golden "$GOLDEN" --actual "$1" --label "$2" || fail "$2 decisions differ from the host's"; }
+
+# ---------------------------------------------------------------------------------------------
+step "aarch64 Linux (qemu-user): runtime tests"
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /usr/aarch64-linux-gnu"
+cargo test -q -p dsrnet-runtime --features std --target aarch64-unknown-linux-gnu \
+  || fail "dsrnet-runtime tests on aarch64"
+
+step "aarch64 Linux (qemu-user): golden decisions"
+cargo build -q -p dsrnet-deploy-golden --target aarch64-unknown-linux-gnu || fail "build dsrnet-golden for aarch64"
+AARCH64_TOOL=$HOST_TARGET_DIR/aarch64-unknown-linux-gnu/debug/dsrnet-golden
+readelf -h "$AARCH64_TOOL" | grep -q AArch64 || fail "$AARCH64_TOOL is not an aarch64 binary"
+qemu-aarch64 -L /usr/aarch64-linux-gnu "$AARCH64_TOOL" decide --model "$MODEL" > "$OUT/aarch64.txt" \
+  || fail "dsrnet-golden decide under qemu-aarch64"
+compare "$OUT/aarch64.txt" aarch64-linux
+
+# ---------------------------------------------------------------------------------------------
+step "C ABI: header up to date"
+cbindgen --quiet --config ffi/cbindgen.toml --crate dsrnet-ffi --output "$OUT/dsrnet.h" || fail "cbindgen"
+if ! diff -u ffi/include/dsrnet.h "$OUT/dsrnet.h"; then
+  fail "ffi/include/dsrnet.h is out of date: regenerate with cbindgen --config ffi/cbindgen.toml --crate dsrnet-ffi --output ffi/include/dsrnet.h"
+fi
+echo "ffi/include/dsrnet.h matches cbindgen's output"
+
+CFLAGS="-std=c11 -O2 -Wall -Wextra -Werror -Wno-unused-parameter"
+RUST_NATIVE_LIBS="-lgcc_s -lutil -lrt -lpthread -lm -ldl -lc"
+
+step "C ABI (x86_64): test program against the static library"
+cargo build -q -p dsrnet-ffi --release || fail "build dsrnet-ffi"
+cc $CFLAGS -I ffi/include deploy/c/test_decide.c "$HOST_TARGET_DIR/release/libdsrnet_ffi.a" \
+  $RUST_NATIVE_LIBS -o "$OUT/test_decide" || fail "compile deploy/c/test_decide.c"
+"$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64.txt" || { grep -v '^out ' "$OUT/c-x86_64.txt"; fail "C test program (x86_64)"; }
+grep -v '^out ' "$OUT/c-x86_64.txt"
+compare "$OUT/c-x86_64.txt" c-abi-x86_64
+
+step "C ABI (aarch64, qemu-user): test program against the static library"
+cargo build -q -p dsrnet-ffi --release --target aarch64-unknown-linux-gnu || fail "build dsrnet-ffi for aarch64"
+aarch64-linux-gnu-gcc $CFLAGS -I ffi/include deploy/c/test_decide.c \
+  "$HOST_TARGET_DIR/aarch64-unknown-linux-gnu/release/libdsrnet_ffi.a" $RUST_NATIVE_LIBS \
+  -o "$OUT/test_decide-aarch64" || fail "cross-compile deploy/c/test_decide.c"
+qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$MODEL" "$GOLDEN" > "$OUT/c-aarch64.txt" \
+  || { grep -v '^out ' "$OUT/c-aarch64.txt"; fail "C test program (aarch64)"; }
+grep -v '^out ' "$OUT/c-aarch64.txt" | tail -n 1
+compare "$OUT/c-aarch64.txt" c-abi-aarch64
+
+step "C ABI (thumbv7em-none-eabihf): static library without std"
+cargo build -q -p dsrnet-ffi --release --target thumbv7em-none-eabihf --no-default-features --features panic-handler \
+  || fail "build dsrnet-ffi for thumbv7em without std"
+ls -l "$HOST_TARGET_DIR/thumbv7em-none-eabihf/release/libdsrnet_ffi.a"
+
+# ---------------------------------------------------------------------------------------------
+step "Cortex-M7 (qemu-system-arm mps2-an500): firmware"
+FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7
+(cd deploy/cortex-m7 && DSRNET_MODEL="$MODEL" CARGO_TARGET_DIR="$FW_TARGET_DIR" cargo build -q --release --locked) \
+  || fail "build the Cortex-M7 firmware"
+ELF=$FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
+set +e
+timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -semihosting-config enable=on,target=native \
+  -nographic -monitor none -serial none -kernel "$ELF" > "$OUT/cortex-m7.txt" 2> "$OUT/cortex-m7.err"
+fw_status=$?
+set -e
+grep -v '^out ' "$OUT/cortex-m7.txt" || true
+cat "$OUT/cortex-m7.err" >&2
+[ "$fw_status" = 0 ] || fail "firmware exited with status $fw_status (124 = timeout)"
+grep -qx done "$OUT/cortex-m7.txt" || fail "firmware did not finish"
+compare "$OUT/cortex-m7.txt" cortex-m7
+
+step "Cortex-M7: flash and RAM"
+arm-none-eabi-size -A "$ELF" | grep -E '^(section|\.vector_table|\.text|\.rodata|\.data|\.bss|\.uninit) '
+sec() { arm-none-eabi-size -A "$ELF" | awk -v s="$1" '$1 == s { print $2 }' | head -n 1; }
+num() { local v; v=$(sec "$1"); echo "${v:-0}"; }
+flash=$(( $(num .vector_table) + $(num .text) + $(num .rodata) + $(num .data) ))
+static_ram=$(( $(num .data) + $(num .bss) + $(num .uninit) ))
+read -r _ _ load_stack _ decide_stack _ _ < <(grep '^stack_high_water_bytes' "$OUT/cortex-m7.txt") \
+  || fail "no stack figure in the firmware output"
+stack=$(( load_stack > decide_stack ? load_stack : decide_stack ))
+ram=$(( static_ram + stack ))
+model_bytes=$(stat -c %s "$MODEL")
+kib() { awk -v b="$1" 'BEGIN { printf "%.1f KiB", b / 1024 }'; }
+weights_sym=$(arm-none-eabi-nm -S -C "$ELF" | awk '/MODEL::\{\{nested\}\}|MODEL$/ { print $0 }' | head -n 1)
+echo "flash: $flash bytes ($(kib $flash)) = vector table + code $(( $(num .text) )) + read-only data $(num .rodata) (model file $model_bytes, used in place) + .data $(num .data)"
+echo "RAM:   $ram bytes ($(kib $ram)) = static $static_ram (.data + .bss: Scratch, results) + stack high-water $stack (load $load_stack, decide $decide_stack)"
+echo "model in flash: ${weights_sym:-?}"
+budget_ok=1
+if [ "$flash" -le "$FLASH_TARGET_BYTES" ]; then echo "flash target $(kib $FLASH_TARGET_BYTES): met";
+else echo "flash target $(kib $FLASH_TARGET_BYTES): MISSED by $(( flash - FLASH_TARGET_BYTES )) bytes"; budget_ok=0; fi
+if [ "$ram" -le "$RAM_TARGET_BYTES" ]; then echo "RAM target $(kib $RAM_TARGET_BYTES): met";
+else echo "RAM target $(kib $RAM_TARGET_BYTES): MISSED by $(( ram - RAM_TARGET_BYTES )) bytes"; budget_ok=0; fi
+if [ "$budget_ok" = 0 ] && [ "$BUDGETS" = enforce ]; then fail "Cortex-M7 memory targets missed (DSRNET_DEPLOY_BUDGETS=enforce)"; fi
+
+step "deploy: all targets decide like the host ($(( $(date +%s) - start_s )) s)"
