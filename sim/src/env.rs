@@ -88,7 +88,7 @@ pub struct UavRecord {
 }
 
 /// The `pathway` world with `N` UAVs. See the crate docs for the rules.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Env {
     pub(crate) config: ScenarioConfig,
     pub(crate) n: usize,

@@ -22,7 +22,7 @@ pub(crate) struct Item {
     pub index: u32,
 }
 
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct Grid {
     origin: [f32; 2],
     inv_cell_m: f32,
@@ -52,13 +52,9 @@ impl Grid {
 
     #[inline]
     fn cell_coord(&self, v: f32, axis: usize, n: usize) -> usize {
-        let c = ((v - self.origin[axis]) * self.inv_cell_m).floor();
-        // NaN and negatives → 0, beyond → last cell.
-        if c >= 0.0 {
-            (c as usize).min(n - 1)
-        } else {
-            0
-        }
+        // Truncation is floor for non-negative values; `as` maps NaN and negatives to 0.
+        let c = (v - self.origin[axis]) * self.inv_cell_m;
+        (c as usize).min(n - 1)
     }
 
     /// Starts a rebuild; follow with [`Grid::push`] calls and one [`Grid::finish`].

@@ -16,50 +16,40 @@ use crate::env::Env;
 use crate::geometry::{dot, scale, sub, V3};
 use crate::grid::{Item, ItemKind};
 
-/// Nearest-first bounded list keyed by (surface distance, id).
+/// Nearest-first bounded list keyed by (key, id); `key` is any monotone distance measure.
 struct Nearest<'a> {
-    list: &'a mut Vec<(f32, u32, Entity)>,
+    list: &'a mut Vec<(f32, u32)>,
     cap: usize,
 }
 
 impl Nearest<'_> {
     #[inline]
-    fn admits(&self, key: f32, id: u32) -> bool {
-        if self.list.len() < self.cap {
-            return true;
-        }
-        match self.list.last() {
-            Some(&(k, j, _)) => key.total_cmp(&k).then(id.cmp(&j)).is_lt(),
-            None => false,
-        }
-    }
-
-    #[inline]
-    fn offer(&mut self, key: f32, id: u32, e: Entity) {
-        if !self.admits(key, id) {
-            return;
-        }
+    fn offer(&mut self, key: f32, id: u32) {
+        let before = |&(k, j): &(f32, u32)| key.total_cmp(&k).then(id.cmp(&j)).is_lt();
         if self.list.len() == self.cap {
-            self.list.pop();
+            match self.list.last() {
+                Some(last) if before(last) => {
+                    self.list.pop();
+                }
+                _ => return,
+            }
         }
-        let at = self
-            .list
-            .iter()
-            .position(|&(k, j, _)| key.total_cmp(&k).then(id.cmp(&j)).is_lt())
-            .unwrap_or(self.list.len());
-        self.list.insert(at, (key, id, e));
+        let at = self.list.iter().position(before).unwrap_or(self.list.len());
+        self.list.insert(at, (key, id));
     }
 }
 
 /// Reusable selection buffers.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct SenseScratch {
-    uavs: Vec<(f32, u32, Entity)>,
-    obstacles: Vec<(f32, u32, Entity)>,
+    uavs: Vec<(f32, u32)>,
+    obstacles: Vec<(f32, u32)>,
 }
 
 impl Env {
-    /// Offers one world item to UAV `i`'s selection.
+    /// Offers one world item to UAV `i`'s selection. UAVs are keyed by squared centre
+    /// distance (all UAVs share one radius, so this orders like the surface distance without
+    /// a square root); obstacles by surface distance, balls with ids `0..n_balls`, pillars after.
     #[inline]
     fn consider(&self, i: usize, p: V3, it: &Item, u: &mut Nearest<'_>, o: &mut Nearest<'_>) {
         let c = &self.config;
@@ -70,79 +60,73 @@ impl Env {
                 if k == i || !self.alive[k] {
                     return;
                 }
-                let d = sub(self.pos[k], p);
+                let d = sub(it.pos, p);
                 let reach = range + c.uav_radius_m;
                 let d2 = dot(d, d);
-                if d2 > reach * reach {
-                    return;
-                }
-                let key = d2.sqrt() - c.uav_radius_m;
-                if u.admits(key, k as u32) {
-                    u.offer(
-                        key,
-                        k as u32,
-                        Entity {
-                            kind: EntityKind::Uav,
-                            rel_pos_m: d,
-                            rel_vel_mps: sub(self.vel[k], self.vel[i]),
-                            radius_m: c.uav_radius_m,
-                        },
-                    );
+                if d2 <= reach * reach {
+                    u.offer(d2, k as u32);
                 }
             }
             ItemKind::Ball => {
-                let b = &self.balls[k];
-                let d = sub(b.pos_m, p);
+                let d = sub(it.pos, p);
                 let reach = range + c.ball_radius_m;
                 let d2 = dot(d, d);
-                if d2 > reach * reach {
-                    return;
+                if d2 <= reach * reach {
+                    o.offer(d2.sqrt() - c.ball_radius_m, k as u32);
                 }
-                let key = d2.sqrt() - c.ball_radius_m;
-                o.offer(
-                    key,
-                    k as u32,
-                    Entity {
-                        kind: EntityKind::Obstacle,
-                        rel_pos_m: d,
-                        rel_vel_mps: sub(b.vel_mps, self.vel[i]),
-                        radius_m: c.ball_radius_m,
-                    },
-                );
             }
             ItemKind::Pillar => {
-                let axis = self.pillars[k];
-                let d = [axis[0] - p[0], axis[1] - p[1], 0.0];
+                let d = [it.pos[0] - p[0], it.pos[1] - p[1]];
                 let reach = range + c.pillar_radius_m;
                 let d2 = d[0] * d[0] + d[1] * d[1];
-                if d2 > reach * reach {
-                    return;
+                if d2 <= reach * reach {
+                    o.offer(d2.sqrt() - c.pillar_radius_m, (self.balls.len() + k) as u32);
                 }
-                let dist = d2.sqrt();
-                let key = dist - c.pillar_radius_m;
-                let id = (self.balls.len() + k) as u32;
-                if !o.admits(key, id) {
-                    return;
+            }
+        }
+    }
+
+    /// Appends UAV `i`'s entities for the selected ids to `out`, UAVs first.
+    fn emit(&self, i: usize, s: &SenseScratch, out: &mut Vec<Entity>) {
+        let c = &self.config;
+        let p = self.pos[i];
+        let v = self.vel[i];
+        out.extend(s.uavs.iter().map(|&(_, j)| Entity {
+            kind: EntityKind::Uav,
+            rel_pos_m: sub(self.pos[j as usize], p),
+            rel_vel_mps: sub(self.vel[j as usize], v),
+            radius_m: c.uav_radius_m,
+        }));
+        let n_balls = self.balls.len();
+        out.extend(s.obstacles.iter().map(|&(surface, id)| {
+            let id = id as usize;
+            if id < n_balls {
+                let b = &self.balls[id];
+                Entity {
+                    kind: EntityKind::Obstacle,
+                    rel_pos_m: sub(b.pos_m, p),
+                    rel_vel_mps: sub(b.vel_mps, v),
+                    radius_m: c.ball_radius_m,
                 }
+            } else {
+                let axis = self.pillars[id - n_balls];
+                let d = [axis[0] - p[0], axis[1] - p[1], 0.0];
+                let dist = surface + c.pillar_radius_m;
                 // The surface point facing the UAV; a UAV on the axis would have crashed, but
                 // keep the entity defined (and deterministic) anyway.
                 let rel = if dist > 1e-6 {
-                    scale(d, key / dist)
+                    scale(d, surface / dist)
                 } else {
                     [c.pillar_radius_m, 0.0, 0.0]
                 };
-                o.offer(
-                    key,
-                    id,
-                    Entity {
-                        kind: EntityKind::Obstacle,
-                        rel_pos_m: rel,
-                        rel_vel_mps: scale(self.vel[i], -1.0),
-                        radius_m: 0.0,
-                    },
-                );
+                Entity {
+                    kind: EntityKind::Obstacle,
+                    rel_pos_m: rel,
+                    rel_vel_mps: scale(v, -1.0),
+                    radius_m: 0.0,
+                }
             }
-        }
+        }));
     }
 
     /// Refills every flying UAV's entity buffer through the grid; also tracks min separation.
@@ -152,7 +136,7 @@ impl Env {
         ents.clear();
         let c = &self.config;
         let reach = c.sensing_radius_m + c.max_entity_radius_m();
-        let mut min_sep = self.min_separation_m;
+        let mut min_sep2 = self.min_separation_m * self.min_separation_m;
         for i in 0..self.n {
             self.ent_start[i] = ents.len() as u32;
             if !self.alive[i] {
@@ -160,29 +144,32 @@ impl Env {
                 continue;
             }
             let p = self.pos[i];
-            scratch.uavs.clear();
-            scratch.obstacles.clear();
-            let mut u = Nearest {
-                list: &mut scratch.uavs,
-                cap: c.max_uavs_sensed,
-            };
-            let mut o = Nearest {
-                list: &mut scratch.obstacles,
-                cap: c.max_obstacles_sensed,
-            };
-            self.grid
-                .for_each_near(p, reach, |it| self.consider(i, p, it, &mut u, &mut o));
-            if let Some(&(key, _, _)) = scratch.uavs.first() {
-                // key = centre distance − one radius; the nearest sensed UAV is the nearest UAV.
-                min_sep = min_sep.min(key + c.uav_radius_m);
+            self.select(i, p, reach, &mut scratch);
+            if let Some(&(d2, _)) = scratch.uavs.first() {
+                min_sep2 = min_sep2.min(d2);
             }
-            ents.extend(scratch.uavs.iter().map(|x| x.2));
-            ents.extend(scratch.obstacles.iter().map(|x| x.2));
+            self.emit(i, &scratch, &mut ents);
             self.ent_len[i] = ents.len() as u32 - self.ent_start[i];
         }
-        self.min_separation_m = min_sep;
+        self.min_separation_m = self.min_separation_m.min(min_sep2.sqrt());
         self.ents = ents;
         self.sense_scratch = scratch;
+    }
+
+    fn select(&self, i: usize, p: V3, reach: f32, s: &mut SenseScratch) {
+        let c = &self.config;
+        s.uavs.clear();
+        s.obstacles.clear();
+        let mut u = Nearest {
+            list: &mut s.uavs,
+            cap: c.max_uavs_sensed,
+        };
+        let mut o = Nearest {
+            list: &mut s.obstacles,
+            cap: c.max_obstacles_sensed,
+        };
+        self.grid
+            .for_each_near(p, reach, |it| self.consider(i, p, it, &mut u, &mut o));
     }
 
     /// Reference implementation of sensing: scans every UAV, ball and pillar without the grid.
@@ -192,14 +179,13 @@ impl Env {
             return Vec::new();
         }
         let c = &self.config;
-        let mut uavs = Vec::new();
-        let mut obstacles = Vec::new();
+        let mut s = SenseScratch::default();
         let mut u = Nearest {
-            list: &mut uavs,
+            list: &mut s.uavs,
             cap: c.max_uavs_sensed,
         };
         let mut o = Nearest {
-            list: &mut obstacles,
+            list: &mut s.obstacles,
             cap: c.max_obstacles_sensed,
         };
         let p = self.pos[i];
@@ -225,6 +211,8 @@ impl Env {
             };
             self.consider(i, p, &it, &mut u, &mut o);
         }
-        uavs.iter().chain(obstacles.iter()).map(|x| x.2).collect()
+        let mut out = Vec::new();
+        self.emit(i, &s, &mut out);
+        out
     }
 }

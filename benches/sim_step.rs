@@ -1,0 +1,53 @@
+//! One pathway-v1 world step with observations for every UAV, at N = 2, 8, 32, 128.
+//!
+//! Throughput is reported in UAV-steps per second (`Throughput::Elements(N)` per step). The
+//! measured state is mid-episode: ORCA flies the swarm for 70 steps (the two groups are about
+//! to meet among the pillars), that state is snapshotted, and each sample steps a copy of it
+//! 10 times with ORCA's commands held, so the cost of ORCA and of copying is not measured and
+//! almost every UAV is still flying.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
+use dsrnet_sim::baselines::{Orca, OrcaConfig};
+use dsrnet_sim::{Controller, Env, ScenarioConfig};
+
+const WARMUP_STEPS: usize = 70;
+const STEPS_PER_SAMPLE: usize = 10;
+
+fn mid_episode(n: usize) -> (Env, Vec<[f32; 3]>) {
+    let mut env = Env::new(ScenarioConfig::pathway_v1(), n).expect("valid swarm size");
+    env.reset(1_000_000);
+    let mut orca = Orca::new(OrcaConfig::default());
+    let mut cmds = vec![[0.0f32; 3]; n];
+    for _ in 0..WARMUP_STEPS {
+        orca.commands(&env, &mut cmds);
+        env.step_velocities(&cmds);
+    }
+    orca.commands(&env, &mut cmds);
+    (env, cmds)
+}
+
+fn sim_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sim_step");
+    for n in [2usize, 8, 32, 128] {
+        let (snapshot, cmds) = mid_episode(n);
+        group.throughput(Throughput::Elements((n * STEPS_PER_SAMPLE) as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter_batched_ref(
+                || snapshot.clone(),
+                |env| {
+                    for _ in 0..STEPS_PER_SAMPLE {
+                        black_box(env.step_velocities(&cmds));
+                    }
+                    black_box(env.observation(0).entities.len())
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, sim_step);
+criterion_main!(benches);
