@@ -1,2 +1,18 @@
-//! The `dsrnet` command line.
-fn main() {}
+//! The `dsrnet` command line: a thin `main` over the library crates.
+use std::process::ExitCode;
+
+use clap::Parser;
+
+mod cli;
+mod figures;
+mod policy;
+
+fn main() -> ExitCode {
+    match cli::run(cli::Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,32 @@
+//! Command-line definition and dispatch.
+use clap::{Parser, Subcommand};
+
+mod demo;
+pub mod eval;
+
+/// dsrnet: train collision-avoidance policies for UAV swarms, transfer them to larger swarms,
+/// distill them into tiny students and fly them with an allocation-free runtime.
+#[derive(Parser, Debug)]
+#[command(name = "dsrnet", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run the main job on the shipped default and say where the results are.
+    Demo(demo::DemoArgs),
+    /// Evaluate controllers on pathway-v1: the benchmark metrics table per swarm size.
+    Eval(eval::EvalArgs),
+}
+
+/// Runs one parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Demo(args) => demo::run(&args),
+        Command::Eval(args) => eval::run(&args),
+    }
+}
