@@ -107,9 +107,10 @@ impl Default for AgentNetConfig {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MixerNetConfig {
-    /// Width of the per-agent embedding `p_i = φ(u_i)` (default 32).
-    pub d_embed: usize,
     /// Width of the mixing layer `h` (default 32, PyMARL's `mixing_embed_dim`).
+    pub d_embed: usize,
+    /// Width of the per-agent hypernetwork feature `p_i = φ(u_i)` and its mean `g`
+    /// (default 32).
     pub d_mix: usize,
 }
 

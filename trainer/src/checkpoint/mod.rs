@@ -267,6 +267,7 @@ fn encode_episode(w: &mut Writer, ep: &Episode) {
     w.bools(&ep.alive);
     w.bytes(&ep.actions);
     w.f32s(&ep.rewards);
+    w.f32s(&ep.agent_rewards);
     w.bools(&ep.terminal);
 }
 
@@ -282,6 +283,7 @@ fn decode_episode(r: &mut Reader<'_>) -> Result<Episode, CheckpointError> {
         alive: r.bools("episode.alive")?,
         actions: r.bytes("episode.actions")?.to_vec(),
         rewards: r.f32s("episode.rewards")?,
+        agent_rewards: r.f32s("episode.agent_rewards")?,
         terminal: r.bools("episode.terminal")?,
     };
     if !ep.is_consistent() {
@@ -298,7 +300,7 @@ mod tests {
         let mut ep = Episode::new(2, 2);
         let f = dsrnet_runtime::Features::default();
         ep.push_frame(&[f.clone(), f.clone()], &[0.5; 4], &[true, true]);
-        ep.push_step(&[1, 2], 0.25, true);
+        ep.push_step(&[1, 2], 0.25, &[0.5, 0.0], true);
         ep.push_frame(&[f.clone(), f], &[0.0; 4], &[false, false]);
         Checkpoint {
             config_toml: "seed = 3\n".into(),

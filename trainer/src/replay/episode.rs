@@ -32,6 +32,8 @@ pub struct Episode {
     pub actions: Vec<u8>,
     /// Team reward per step.
     pub rewards: Vec<f32>,
+    /// Each agent's own share of the reward, `(steps, n_agents)` (independent learners).
+    pub agent_rewards: Vec<f32>,
     /// Whether the step ended the episode by reaching a terminal state (everyone arrived or
     /// crashed). A step-limit cut is *not* terminal: its last frame is bootstrapped.
     pub terminal: Vec<bool>,
@@ -51,6 +53,7 @@ impl Episode {
             alive: Vec::new(),
             actions: Vec::new(),
             rewards: Vec::new(),
+            agent_rewards: Vec::new(),
             terminal: Vec::new(),
         }
     }
@@ -94,10 +97,19 @@ impl Episode {
         self.alive.extend_from_slice(alive);
     }
 
-    /// Appends one step's actions, reward and terminal flag (between two frames).
-    pub fn push_step(&mut self, actions: &[u8], reward: f32, terminal: bool) {
+    /// Appends one step's actions, team reward, per-agent rewards and terminal flag
+    /// (between two frames).
+    pub fn push_step(
+        &mut self,
+        actions: &[u8],
+        reward: f32,
+        agent_rewards: &[f32],
+        terminal: bool,
+    ) {
         assert_eq!(actions.len(), self.n_agents, "actions per agent");
+        assert_eq!(agent_rewards.len(), self.n_agents, "rewards per agent");
         self.actions.extend_from_slice(actions);
+        self.agent_rewards.extend_from_slice(agent_rewards);
         self.rewards.push(reward);
         self.terminal.push(terminal);
     }
@@ -110,6 +122,11 @@ impl Episode {
     /// Action of `agent` at step `step`.
     pub fn action(&self, step: usize, agent: usize) -> usize {
         usize::from(self.actions[step * self.n_agents + agent])
+    }
+
+    /// Reward of `agent` at step `step`.
+    pub fn agent_reward(&self, step: usize, agent: usize) -> f32 {
+        self.agent_rewards[step * self.n_agents + agent]
     }
 
     /// Global state of `agent` at `frame`.
@@ -171,6 +188,7 @@ impl Episode {
             && self.rewards.len() + 1 == frames
             && self.terminal.len() == self.rewards.len()
             && self.actions.len() == self.rewards.len() * self.n_agents
+            && self.agent_rewards.len() == self.actions.len()
             && self
                 .actions
                 .iter()
@@ -179,7 +197,11 @@ impl Episode {
 
     /// Bytes held (for logging the buffer's footprint).
     pub fn heap_bytes(&self) -> usize {
-        4 * (self.own.len() + self.ent_rows.len() + self.global.len() + self.rewards.len())
+        4 * (self.own.len()
+            + self.ent_rows.len()
+            + self.global.len()
+            + self.rewards.len()
+            + self.agent_rewards.len())
             + 4 * self.ent_offsets.len()
             + self.ent_kinds.len()
             + self.alive.len()
@@ -214,7 +236,7 @@ mod tests {
     fn frames_round_trip_and_dead_agents_store_nothing() {
         let mut ep = Episode::new(2, 3);
         ep.push_frame(&[feat(1.0, 3), feat(2.0, 0)], &[0.0; 6], &[true, true]);
-        ep.push_step(&[4, 1], -0.5, false);
+        ep.push_step(&[4, 1], -0.5, &[-0.25, -0.75], false);
         ep.push_frame(&[feat(3.0, 16), feat(9.0, 5)], &[1.0; 6], &[true, false]);
         assert!(ep.is_consistent());
         assert_eq!((ep.n_frames(), ep.n_steps()), (2, 1));

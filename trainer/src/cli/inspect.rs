@@ -1,0 +1,94 @@
+//! `dsrnet inspect`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use dsrnet_runtime::Model;
+
+use crate::checkpoint::{looks_like_checkpoint, Checkpoint};
+use crate::config::TrainConfig;
+
+/// Arguments of `inspect`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct InspectArgs {
+    /// A `.dsr` model file or a training checkpoint.
+    pub file: PathBuf,
+}
+
+/// Runs `inspect`.
+pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
+    let bytes =
+        std::fs::read(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    print!("{}", describe(&bytes)?);
+    Ok(())
+}
+
+/// The human-readable description `inspect` prints.
+pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
+    let mut s = String::new();
+    if looks_like_checkpoint(bytes) {
+        let ck = Checkpoint::from_bytes(bytes)?;
+        let cfg = TrainConfig::from_toml_str(&ck.config_toml)?;
+        let c = ck.counters;
+        s += &format!(
+            "training checkpoint, format version {}\n",
+            crate::checkpoint::FORMAT_VERSION
+        );
+        s += &format!(
+            "  run: {} ({:?}, {} UAVs)\n",
+            cfg.run_name(),
+            cfg.learner,
+            cfg.n_uavs
+        );
+        s += &format!(
+            "  agent: d_model {}, heads {}, MLP {:?}; {} parameters\n",
+            cfg.agent.d_model,
+            cfg.agent.n_heads,
+            cfg.agent.mlp_hidden,
+            ck.agent.online.len()
+        );
+        s += &format!("  mixer: {} parameters\n", ck.mixer.online.len());
+        s += &format!(
+            "  optimizer: {:?}, lr {}, {} steps\n",
+            ck.optimizer.kind, ck.optimizer.lr, ck.optimizer.n_steps
+        );
+        s += &format!(
+            "  counters: {} env steps, {} episodes, {} updates\n",
+            c.env_steps, c.episodes, c.updates
+        );
+        match &ck.replay {
+            Some(r) => {
+                s += &format!(
+                    "  replay: {} of {} episodes\n",
+                    r.episodes.len(),
+                    r.capacity
+                )
+            }
+            None => s += "  replay: not stored\n",
+        }
+        s += &format!("  size: {} bytes\n", bytes.len());
+    } else {
+        let mut buffer =
+            vec![0.0f32; Model::required_buffer_len(bytes).map_err(|e| anyhow::anyhow!("{e}"))?];
+        let model =
+            Model::from_bytes_or_copy(bytes, &mut buffer).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let a = model.architecture();
+        s += "dsr model\n";
+        s += &format!(
+            "  architecture: d_model {}, heads {}, MLP {:?}, d_own {}, d_ent {}, actions {}\n",
+            a.d_model,
+            a.n_heads,
+            a.mlp_hidden.as_slice(),
+            a.d_own,
+            a.d_ent,
+            a.n_actions
+        );
+        s += &format!("  parameters: {}\n", model.param_count());
+        s += &format!(
+            "  size: {} bytes ({} bytes of weights)\n",
+            bytes.len(),
+            4 * model.param_count()
+        );
+    }
+    Ok(s)
+}

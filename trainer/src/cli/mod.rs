@@ -1,0 +1,30 @@
+//! The trainer's subcommands: `train`, `export`, `inspect`. The `dsrnet` binary flattens
+//! [`TrainerCommand`] into its own command enum and calls [`run`].
+
+mod export;
+mod inspect;
+mod train;
+
+pub use export::ExportArgs;
+pub use inspect::{describe, InspectArgs};
+pub use train::TrainArgs;
+
+/// The trainer's subcommands.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum TrainerCommand {
+    /// Train a DSRNet policy (QMIX or independent Double DQN) on a pathway scenario.
+    Train(TrainArgs),
+    /// Export the agent network of a training checkpoint to a runtime `.dsr` model file.
+    Export(ExportArgs),
+    /// Print what a `.dsr` model or a training checkpoint holds.
+    Inspect(InspectArgs),
+}
+
+/// Runs one trainer subcommand.
+pub fn run(cmd: TrainerCommand) -> anyhow::Result<()> {
+    match cmd {
+        TrainerCommand::Train(a) => train::run(&a),
+        TrainerCommand::Export(a) => export::run(&a),
+        TrainerCommand::Inspect(a) => inspect::run(&a),
+    }
+}

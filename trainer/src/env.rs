@@ -1,0 +1,34 @@
+//! The env interface: which `dsrnet_sim` world a [`Scenario`] is.
+
+use dsrnet_sim::{Env, ScenarioConfig, SimError};
+
+use crate::config::{Scenario, TrainConfig};
+
+/// The sim's scenario for `scenario`, with the episode step limit `max_steps`.
+pub fn scenario_config(scenario: Scenario, max_steps: u32) -> ScenarioConfig {
+    let base = ScenarioConfig::pathway_v1();
+    let mut cfg = match scenario {
+        Scenario::PathwayV1 => base,
+        Scenario::PathwayV1Open => base.without_obstacles(),
+    };
+    cfg.max_steps = max_steps;
+    cfg
+}
+
+/// A fresh env for `cfg` (scenario, UAV count, step limit).
+pub fn make_env(cfg: &TrainConfig) -> Result<Env, SimError> {
+    Env::new(
+        scenario_config(cfg.scenario, cfg.max_episode_steps),
+        cfg.n_uavs,
+    )
+}
+
+/// Seed of training episode number `episode` of run `run_seed`: always ≥ 1,000,000 so
+/// training never sees an evaluation world, and spread per run seed so different seeds see
+/// different worlds.
+pub fn training_episode_seed(run_seed: u64, episode: u64) -> u64 {
+    const FIRST_TRAINING_SEED: u64 = 1_000_000;
+    // The top 44 bits of a multiplicative hash: < 2^44, so adding the episode never overflows.
+    let offset = run_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 20;
+    FIRST_TRAINING_SEED + offset + episode
+}

@@ -1,0 +1,74 @@
+//! Independent Double DQN: each UAV learns its own Q with the shared DSRNet agent, no mixer.
+//!
+//! Reward choice: each UAV learns from its *own* share `r_i` of the team reward (the sim
+//! reports it per UAV; the team reward is `Σ r_i / N`). With the team reward instead, a UAV
+//! would be credited for another's crash far away, which is exactly the credit-assignment
+//! problem the mixer exists to solve; the baseline should not need it.
+//!
+//! For every alive (episode b, step t, agent i):
+//! `y = r_i(t) + γ · [i alive at t+1] · Q_target_i(t+1, argmax_a Q_online_i(t+1, a))`
+//! (a UAV that arrived or crashed at step t has no next value; one still flying at the step
+//! limit is bootstrapped), `L = mean (Q_online_i(t, a_t) − y)²`.
+
+use dsrnet_runtime::N_ACTIONS;
+
+use super::batch::EpisodeBatch;
+use super::qmix::TdLoss;
+use crate::controller::argmax;
+use crate::nn::DsrNet;
+
+/// Computes the IDDQN loss and adds its gradient into `agent_grads`.
+pub(super) fn loss_and_grads(
+    batch: &EpisodeBatch<'_>,
+    (agent, target_agent): (&DsrNet, &DsrNet),
+    gamma: f32,
+    agent_grads: &mut DsrNet,
+) -> TdLoss {
+    // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
+    //    action, and at t+1 for the double-Q argmax.
+    let (q, cache) = agent.forward(&batch.inputs);
+    // 3. Target forward on the same rows (targets are constants: no backward through it).
+    let q_target = target_agent.q_values(&batch.inputs);
+    // 4. Per-agent TD errors.
+    let mut errors: Vec<(usize, f32)> = Vec::new(); // (index into q of the taken action, δ)
+    let (mut q_sum, mut y_sum) = (0.0f64, 0.0f64);
+    for (b, ep) in batch.episodes.iter().enumerate() {
+        for t in 0..ep.n_steps() {
+            for i in 0..ep.n_agents {
+                // Dead agents neither act nor learn.
+                let Some(r) = batch.row(b, t, i) else {
+                    continue;
+                };
+                let a = ep.action(t, i);
+                let boot = match batch.row(b, t + 1, i) {
+                    // Double Q: the online network picks, the target network evaluates.
+                    Some(rn) => {
+                        q_target[rn * N_ACTIONS + argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS])]
+                    }
+                    None => 0.0,
+                };
+                let y = ep.agent_reward(t, i) + gamma * boot;
+                let q_taken = q[r * N_ACTIONS + a];
+                errors.push((r * N_ACTIONS + a, q_taken - y));
+                q_sum += f64::from(q_taken);
+                y_sum += f64::from(y);
+            }
+        }
+    }
+    let n = errors.len().max(1) as f32;
+    // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
+    //    whose argmax is not differentiated).
+    let mut dq = vec![0.0f32; q.len()];
+    let mut loss = 0.0f64;
+    for &(at, delta) in &errors {
+        loss += f64::from(delta) * f64::from(delta);
+        dq[at] += 2.0 * delta / n;
+    }
+    // 6. Backward through the agent network.
+    agent.backward(&cache, &dq, agent_grads);
+    TdLoss {
+        loss: loss / f64::from(n),
+        q_taken_mean: (q_sum / f64::from(n)) as f32,
+        target_mean: (y_sum / f64::from(n)) as f32,
+    }
+}

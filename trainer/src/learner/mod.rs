@@ -1,0 +1,210 @@
+//! The learners: QMIX (agent network + N-invariant mixer, double-Q targets) and independent
+//! Double DQN (the same agent network, no mixer).
+//!
+//! Both own online and target copies of their networks and one optimizer over every online
+//! parameter (agent first, then mixer). An update is
+//! [`Learner::update`]`(&episodes) -> UpdateStats`; the maths of each lives in its own file.
+
+mod batch;
+mod iddqn;
+mod qmix;
+
+pub use batch::EpisodeBatch;
+pub use qmix::{qmix_td_loss, TdLoss};
+
+use rand::Rng;
+
+use crate::config::{LearnerKind, TargetUpdate, TrainConfig};
+use crate::nn::{DsrNet, DsrNetConfig, Mixer, MixerConfig, ParamError, ParametersExt};
+use crate::optim::{clip_grad_norm, Optimizer};
+use crate::replay::Episode;
+
+/// Figures of one update (logged as `loss/td`, `train/grad_norm`, `train/q_taken`,
+/// `train/target`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct UpdateStats {
+    /// Mean squared TD error.
+    pub loss_td: f32,
+    /// Global gradient norm before clipping.
+    pub grad_norm: f32,
+    /// Mean Q of the taken actions (Q_tot for QMIX).
+    pub q_taken_mean: f32,
+    /// Mean TD target.
+    pub target_mean: f32,
+}
+
+/// The agent network's config in the nn module's terms.
+pub fn agent_net_config(cfg: &TrainConfig) -> DsrNetConfig {
+    DsrNetConfig {
+        d_model: cfg.agent.d_model,
+        n_heads: cfg.agent.n_heads,
+        mlp_hidden: cfg.agent.mlp_hidden.clone(),
+    }
+}
+
+/// The mixer's config in the nn module's terms.
+pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
+    MixerConfig {
+        d_state: dsrnet_sim::GLOBAL_STATE_DIM,
+        d_embed: cfg.mixer.d_embed,
+        d_mix: cfg.mixer.d_mix,
+    }
+}
+
+/// Online and target networks with their optimizer.
+#[derive(Clone, Debug)]
+pub struct Learner {
+    /// QMIX or IDDQN.
+    pub kind: LearnerKind,
+    /// Online agent network (what acts).
+    pub agent: DsrNet,
+    /// Target agent network.
+    pub target_agent: DsrNet,
+    /// Online and target mixer (QMIX only).
+    pub mixer: Option<(Mixer, Mixer)>,
+    /// Optimizer over `[agent ; mixer]`.
+    pub optimizer: Optimizer,
+    /// Updates done.
+    pub n_updates: u64,
+    gamma: f32,
+    grad_clip_norm: f32,
+    target_update: TargetUpdate,
+}
+
+impl Learner {
+    /// Freshly initialised networks (targets equal to the online ones) for `cfg`.
+    pub fn init<R: Rng>(cfg: &TrainConfig, rng: &mut R) -> anyhow::Result<Self> {
+        let agent = DsrNet::init(&agent_net_config(cfg), rng)?;
+        let mixer = match cfg.learner {
+            LearnerKind::Qmix => {
+                let m = Mixer::init(&mixer_net_config(cfg), rng)?;
+                Some((m.clone(), m))
+            }
+            LearnerKind::Iddqn => None,
+        };
+        let n_params = agent.n_params() + mixer.as_ref().map_or(0, |(m, _)| m.n_params());
+        Ok(Learner {
+            kind: cfg.learner,
+            target_agent: agent.clone(),
+            agent,
+            mixer,
+            optimizer: Optimizer::new(cfg.optimizer, cfg.lr, n_params),
+            n_updates: 0,
+            gamma: cfg.gamma,
+            grad_clip_norm: cfg.grad_clip_norm,
+            target_update: cfg.target_update,
+        })
+    }
+
+    /// Trainable parameters (agent + mixer).
+    pub fn n_params(&self) -> usize {
+        self.agent.n_params() + self.mixer.as_ref().map_or(0, |(m, _)| m.n_params())
+    }
+
+    /// One learner update on a batch of episodes.
+    pub fn update(&mut self, episodes: Vec<&Episode>) -> UpdateStats {
+        // 1. Lay the batch out as rows of alive (episode, frame, agent).
+        let batch = EpisodeBatch::new(episodes);
+        // 2–7. Loss and gradients (see qmix.rs / iddqn.rs).
+        let mut agent_grads = self.agent.zeros_like();
+        let (loss, mixer_grads) = match &self.mixer {
+            Some((mixer, target_mixer)) => {
+                let mut mg = mixer.zeros_like();
+                let l = qmix::loss_and_grads(
+                    &batch,
+                    (&self.agent, &self.target_agent),
+                    (mixer, target_mixer),
+                    self.gamma,
+                    &mut agent_grads,
+                    &mut mg,
+                );
+                (l, Some(mg))
+            }
+            None => (
+                iddqn::loss_and_grads(
+                    &batch,
+                    (&self.agent, &self.target_agent),
+                    self.gamma,
+                    &mut agent_grads,
+                ),
+                None,
+            ),
+        };
+        // 8. Clip the global norm over agent and mixer together, then one optimizer step.
+        let mut grads = agent_grads.flatten();
+        if let Some(mg) = &mixer_grads {
+            grads.extend(mg.flatten());
+        }
+        let grad_norm = clip_grad_norm(&mut grads, self.grad_clip_norm);
+        // A non-finite gradient would poison every weight through the optimizer state: skip it.
+        if grad_norm.is_finite() {
+            self.apply_step(&grads);
+        }
+        self.n_updates += 1;
+        // 9. Target sync: hard copy every `every_updates`, or Polyak after every update.
+        self.sync_targets();
+        UpdateStats {
+            loss_td: loss.loss as f32,
+            grad_norm,
+            q_taken_mean: loss.q_taken_mean,
+            target_mean: loss.target_mean,
+        }
+    }
+
+    fn apply_step(&mut self, grads: &[f32]) {
+        let mut params = self.agent.flatten();
+        let n_agent = params.len();
+        if let Some((m, _)) = &self.mixer {
+            params.extend(m.flatten());
+        }
+        self.optimizer.step(&mut params, grads);
+        // Lengths come from the same networks, so these cannot fail.
+        let _ = self.agent.unflatten(&params[..n_agent]);
+        if let Some((m, _)) = &mut self.mixer {
+            let _ = m.unflatten(&params[n_agent..]);
+        }
+    }
+
+    fn sync_targets(&mut self) {
+        let (hard, tau) = match self.target_update {
+            TargetUpdate::Hard { every_updates } => (self.n_updates % every_updates == 0, 1.0),
+            TargetUpdate::Polyak { tau } => (false, tau),
+        };
+        let polyak = matches!(self.target_update, TargetUpdate::Polyak { .. });
+        if hard {
+            let _ = self.target_agent.copy_from(&self.agent);
+            if let Some((m, t)) = &mut self.mixer {
+                let _ = t.copy_from(m);
+            }
+        } else if polyak {
+            let _ = self.target_agent.polyak(&self.agent, tau);
+            if let Some((m, t)) = &mut self.mixer {
+                let _ = t.polyak(m, tau);
+            }
+        }
+    }
+
+    /// Overwrites all weights from flat vectors (checkpoint restore).
+    pub fn load_weights(
+        &mut self,
+        agent: (&[f32], &[f32]),
+        mixer: (&[f32], &[f32]),
+    ) -> Result<(), ParamError> {
+        self.agent.unflatten(agent.0)?;
+        self.target_agent.unflatten(agent.1)?;
+        match &mut self.mixer {
+            Some((m, t)) => {
+                m.unflatten(mixer.0)?;
+                t.unflatten(mixer.1)?;
+            }
+            None if !mixer.0.is_empty() || !mixer.1.is_empty() => {
+                return Err(ParamError::LengthMismatch {
+                    expected: 0,
+                    found: mixer.0.len(),
+                })
+            }
+            None => {}
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,340 @@
+//! The QMIX loss with double-Q targets, over the N-invariant mixer.
+//!
+//! For every transition (episode b, step t) of the batch, with `A_t` the agents alive at t:
+//! ```text
+//! Q_tot(t)   = Mixer( {q_i(t, a_i,t)}_{i ∈ A_t}, {u_i(t)}_{i ∈ A_t} )
+//! a*_i       = argmax_a Q_online_i(t+1, a)                     (double Q: online picks…)
+//! Q'_tot     = Mixer_target( {Q_target_i(t+1, a*_i)}_{i ∈ A_t+1}, {u_i(t+1)} )   (…target evaluates)
+//! y          = r(t) + γ (1 − terminal(t)) Q'_tot
+//! L          = Σ_(b,t) (Q_tot(t) − y)² / #transitions
+//! ```
+//! `y` is a constant (no gradient through the target networks or the argmax). Masking:
+//! agents that crashed or arrived are absent from both the q inputs and the mixing (alive
+//! masks), and episodes are laid out without padding, so every counted transition is real.
+
+use dsrnet_runtime::N_ACTIONS;
+
+use super::batch::EpisodeBatch;
+use crate::controller::argmax;
+use crate::nn::{DsrNet, Mixer, MixerBatch};
+
+/// A TD loss value and its diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct TdLoss {
+    /// Mean squared TD error (f64: the gradient check differentiates it numerically).
+    pub loss: f64,
+    /// Mean Q of the taken actions (Q_tot for QMIX).
+    pub q_taken_mean: f32,
+    /// Mean TD target.
+    pub target_mean: f32,
+}
+
+/// Per-transition mixer inputs for frames `t` (online) or `t+1` (target).
+struct Groups {
+    q: Vec<f32>,
+    u: Vec<f32>,
+    alive: Vec<bool>,
+}
+
+impl Groups {
+    fn with_capacity(g: usize, n: usize, d_u: usize) -> Self {
+        Groups {
+            q: Vec::with_capacity(g * n),
+            u: Vec::with_capacity(g * n * d_u),
+            alive: Vec::with_capacity(g * n),
+        }
+    }
+}
+
+/// Computes the QMIX TD loss of `batch` and adds its gradient into `agent_grads` and
+/// `mixer_grads` (the online networks' gradient buffers).
+pub(super) fn loss_and_grads(
+    batch: &EpisodeBatch<'_>,
+    (agent, target_agent): (&DsrNet, &DsrNet),
+    (mixer, target_mixer): (&Mixer, &Mixer),
+    gamma: f32,
+    agent_grads: &mut DsrNet,
+    mixer_grads: &mut Mixer,
+) -> TdLoss {
+    let n = batch.n_agents;
+    let d_u = batch.episodes.first().map_or(0, |e| e.d_global);
+    let n_groups = batch.n_transitions();
+    // 2. Online forward on every alive (episode, frame, agent) row.
+    let (q, cache) = agent.forward(&batch.inputs);
+    // 3. Target forward on the same rows; its outputs are constants.
+    let q_target = target_agent.q_values(&batch.inputs);
+
+    // 4. Gather per transition: chosen-action q and state at t; double-Q values and state at
+    //    t+1. Dead agents get q = 0 and alive = false, so the mixer ignores them.
+    let mut now = Groups::with_capacity(n_groups, n, d_u);
+    let mut next = Groups::with_capacity(n_groups, n, d_u);
+    let mut taken_at: Vec<Option<usize>> = Vec::with_capacity(n_groups * n);
+    let mut rewards = Vec::with_capacity(n_groups);
+    let mut terminal = Vec::with_capacity(n_groups);
+    let zeros = vec![0.0f32; d_u];
+    for (b, ep) in batch.episodes.iter().enumerate() {
+        for t in 0..ep.n_steps() {
+            for i in 0..n {
+                match batch.row(b, t, i) {
+                    Some(r) => {
+                        let at = r * N_ACTIONS + ep.action(t, i);
+                        now.q.push(q[at]);
+                        now.u.extend_from_slice(ep.global_state(t, i));
+                        now.alive.push(true);
+                        taken_at.push(Some(at));
+                    }
+                    None => {
+                        now.q.push(0.0);
+                        now.u.extend_from_slice(&zeros);
+                        now.alive.push(false);
+                        taken_at.push(None);
+                    }
+                }
+                match batch.row(b, t + 1, i) {
+                    Some(rn) => {
+                        // Double Q: the online network picks the action…
+                        let a_star = argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS]);
+                        // …the target network evaluates it.
+                        next.q.push(q_target[rn * N_ACTIONS + a_star]);
+                        next.u.extend_from_slice(ep.global_state(t + 1, i));
+                        next.alive.push(true);
+                    }
+                    None => {
+                        next.q.push(0.0);
+                        next.u.extend_from_slice(&zeros);
+                        next.alive.push(false);
+                    }
+                }
+            }
+            rewards.push(ep.rewards[t]);
+            terminal.push(ep.terminal[t]);
+        }
+    }
+
+    // 5. Mix: online Q_tot(t) (kept for backward), target Q'_tot(t+1).
+    let (q_tot, mix_cache) = mixer.forward(&MixerBatch {
+        n_groups,
+        n_agents: n,
+        q: &now.q,
+        states: &now.u,
+        alive: &now.alive,
+    });
+    let q_tot_next = target_mixer.q_tot(&MixerBatch {
+        n_groups,
+        n_agents: n,
+        q: &next.q,
+        states: &next.u,
+        alive: &next.alive,
+    });
+
+    // 6. Targets and TD errors. A terminal step has no next value; test the flag rather than
+    //    multiply by (1 − terminal): a group with nobody alive may mix to NaN.
+    let inv_g = 1.0 / n_groups.max(1) as f32;
+    let mut d_q_tot = vec![0.0f32; n_groups];
+    let (mut loss, mut q_sum, mut y_sum) = (0.0f64, 0.0f64, 0.0f64);
+    for g in 0..n_groups {
+        let boot = if terminal[g] { 0.0 } else { q_tot_next[g] };
+        let y = rewards[g] + gamma * boot;
+        let delta = q_tot[g] - y;
+        loss += f64::from(delta) * f64::from(delta);
+        q_sum += f64::from(q_tot[g]);
+        y_sum += f64::from(y);
+        d_q_tot[g] = 2.0 * delta * inv_g;
+    }
+
+    // 7. Backward through the mixer, scatter dL/dq_i onto the taken actions, then backward
+    //    through the agent network. Dead agents' dq is dropped (they had no row).
+    let dq_agents = mixer.backward(&mix_cache, &d_q_tot, mixer_grads);
+    let mut dq = vec![0.0f32; q.len()];
+    for (slot, at) in taken_at.iter().enumerate() {
+        if let Some(at) = at {
+            dq[*at] += dq_agents[slot];
+        }
+    }
+    agent.backward(&cache, &dq, agent_grads);
+    TdLoss {
+        loss: loss * f64::from(inv_g),
+        q_taken_mean: (q_sum * f64::from(inv_g)) as f32,
+        target_mean: (y_sum * f64::from(inv_g)) as f32,
+    }
+}
+
+/// The QMIX TD loss of a batch without touching any gradient buffer (the gradient check
+/// and diagnostics).
+pub fn qmix_td_loss(
+    batch: &EpisodeBatch<'_>,
+    nets: (&DsrNet, &DsrNet),
+    mixers: (&Mixer, &Mixer),
+    gamma: f32,
+) -> TdLoss {
+    use crate::nn::ParametersExt;
+    let mut ag = nets.0.zeros_like();
+    let mut mg = mixers.0.zeros_like();
+    loss_and_grads(batch, nets, mixers, gamma, &mut ag, &mut mg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::gradcheck::check_param_grads;
+    use crate::nn::{DsrNetConfig, MixerConfig, ParametersExt};
+    use crate::replay::Episode;
+    use dsrnet_runtime::{EntityKind, Features, D_ENT};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A synthetic episode with `n` agents whose alive masks follow `deaths[i]` (the first
+    /// frame agent i is dead), 0–5 entities of random kinds per agent, random rewards, and a
+    /// terminal last step when everybody is dead at the end.
+    fn episode(rng: &mut ChaCha8Rng, n: usize, steps: usize, deaths: &[usize]) -> Episode {
+        let d_u = 10;
+        let mut ep = Episode::new(n, d_u);
+        for t in 0..=steps {
+            let alive: Vec<bool> = (0..n).map(|i| t < deaths[i]).collect();
+            let feats: Vec<Features> = (0..n)
+                .map(|_| {
+                    let mut f = Features::default();
+                    f.own
+                        .iter_mut()
+                        .for_each(|x| *x = rng.random_range(-1.0..1.0));
+                    f.n_entities = rng.random_range(0..=5);
+                    for j in 0..f.n_entities {
+                        f.entities[j] = [0.0; D_ENT].map(|_| rng.random_range(-1.0..1.0));
+                        f.kinds[j] = if rng.random::<bool>() {
+                            EntityKind::Uav
+                        } else {
+                            EntityKind::Obstacle
+                        };
+                    }
+                    f
+                })
+                .collect();
+            let global: Vec<f32> = (0..n * d_u).map(|_| rng.random_range(-1.0..1.0)).collect();
+            ep.push_frame(&feats, &global, &alive);
+            if t < steps {
+                let actions: Vec<u8> = (0..n).map(|_| rng.random_range(0..9u8)).collect();
+                let r: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let terminal = t + 1 == steps && deaths.iter().all(|&d| d <= steps);
+                ep.push_step(&actions, r.iter().sum::<f32>() / n as f32, &r, terminal);
+            }
+        }
+        assert!(ep.is_consistent());
+        ep
+    }
+
+    #[test]
+    fn qmix_td_loss_gradient_matches_finite_differences() {
+        // d L / d θ for L = mean_(b,t) (Q_tot(t) − y)², y held constant (target nets and the
+        // online argmax at t+1 are not differentiated), checked for agent and mixer θ.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let acfg = DsrNetConfig {
+            d_model: 8,
+            n_heads: 2,
+            mlp_hidden: vec![8],
+        };
+        let mcfg = MixerConfig {
+            d_state: 10,
+            d_embed: 4,
+            d_mix: 4,
+        };
+        let agent = DsrNet::init(&acfg, &mut rng).unwrap();
+        let target_agent = DsrNet::init(&acfg, &mut rng).unwrap();
+        let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        let target_mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        // Agent 1 of the first episode dies at frame 2, agent 2 at frame 4; all die by the
+        // end (terminal); the second episode is cut at the step limit (bootstrapped).
+        let eps = [
+            episode(&mut rng, 3, 5, &[6, 2, 4]),
+            episode(&mut rng, 3, 4, &[9, 9, 1]),
+        ];
+        let batch = EpisodeBatch::new(eps.iter().collect());
+        let gamma = 0.9;
+        let mut ag = agent.zeros_like();
+        let mut mg = mixer.zeros_like();
+        let base = loss_and_grads(
+            &batch,
+            (&agent, &target_agent),
+            (&mixer, &target_mixer),
+            gamma,
+            &mut ag,
+            &mut mg,
+        );
+        assert!(base.loss.is_finite() && base.loss > 0.0);
+        check_param_grads(
+            &agent,
+            &ag,
+            |a| qmix_td_loss(&batch, (a, &target_agent), (&mixer, &target_mixer), gamma).loss,
+            // Small step: with hundreds of rows, a larger one crosses ReLU kinks and flips
+            // t+1 argmaxes (both make the loss locally non-smooth).
+            3e-4,
+            0.03,
+        );
+        check_param_grads(
+            &mixer,
+            &mg,
+            |m| qmix_td_loss(&batch, (&agent, &target_agent), (m, &target_mixer), gamma).loss,
+            1e-3,
+            0.03,
+        );
+        // Targets are constants: the target networks get no gradient, and moving them changes
+        // the loss only through y.
+        let mut moved = target_agent.clone();
+        moved.scale(1.5);
+        let l2 = qmix_td_loss(&batch, (&agent, &moved), (&mixer, &target_mixer), gamma).loss;
+        assert_ne!(l2, base.loss);
+    }
+
+    #[test]
+    fn dead_agents_do_not_affect_the_loss() {
+        // Agent 2 is dead from frame 0 in one copy; in the other it does not exist at all
+        // (a 2-agent episode padded by the batch). The loss must be identical.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let acfg = DsrNetConfig {
+            d_model: 8,
+            n_heads: 2,
+            mlp_hidden: vec![8],
+        };
+        let mcfg = MixerConfig {
+            d_state: 10,
+            d_embed: 4,
+            d_mix: 4,
+        };
+        let agent = DsrNet::init(&acfg, &mut rng).unwrap();
+        let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        let three = episode(&mut rng, 3, 4, &[9, 3, 0]);
+        let mut two = Episode::new(2, 10);
+        for t in 0..three.n_frames() {
+            let f: Vec<Features> = (0..2).map(|i| three.features(t, i)).collect();
+            let g: Vec<f32> = (0..2)
+                .flat_map(|i| three.global_state(t, i).to_vec())
+                .collect();
+            two.push_frame(&f, &g, &[three.is_alive(t, 0), three.is_alive(t, 1)]);
+            if t < three.n_steps() {
+                two.push_step(
+                    &[three.actions[t * 3], three.actions[t * 3 + 1]],
+                    three.rewards[t],
+                    &[0.0, 0.0],
+                    three.terminal[t],
+                );
+            }
+        }
+        let l3 = qmix_td_loss(
+            &EpisodeBatch::new(vec![&three]),
+            (&agent, &agent),
+            (&mixer, &mixer),
+            0.99,
+        );
+        let l2 = qmix_td_loss(
+            &EpisodeBatch::new(vec![&two]),
+            (&agent, &agent),
+            (&mixer, &mixer),
+            0.99,
+        );
+        assert!(
+            (l3.loss - l2.loss).abs() <= 1e-6 * l3.loss.abs().max(1.0),
+            "{} vs {}",
+            l3.loss,
+            l2.loss
+        );
+    }
+}

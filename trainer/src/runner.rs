@@ -1,0 +1,100 @@
+//! The runner: plays one training episode with ε-greedy actions and records it for replay.
+
+use dsrnet_runtime::Action;
+use dsrnet_sim::{Env, GLOBAL_STATE_DIM};
+use rand::Rng;
+
+use crate::controller::ActScratch;
+use crate::nn::DsrNet;
+use crate::replay::Episode;
+
+/// What a training episode achieved (for the `train/*` metrics).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeSummary {
+    /// Steps taken.
+    pub steps: u32,
+    /// Undiscounted sum of team rewards.
+    pub team_return: f32,
+    /// Share of UAVs that arrived without a collision.
+    pub success: f32,
+}
+
+/// Collects episodes in one env.
+#[derive(Debug)]
+pub struct Runner {
+    env: Env,
+    scratch: ActScratch,
+    actions: Vec<Action>,
+    global: Vec<f32>,
+}
+
+impl Runner {
+    /// A runner over `env`.
+    pub fn new(env: Env) -> Self {
+        Runner {
+            env,
+            scratch: ActScratch::default(),
+            actions: Vec::new(),
+            global: Vec::new(),
+        }
+    }
+
+    /// The env.
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+
+    fn record_frame(&mut self, ep: &mut Episode) {
+        self.scratch.featurize_all(&self.env);
+        self.global.clear();
+        for i in 0..self.env.n_uavs() {
+            self.global.extend_from_slice(&self.env.global_state(i));
+        }
+        ep.push_frame(&self.scratch.features, &self.global, self.env.alive());
+    }
+
+    /// Plays the episode of `seed` acting ε-greedily with `net`.
+    pub fn run<R: Rng>(
+        &mut self,
+        net: &DsrNet,
+        seed: u64,
+        epsilon: f32,
+        rng: &mut R,
+    ) -> (Episode, EpisodeSummary) {
+        self.env.reset(seed);
+        let n = self.env.n_uavs();
+        let mut ep = Episode::new(n, GLOBAL_STATE_DIM);
+        let mut team_return = 0.0;
+        let mut action_idx = vec![0u8; n];
+        let mut agent_rewards = vec![0.0f32; n];
+        self.record_frame(&mut ep);
+        loop {
+            let alive = self.env.alive().to_vec();
+            self.scratch
+                .act(net, &alive, epsilon, rng, &mut self.actions);
+            let out = self.env.step(&self.actions);
+            for i in 0..n {
+                action_idx[i] = self.actions[i].index() as u8;
+                agent_rewards[i] = out.events[i].reward;
+            }
+            team_return += out.team_reward;
+            // A step-limit cut is not terminal: the value of the last frame is bootstrapped.
+            let terminal = out.done && !out.timed_out;
+            ep.push_step(&action_idx, out.team_reward, &agent_rewards, terminal);
+            // obs = next_obs: the frame after this step is the next step's input and this
+            // step's bootstrap frame.
+            self.record_frame(&mut ep);
+            if out.done {
+                break;
+            }
+        }
+        let stats = dsrnet_sim::EpisodeStats::from_env(&self.env);
+        let successes = stats.uavs.iter().filter(|u| u.success()).count();
+        let summary = EpisodeSummary {
+            steps: self.env.step_count(),
+            team_return,
+            success: successes as f32 / n.max(1) as f32,
+        };
+        (ep, summary)
+    }
+}

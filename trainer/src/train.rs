@@ -1,0 +1,310 @@
+//! The training loop: collect an episode, store it, update, evaluate, checkpoint, repeat.
+//!
+//! A run lives in one directory: `config.toml`, `metrics.jsonl`, `train.csv`, `eval.csv`,
+//! `checkpoint.bin` (latest; rewritten atomically) and `model.dsr` (exported at the end).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use rand_chacha::ChaCha8Rng;
+
+use crate::checkpoint::{Checkpoint, Counters, NetWeights, StoredReplay};
+use crate::config::TrainConfig;
+use crate::env::{make_env, training_episode_seed};
+use crate::eval::{eval_values, evaluate_greedy};
+use crate::learner::{Learner, UpdateStats};
+use crate::logger::{MetricsLog, RecordKind};
+use crate::nn::ParametersExt;
+use crate::optim::Optimizer;
+use crate::replay::ReplayBuffer;
+use crate::rng::{stream_rng, RngState, Stream};
+use crate::runner::Runner;
+use crate::schedule::EpsilonSchedule;
+
+/// File name of the latest checkpoint in a run directory.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+/// File name of the exported model in a run directory.
+pub const MODEL_FILE: &str = "model.dsr";
+
+/// How to run (not hyperparameters: those are in [`TrainConfig`]).
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// Run directory.
+    pub out_dir: PathBuf,
+    /// Continue from `out_dir/checkpoint.bin` instead of starting fresh.
+    pub resume: bool,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+}
+
+/// Everything that changes while training; exactly what a checkpoint stores.
+#[derive(Debug)]
+pub struct TrainState {
+    /// The configuration.
+    pub cfg: TrainConfig,
+    /// Networks and optimizer.
+    pub learner: Learner,
+    /// Episode replay.
+    pub replay: ReplayBuffer,
+    /// ε-greedy exploration stream.
+    pub explore_rng: ChaCha8Rng,
+    /// Replay-sampling stream.
+    pub replay_rng: ChaCha8Rng,
+    /// Progress.
+    pub counters: Counters,
+}
+
+impl TrainState {
+    /// A fresh run.
+    pub fn new(cfg: TrainConfig) -> anyhow::Result<Self> {
+        cfg.validate()?;
+        let learner = Learner::init(&cfg, &mut stream_rng(cfg.seed, Stream::Init))?;
+        Ok(TrainState {
+            replay: ReplayBuffer::new(cfg.replay_capacity_episodes),
+            explore_rng: stream_rng(cfg.seed, Stream::Explore),
+            replay_rng: stream_rng(cfg.seed, Stream::Replay),
+            counters: Counters {
+                next_eval_at: 0,
+                next_checkpoint_at: cfg.checkpoint_every_steps,
+                ..Counters::default()
+            },
+            learner,
+            cfg,
+        })
+    }
+
+    /// The checkpoint of this state.
+    pub fn to_checkpoint(&self) -> Checkpoint {
+        let l = &self.learner;
+        let mixer = match &l.mixer {
+            Some((m, t)) => NetWeights {
+                online: m.flatten(),
+                target: t.flatten(),
+            },
+            None => NetWeights::default(),
+        };
+        Checkpoint {
+            config_toml: self.cfg.to_toml_string(),
+            counters: self.counters,
+            agent: NetWeights {
+                online: l.agent.flatten(),
+                target: l.target_agent.flatten(),
+            },
+            mixer,
+            optimizer: l.optimizer.state(),
+            rngs: vec![
+                ("explore".into(), RngState::capture(&self.explore_rng)),
+                ("replay".into(), RngState::capture(&self.replay_rng)),
+            ],
+            replay: self.cfg.checkpoint_replay.then(|| StoredReplay {
+                capacity: self.replay.capacity(),
+                episodes: self.replay.iter().cloned().collect(),
+            }),
+        }
+    }
+
+    /// Rebuilds a state from a checkpoint. `total_env_steps` may differ from the stored
+    /// config (extending a run); every other field is taken from the checkpoint.
+    pub fn from_checkpoint(ck: &Checkpoint, total_env_steps: Option<u64>) -> anyhow::Result<Self> {
+        let mut cfg =
+            TrainConfig::from_toml_str(&ck.config_toml).context("config stored in checkpoint")?;
+        if let Some(n) = total_env_steps {
+            cfg.total_env_steps = n;
+        }
+        // Network shapes come from the config; the weights must fit them.
+        let mut learner = Learner::init(&cfg, &mut stream_rng(cfg.seed, Stream::Init))?;
+        learner
+            .load_weights(
+                (&ck.agent.online, &ck.agent.target),
+                (&ck.mixer.online, &ck.mixer.target),
+            )
+            .context("checkpoint weights do not fit the stored config")?;
+        learner.optimizer = Optimizer::from_state(&ck.optimizer, learner.n_params())
+            .context("checkpoint optimizer state does not fit the networks")?;
+        learner.n_updates = ck.counters.updates;
+        let mut replay = ReplayBuffer::new(cfg.replay_capacity_episodes);
+        if let Some(r) = &ck.replay {
+            for ep in &r.episodes {
+                replay.push(ep.clone());
+            }
+        }
+        let rng = |name: &str| {
+            ck.rng(name)
+                .map(|s| s.restore())
+                .with_context(|| format!("checkpoint lacks the `{name}` random stream"))
+        };
+        Ok(TrainState {
+            explore_rng: rng("explore")?,
+            replay_rng: rng("replay")?,
+            replay,
+            counters: ck.counters,
+            learner,
+            cfg,
+        })
+    }
+
+    /// Saves a checkpoint into `dir`.
+    pub fn save(&self, dir: &Path) -> anyhow::Result<()> {
+        let path = dir.join(CHECKPOINT_FILE);
+        self.to_checkpoint()
+            .save(&path)
+            .with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+/// Result of a finished [`train`] call.
+#[derive(Clone, Debug)]
+pub struct TrainSummary {
+    /// Final counters.
+    pub counters: Counters,
+    /// Last greedy evaluation success (None when never evaluated).
+    pub last_eval_success: Option<f64>,
+    /// Run directory.
+    pub out_dir: PathBuf,
+}
+
+/// Trains until `cfg.total_env_steps` (or the stored config's, when resuming, unless
+/// `total_env_steps_override` is given) and leaves a checkpoint and `model.dsr` in the run
+/// directory.
+pub fn train(
+    cfg: TrainConfig,
+    opts: &TrainOptions,
+    total_env_steps_override: Option<u64>,
+) -> anyhow::Result<TrainSummary> {
+    std::fs::create_dir_all(&opts.out_dir)
+        .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
+    let ck_path = opts.out_dir.join(CHECKPOINT_FILE);
+    let mut state = if opts.resume {
+        let ck = Checkpoint::load(&ck_path)
+            .with_context(|| format!("loading checkpoint {}", ck_path.display()))?;
+        TrainState::from_checkpoint(&ck, total_env_steps_override.or(Some(cfg.total_env_steps)))?
+    } else {
+        if ck_path.exists() {
+            bail!(
+                "{} already holds a run; pass --resume to continue it or choose another --out",
+                opts.out_dir.display()
+            );
+        }
+        let mut cfg = cfg;
+        if let Some(n) = total_env_steps_override {
+            cfg.total_env_steps = n;
+        }
+        TrainState::new(cfg)?
+    };
+    std::fs::write(opts.out_dir.join("config.toml"), state.cfg.to_toml_string())?;
+    let mut log = MetricsLog::open(
+        &opts.out_dir,
+        opts.resume.then_some(state.counters.env_steps),
+    )?;
+    let last = run_loop(&mut state, &opts.out_dir, &mut log, opts.progress)?;
+    log.flush()?;
+    state.save(&opts.out_dir)?;
+    crate::export::export_dsr(&state.learner.agent, &opts.out_dir.join(MODEL_FILE))?;
+    Ok(TrainSummary {
+        counters: state.counters,
+        last_eval_success: last,
+        out_dir: opts.out_dir.clone(),
+    })
+}
+
+fn progress_bar(state: &TrainState, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(state.cfg.total_env_steps);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} env steps ({per_sec}, eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_position(state.counters.env_steps);
+    bar
+}
+
+fn run_loop(
+    state: &mut TrainState,
+    out_dir: &Path,
+    log: &mut MetricsLog,
+    progress: bool,
+) -> anyhow::Result<Option<f64>> {
+    let cfg = state.cfg.clone();
+    let schedule = EpsilonSchedule::from_config(&cfg);
+    let mut runner = Runner::new(make_env(&cfg)?);
+    let bar = progress_bar(state, progress);
+    let mut last_eval = None;
+    let mut last_loss = f32::NAN;
+    loop {
+        let c = state.counters;
+        // Evaluate first, so a run's curve starts at the untrained network (step 0) and a
+        // resumed run evaluates exactly where the uninterrupted one would.
+        if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
+            let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
+            last_eval = Some(m.success.value);
+            log.record(
+                RecordKind::Eval,
+                (c.env_steps, c.episodes, c.updates),
+                &eval_values(&m),
+            )?;
+            log.flush()?;
+            state.counters.next_eval_at += cfg.eval_every_steps;
+        }
+        if state.counters.env_steps >= cfg.total_env_steps {
+            break;
+        }
+        // Collect one episode with the current ε.
+        let epsilon = schedule.at(state.counters.env_steps);
+        let seed = training_episode_seed(cfg.seed, state.counters.episodes);
+        let (episode, summary) =
+            runner.run(&state.learner.agent, seed, epsilon, &mut state.explore_rng);
+        state.counters.env_steps += u64::from(summary.steps);
+        state.counters.episodes += 1;
+        state.replay.push(episode);
+        // Learn once replay holds enough episodes.
+        let mut stats: Option<UpdateStats> = None;
+        if state.replay.len() >= cfg.learning_starts_episodes {
+            for _ in 0..cfg.updates_per_episode {
+                let batch = state
+                    .replay
+                    .sample(cfg.batch_episodes, &mut state.replay_rng)
+                    .context("replay smaller than a batch")?;
+                stats = Some(state.learner.update(batch));
+                state.counters.updates += 1;
+            }
+        }
+        let c = state.counters;
+        let mut values = vec![
+            ("train/epsilon", f64::from(epsilon)),
+            ("train/return", f64::from(summary.team_return)),
+            ("train/episode_steps", f64::from(summary.steps)),
+            ("train/success", f64::from(summary.success)),
+        ];
+        if let Some(s) = stats {
+            last_loss = s.loss_td;
+            values.extend([
+                ("loss/td", f64::from(s.loss_td)),
+                ("train/grad_norm", f64::from(s.grad_norm)),
+                ("train/q_taken", f64::from(s.q_taken_mean)),
+                ("train/target", f64::from(s.target_mean)),
+            ]);
+        }
+        log.record(
+            RecordKind::Train,
+            (c.env_steps, c.episodes, c.updates),
+            &values,
+        )?;
+        if cfg.checkpoint_every_steps > 0 && c.env_steps >= c.next_checkpoint_at {
+            state.counters.next_checkpoint_at += cfg.checkpoint_every_steps;
+            log.flush()?;
+            state.save(out_dir)?;
+        }
+        bar.set_position(c.env_steps.min(cfg.total_env_steps));
+        bar.set_message(format!(
+            "ε {epsilon:.3} | eval success {} | loss {last_loss:.4}",
+            last_eval.map_or("-".into(), |s: f64| format!("{s:.3}"))
+        ));
+    }
+    bar.finish_and_clear();
+    Ok(last_eval)
+}
