@@ -178,11 +178,7 @@ pub trait ParametersExt: Parameters {
     }
 
     /// Walks `self` (mutably) and `other` tensor by tensor; both must have the same layout.
-    fn zip_visit_mut(
-        &mut self,
-        other: &Self,
-        f: &mut ZipVisitor<'_>,
-    ) -> Result<(), ParamError> {
+    fn zip_visit_mut(&mut self, other: &Self, f: &mut ZipVisitor<'_>) -> Result<(), ParamError> {
         // (name, offset, length) of each of `other`'s tensors in its flat vector.
         let mut theirs: Vec<TensorSpan> = Vec::new();
         let mut at = 0;

@@ -1,0 +1,546 @@
+//! The N-invariant monotonic QMIX mixer (DESIGN.md, "The mixer").
+//!
+//! One group is one (episode, timestep): up to N agents with Q-values `q_i`, global-frame
+//! states `u_i` (d_state) and an alive mask. With m = d_mix and e = d_embed:
+//!
+//! ```text
+//! p_i   = relu(W_φ u_i + b_φ)                          (m)
+//! g     = mean over alive i of p_i                     (m)   0 when nobody is alive
+//! w1_i  = |A [p_i ; g] + a|                            (e)   non-negative
+//! b1    = B g + b_B                                    (e)
+//! h     = elu(Σ_{alive i} q_i w1_i + b1)               (e)
+//! Q_tot = |C g + c| · h + V(g)                          V: m → m → 1, relu
+//! ```
+//!
+//! Inputs q (G, N), u (G, N, d_state), alive (G, N) → Q_tot (G). Monotone in every q_i
+//! (`∂Q_tot/∂q_i = Σ_k |C g + c|_k · elu'_k · w1_ik ≥ 0`) and invariant to agent order and to
+//! dead agents, so the same mixer runs at any N. Backward returns dQ_tot/dq (G, N) and adds
+//! the parameter gradients.
+
+use rand::Rng;
+
+use super::activation::{elu, elu_backward, relu, relu_backward};
+use super::dsrnet::ConfigError;
+use super::kernels::{add_col_sums, axpy, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
+use super::linear::Linear;
+use super::mlp::{Mlp, MlpCache};
+use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
+
+/// Sizes of the mixer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MixerConfig {
+    /// Size of one agent's global-frame state u_i (the sim's `GLOBAL_STATE_DIM`).
+    pub d_state: usize,
+    /// Mixing embedding size e (default 32).
+    pub d_embed: usize,
+    /// Per-agent hypernetwork feature size m = size of p_i and g (default 32).
+    pub d_mix: usize,
+}
+
+impl MixerConfig {
+    /// The default sizes (e = 32, m = 32) for a given state size.
+    pub fn with_state_dim(d_state: usize) -> Self {
+        MixerConfig {
+            d_state,
+            d_embed: 32,
+            d_mix: 32,
+        }
+    }
+
+    /// Checks the sizes.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.d_state == 0 || self.d_embed == 0 || self.d_mix == 0 {
+            return Err(ConfigError::EmptyLayer);
+        }
+        Ok(())
+    }
+}
+
+/// The mixer's inputs for G groups of N agent slots, row-major.
+#[derive(Clone, Copy, Debug)]
+pub struct MixerBatch<'a> {
+    /// Groups G.
+    pub n_groups: usize,
+    /// Agent slots per group N.
+    pub n_agents: usize,
+    /// Chosen-action Q-values, (G, N); dead slots are ignored.
+    pub q: &'a [f32],
+    /// Agent global-frame states, (G, N, d_state).
+    pub states: &'a [f32],
+    /// Alive mask, (G, N).
+    pub alive: &'a [bool],
+}
+
+/// The monotonic, N-invariant QMIX mixer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mixer {
+    cfg: MixerConfig,
+    phi: Linear,
+    /// A: (e, 2m), applied to [p_i ; g].
+    a: Linear,
+    b: Linear,
+    c: Linear,
+    v: Mlp,
+}
+
+/// What the mixer forward saves for backward.
+#[derive(Clone, Debug, Default)]
+pub struct MixerCache {
+    n_groups: usize,
+    n_agents: usize,
+    q: Vec<f32>,
+    states: Vec<f32>,
+    alive: Vec<bool>,
+    n_alive: Vec<usize>,
+    /// p, (G·N, m).
+    p: Vec<f32>,
+    /// g, (G, m).
+    g: Vec<f32>,
+    /// A [p_i ; g] + a before |·|, (G·N, e).
+    pre1: Vec<f32>,
+    /// h, (G, e).
+    h: Vec<f32>,
+    /// C g + c before |·|, (G, e).
+    wc: Vec<f32>,
+    v: MlpCache,
+}
+
+fn sign(x: f32) -> f32 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+impl Mixer {
+    /// A mixer from given layers: φ (d_state → m), A (2m → e), B (m → e), C (m → e), V (m → .. → 1).
+    pub fn new(
+        cfg: MixerConfig,
+        phi: Linear,
+        a: Linear,
+        b: Linear,
+        c: Linear,
+        v: Mlp,
+    ) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let (m, e) = (cfg.d_mix, cfg.d_embed);
+        let ok = (phi.d_in(), phi.d_out()) == (cfg.d_state, m)
+            && (a.d_in(), a.d_out()) == (2 * m, e)
+            && (b.d_in(), b.d_out()) == (m, e)
+            && (c.d_in(), c.d_out()) == (m, e)
+            && (v.d_in(), v.d_out()) == (m, 1);
+        if !ok {
+            return Err(ConfigError::EmptyLayer);
+        }
+        Ok(Mixer {
+            cfg,
+            phi,
+            a,
+            b,
+            c,
+            v,
+        })
+    }
+
+    /// A randomly initialised mixer.
+    pub fn init<R: Rng + ?Sized>(cfg: &MixerConfig, rng: &mut R) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let (m, e) = (cfg.d_mix, cfg.d_embed);
+        let phi = Linear::init(cfg.d_state, m, rng);
+        let a = Linear::init(2 * m, e, rng);
+        let b = Linear::init(m, e, rng);
+        let c = Linear::init(m, e, rng);
+        let v = Mlp::init(m, &[m], 1, rng);
+        Ok(Mixer {
+            cfg: cfg.clone(),
+            phi,
+            a,
+            b,
+            c,
+            v,
+        })
+    }
+
+    /// The sizes.
+    pub fn config(&self) -> &MixerConfig {
+        &self.cfg
+    }
+
+    /// Q_tot (G) only.
+    pub fn q_tot(&self, batch: &MixerBatch<'_>) -> Vec<f32> {
+        self.forward(batch).0
+    }
+
+    /// Q_tot (G) and the cache for backward.
+    pub fn forward(&self, batch: &MixerBatch<'_>) -> (Vec<f32>, MixerCache) {
+        let (n_g, n_a) = (batch.n_groups, batch.n_agents);
+        let (m, e, d_s) = (self.cfg.d_mix, self.cfg.d_embed, self.cfg.d_state);
+        let rows = n_g * n_a;
+        assert_eq!(batch.q.len(), rows, "q shape");
+        assert_eq!(batch.alive.len(), rows, "alive shape");
+        assert_eq!(batch.states.len(), rows * d_s, "states shape");
+        let mut c = MixerCache {
+            n_groups: n_g,
+            n_agents: n_a,
+            q: batch.q.to_vec(),
+            states: batch.states.to_vec(),
+            alive: batch.alive.to_vec(),
+            ..MixerCache::default()
+        };
+        // 1. p_i for every slot in one GEMM.
+        c.p = vec![0.0; rows * m];
+        self.phi.forward_view(
+            View::new(batch.states, rows, d_s),
+            ViewMut::new(&mut c.p, rows, m),
+        );
+        relu(&mut c.p);
+        // 2. g = mean over alive slots.
+        c.g = vec![0.0; n_g * m];
+        c.n_alive = vec![0; n_g];
+        for gi in 0..n_g {
+            let g = &mut c.g[gi * m..(gi + 1) * m];
+            for i in 0..n_a {
+                let s = gi * n_a + i;
+                if batch.alive[s] {
+                    axpy(g, 1.0, &c.p[s * m..(s + 1) * m]);
+                    c.n_alive[gi] += 1;
+                }
+            }
+            if c.n_alive[gi] > 0 {
+                let inv = 1.0 / c.n_alive[gi] as f32;
+                g.iter_mut().for_each(|x| *x *= inv);
+            }
+        }
+        let g = View::new(&c.g, n_g, m);
+        // 3. A [p_i ; g] + a = A_p p_i + (A_g g + a), A_p/A_g the two column halves of A.
+        c.pre1 = vec![0.0; rows * e];
+        gemm_abt(
+            ViewMut::new(&mut c.pre1, rows, e),
+            false,
+            View::new(&c.p, rows, m),
+            self.a.weight().cols_range(0, m),
+        );
+        let mut ag = vec![0.0; n_g * e];
+        ViewMut::new(&mut ag, n_g, e).fill_rows(self.a.bias());
+        gemm_abt(
+            ViewMut::new(&mut ag, n_g, e),
+            true,
+            g,
+            self.a.weight().cols_range(m, m),
+        );
+        for s in 0..rows {
+            let gi = s / n_a;
+            axpy(
+                &mut c.pre1[s * e..(s + 1) * e],
+                1.0,
+                &ag[gi * e..(gi + 1) * e],
+            );
+        }
+        // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B).
+        c.h = vec![0.0; n_g * e];
+        self.b.forward_view(g, ViewMut::new(&mut c.h, n_g, e));
+        for s in 0..rows {
+            if batch.alive[s] {
+                let gi = s / n_a;
+                let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
+                for (hk, &pk) in h.iter_mut().zip(pre) {
+                    *hk += batch.q[s] * pk.abs();
+                }
+            }
+        }
+        elu(&mut c.h);
+        // 5. Q_tot = |C g + c| · h + V(g).
+        c.wc = vec![0.0; n_g * e];
+        self.c.forward_view(g, ViewMut::new(&mut c.wc, n_g, e));
+        self.v.forward_view(g, &mut c.v);
+        let v = c.v.output();
+        let q_tot = (0..n_g)
+            .map(|gi| {
+                let (wc, h) = (&c.wc[gi * e..(gi + 1) * e], &c.h[gi * e..(gi + 1) * e]);
+                wc.iter().zip(h).map(|(w, h)| w.abs() * h).sum::<f32>() + v[gi]
+            })
+            .collect();
+        (q_tot, c)
+    }
+
+    /// Adds dL/dθ into `grads` given `dq_tot` = dL/dQ_tot (G); returns dL/dq (G, N), zero for
+    /// dead slots.
+    pub fn backward(&self, cache: &MixerCache, dq_tot: &[f32], grads: &mut Mixer) -> Vec<f32> {
+        let c = cache;
+        let (n_g, n_a) = (c.n_groups, c.n_agents);
+        let (m, e, d_s) = (self.cfg.d_mix, self.cfg.d_embed, self.cfg.d_state);
+        let rows = n_g * n_a;
+        assert_eq!(dq_tot.len(), n_g, "dq_tot shape");
+        let g = View::new(&c.g, n_g, m);
+        let mut dg = vec![0.0; n_g * m];
+        // 5. V(g) and |C g + c| · h
+        self.v.backward_view(
+            g,
+            &c.v,
+            dq_tot,
+            &mut grads.v,
+            Some(ViewMut::new(&mut dg, n_g, m)),
+        );
+        let mut dwc = vec![0.0; n_g * e];
+        let mut dpre_h = vec![0.0; n_g * e];
+        for (gi, &dqt) in dq_tot.iter().enumerate() {
+            for i in gi * e..(gi + 1) * e {
+                dwc[i] = dqt * c.h[i] * sign(c.wc[i]);
+                dpre_h[i] = dqt * c.wc[i].abs();
+            }
+        }
+        let dwc = View::new(&dwc, n_g, e);
+        self.c.backward_params(g, dwc, &mut grads.c);
+        self.c
+            .backward_input(dwc, ViewMut::new(&mut dg, n_g, m), true);
+        // 4. h = elu(Σ q_i w1_i + b1)
+        elu_backward(&c.h, &mut dpre_h);
+        let dpre_h_v = View::new(&dpre_h, n_g, e);
+        self.b.backward_params(g, dpre_h_v, &mut grads.b);
+        self.b
+            .backward_input(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
+        let mut dq = vec![0.0; rows];
+        let mut dpre1 = vec![0.0; rows * e];
+        for s in 0..rows {
+            if c.alive[s] {
+                let gi = s / n_a;
+                let dh = &dpre_h[gi * e..(gi + 1) * e];
+                let pre = &c.pre1[s * e..(s + 1) * e];
+                let mut acc = 0.0;
+                for ((d1, &dk), &pk) in dpre1[s * e..(s + 1) * e].iter_mut().zip(dh).zip(pre) {
+                    acc += dk * pk.abs();
+                    *d1 = c.q[s] * dk * sign(pk);
+                }
+                dq[s] = acc;
+            }
+        }
+        // 3. pre1_i = A_p p_i + A_g g + a
+        let dpre1_v = View::new(&dpre1, rows, e);
+        let p = View::new(&c.p, rows, m);
+        let a_cols = 2 * m;
+        gemm_atb(
+            ViewMut::new(&mut grads.a.w, e, a_cols).into_cols(0, m),
+            true,
+            dpre1_v,
+            p,
+        );
+        add_col_sums(&mut grads.a.b, dpre1_v);
+        let mut dsum1 = vec![0.0; n_g * e];
+        for s in 0..rows {
+            let gi = s / n_a;
+            axpy(
+                &mut dsum1[gi * e..(gi + 1) * e],
+                1.0,
+                &dpre1[s * e..(s + 1) * e],
+            );
+        }
+        let dsum1 = View::new(&dsum1, n_g, e);
+        gemm_atb(
+            ViewMut::new(&mut grads.a.w, e, a_cols).into_cols(m, m),
+            true,
+            dsum1,
+            g,
+        );
+        gemm_ab(
+            ViewMut::new(&mut dg, n_g, m),
+            true,
+            dsum1,
+            self.a.weight().cols_range(m, m),
+        );
+        let mut dp = vec![0.0; rows * m];
+        gemm_ab(
+            ViewMut::new(&mut dp, rows, m),
+            false,
+            dpre1_v,
+            self.a.weight().cols_range(0, m),
+        );
+        // 2. g = mean over alive p_i
+        for s in 0..rows {
+            let gi = s / n_a;
+            if c.alive[s] {
+                let inv = 1.0 / c.n_alive[gi] as f32;
+                axpy(&mut dp[s * m..(s + 1) * m], inv, &dg[gi * m..(gi + 1) * m]);
+            }
+        }
+        // 1. p_i = relu(φ(u_i))
+        relu_backward(&c.p, &mut dp);
+        self.phi.backward_params(
+            View::new(&c.states, rows, d_s),
+            View::new(&dp, rows, m),
+            &mut grads.phi,
+        );
+        dq
+    }
+}
+
+impl Parameters for Mixer {
+    fn visit(&self, f: &mut dyn FnMut(&str, &[f32])) {
+        visit_prefixed("phi", &self.phi, f);
+        visit_prefixed("a", &self.a, f);
+        visit_prefixed("b", &self.b, f);
+        visit_prefixed("c", &self.c, f);
+        visit_prefixed("v", &self.v, f);
+    }
+
+    fn visit_mut(&mut self, f: &mut dyn FnMut(&str, &mut [f32])) {
+        visit_prefixed_mut("phi", &mut self.phi, f);
+        visit_prefixed_mut("a", &mut self.a, f);
+        visit_prefixed_mut("b", &mut self.b, f);
+        visit_prefixed_mut("c", &mut self.c, f);
+        visit_prefixed_mut("v", &mut self.v, f);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::gradcheck::{check_input_grad, check_param_grads, rand_vec};
+    use crate::nn::params::ParametersExt;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    const D_STATE: usize = 5;
+
+    fn small_cfg() -> MixerConfig {
+        MixerConfig {
+            d_state: D_STATE,
+            d_embed: 6,
+            d_mix: 4,
+        }
+    }
+
+    struct Inputs {
+        n_groups: usize,
+        n_agents: usize,
+        q: Vec<f32>,
+        states: Vec<f32>,
+        alive: Vec<bool>,
+    }
+
+    impl Inputs {
+        fn random(n_groups: usize, n_agents: usize, rng: &mut ChaCha8Rng) -> Self {
+            let q = rand_vec(n_groups * n_agents, 2.0, rng);
+            let states = rand_vec(n_groups * n_agents * D_STATE, 1.0, rng);
+            let alive = (0..n_groups * n_agents)
+                .map(|_| rng.random_bool(0.7))
+                .collect();
+            Inputs {
+                n_groups,
+                n_agents,
+                q,
+                states,
+                alive,
+            }
+        }
+
+        fn batch(&self) -> MixerBatch<'_> {
+            MixerBatch {
+                n_groups: self.n_groups,
+                n_agents: self.n_agents,
+                q: &self.q,
+                states: &self.states,
+                alive: &self.alive,
+            }
+        }
+    }
+
+    use rand::Rng;
+
+    // Checks dL/dθ for every mixer tensor (φ, A, B, C, V) and dL/dq of
+    // L = Σ_g c_g Q_tot_g, with dead agents and one group where nobody is alive.
+    #[test]
+    fn mixer_gradients_match_finite_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mut x = Inputs::random(4, 3, &mut rng);
+        x.alive[3..6].fill(false); // group 1: nobody alive
+        x.alive[6] = true;
+        x.alive[7] = false;
+        let c = rand_vec(4, 1.0, &mut rng);
+        let (_, cache) = mixer.forward(&x.batch());
+        let mut g = mixer.zeros_like();
+        let dq = mixer.backward(&cache, &c, &mut g);
+        assert!(
+            dq[3..6].iter().all(|&v| v == 0.0) && dq[7] == 0.0,
+            "dead slots get no gradient"
+        );
+        let loss = |m: &Mixer, q: &[f32]| -> f64 {
+            let b = MixerBatch { q, ..x.batch() };
+            m.q_tot(&b)
+                .iter()
+                .zip(&c)
+                .map(|(&a, &b)| f64::from(a * b))
+                .sum()
+        };
+        check_param_grads(&mixer, &g, |m| loss(m, &x.q), 1e-3, 0.02);
+        check_input_grad(&x.q, &dq, |q| loss(&mixer, q), 1e-3, 0.02);
+    }
+
+    // Monotonicity: ∂Q_tot/∂q_i ≥ 0 for random parameters and inputs, analytically and as a
+    // finite increase of q_i.
+    #[test]
+    fn q_tot_is_monotone_in_every_agent_q() {
+        for seed in 0..20 {
+            let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+            let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+            let x = Inputs::random(3, 4, &mut rng);
+            let (q_tot, cache) = mixer.forward(&x.batch());
+            let dq = mixer.backward(&cache, &[1.0; 3], &mut mixer.zeros_like());
+            assert!(dq.iter().all(|&v| v >= 0.0), "seed {seed}: {dq:?}");
+            for s in 0..x.q.len() {
+                let mut q = x.q.clone();
+                q[s] += 0.5;
+                let bumped = mixer.q_tot(&MixerBatch { q: &q, ..x.batch() });
+                assert!(bumped[s / 4] >= q_tot[s / 4] - 1e-6, "seed {seed} slot {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn q_tot_ignores_agent_order_and_dead_agents() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mut x = Inputs::random(1, 4, &mut rng);
+        x.alive = vec![true; 4];
+        let base = mixer.q_tot(&x.batch())[0];
+        // Reversed agent order.
+        let mut rev = Inputs {
+            q: x.q.clone(),
+            states: x.states.clone(),
+            alive: x.alive.clone(),
+            ..x
+        };
+        rev.q.reverse();
+        rev.states = x.states.chunks(D_STATE).rev().flatten().copied().collect();
+        assert!((mixer.q_tot(&rev.batch())[0] - base).abs() < 1e-5);
+        // Two dead agents with arbitrary values appended.
+        let mut more = Inputs {
+            n_agents: 6,
+            q: x.q.clone(),
+            states: x.states.clone(),
+            alive: x.alive.clone(),
+            ..x
+        };
+        more.q.extend([50.0, -50.0]);
+        more.states.extend(rand_vec(2 * D_STATE, 9.0, &mut rng));
+        more.alive.extend([false, false]);
+        assert!((mixer.q_tot(&more.batch())[0] - base).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_group_with_nobody_alive_is_finite() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mut x = Inputs::random(2, 3, &mut rng);
+        x.alive = vec![false; 6];
+        let (q_tot, cache) = mixer.forward(&x.batch());
+        let mut g = mixer.zeros_like();
+        let dq = mixer.backward(&cache, &[1.0, -1.0], &mut g);
+        assert!(q_tot.iter().all(|v| v.is_finite()));
+        assert!(dq.iter().all(|&v| v == 0.0));
+        assert!(g.all_finite());
+    }
+}

@@ -1,0 +1,146 @@
+//! Parity: the trainer's batched DsrNet forward and the runtime's `Model` compute the same
+//! Q-values from the same weights (exported through the runtime's writer) to 1e-5.
+
+use dsrnet_runtime::{
+    featurize, Entity, EntityKind, Features, Model, Observation, OwnState, Scratch, MAX_ENTITIES,
+    N_ACTIONS,
+};
+use dsrnet_trainer::nn::{AgentBatch, DsrNet, DsrNetConfig, ParametersExt};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const TOL: f32 = 1e-5;
+
+fn random_features(n: usize, rng: &mut ChaCha8Rng) -> Features {
+    let mut f = Features::default();
+    f.own
+        .iter_mut()
+        .for_each(|v| *v = rng.random_range(-1.5..1.5));
+    for j in 0..n {
+        f.entities[j]
+            .iter_mut()
+            .for_each(|v| *v = rng.random_range(-1.5..1.5));
+        f.kinds[j] = if rng.random_bool(0.5) {
+            EntityKind::Uav
+        } else {
+            EntityKind::Obstacle
+        };
+    }
+    f.n_entities = n;
+    f
+}
+
+fn random_observation_features(rng: &mut ChaCha8Rng) -> Features {
+    let own = OwnState {
+        vel_mps: [
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-0.5..0.5),
+        ],
+        goal_rel_m: [
+            rng.random_range(-40.0..40.0),
+            rng.random_range(-40.0..40.0),
+            rng.random_range(-3.0..3.0),
+        ],
+        wall_clearance_m: [0.0; 6].map(|_: f32| rng.random_range(0.1..20.0)),
+        radius_m: 0.2,
+    };
+    let n = rng.random_range(0..24);
+    let entities: Vec<Entity> = (0..n)
+        .map(|_| Entity {
+            kind: if rng.random_bool(0.5) {
+                EntityKind::Uav
+            } else {
+                EntityKind::Obstacle
+            },
+            rel_pos_m: [0.0; 3].map(|_: f32| rng.random_range(-6.0..6.0)),
+            rel_vel_mps: [0.0; 3].map(|_: f32| rng.random_range(-3.0..3.0)),
+            radius_m: rng.random_range(0.1..1.0),
+        })
+        .collect();
+    let mut f = Features::default();
+    featurize(
+        &Observation {
+            own,
+            entities: &entities,
+        },
+        &mut f,
+    )
+    .unwrap();
+    f
+}
+
+fn assert_parity(net: &DsrNet, feats: &[Features]) {
+    let bytes = net.export_dsr().unwrap();
+    let model = Model::from_bytes_owned(&bytes).unwrap();
+    assert_eq!(model.param_count(), net.n_params());
+    let q_trainer = net.q_values(&AgentBatch::from_features(feats));
+    let mut scratch = Scratch::new();
+    let mut worst = 0.0f32;
+    for (b, f) in feats.iter().enumerate() {
+        let q_runtime = model.q_values(f, &mut scratch);
+        for (a, (&t, &r)) in q_trainer[b * N_ACTIONS..(b + 1) * N_ACTIONS]
+            .iter()
+            .zip(&q_runtime)
+            .enumerate()
+        {
+            let err = (t - r).abs() / r.abs().max(1.0);
+            worst = worst.max(err);
+            assert!(
+                err <= TOL,
+                "agent {b} (n {}) action {a}: trainer {t} runtime {r}",
+                f.n_entities
+            );
+        }
+    }
+    eprintln!("worst relative Q difference {worst:e}");
+}
+
+#[test]
+fn teacher_and_student_match_the_runtime_on_random_features() {
+    for (seed, cfg) in [(1, DsrNetConfig::teacher()), (2, DsrNetConfig::student())] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let net = DsrNet::init(&cfg, &mut rng).unwrap();
+        let feats: Vec<Features> = (0..40)
+            .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
+            .collect();
+        assert_parity(&net, &feats);
+    }
+}
+
+#[test]
+fn student_matches_the_runtime_on_featurized_observations() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let cfg = DsrNetConfig {
+        d_model: 24,
+        n_heads: 3,
+        mlp_hidden: vec![40, 20, 16],
+    };
+    let net = DsrNet::init(&cfg, &mut rng).unwrap();
+    let feats: Vec<Features> = (0..40)
+        .map(|_| random_observation_features(&mut rng))
+        .collect();
+    assert_parity(&net, &feats);
+}
+
+#[test]
+fn import_from_a_runtime_model_round_trips_every_weight() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+    let bytes = net.export_dsr().unwrap();
+    let model = Model::from_bytes_owned(&bytes).unwrap();
+    let back = DsrNet::from_model(&model).unwrap();
+    assert_eq!(back, net);
+}
+
+#[test]
+fn export_rejects_sizes_beyond_the_runtime() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let cfg = DsrNetConfig {
+        d_model: 8,
+        n_heads: 2,
+        mlp_hidden: vec![300],
+    };
+    let net = DsrNet::init(&cfg, &mut rng).unwrap();
+    assert!(net.export_dsr().is_err());
+}
