@@ -129,7 +129,16 @@ compare "$OUT/c-aarch64.txt" c-abi-aarch64
 step "C ABI (thumbv7em-none-eabihf): static library without std"
 cargo build -q -p dsrnet-ffi --release --target thumbv7em-none-eabihf --no-default-features --features panic-handler \
   || fail "build dsrnet-ffi for thumbv7em without std"
-ls -l "$HOST_TARGET_DIR/thumbv7em-none-eabihf/release/libdsrnet_ffi.a"
+FFI_M7=$HOST_TARGET_DIR/thumbv7em-none-eabihf/release/libdsrnet_ffi.a
+ls -l "$FFI_M7"
+# No heap: nothing in the archive calls an allocator (the `alloc` crate is not even linked).
+ALLOC_SYMBOLS='^(__rust_alloc|__rust_alloc_zeroed|__rust_realloc|__rust_dealloc|malloc|calloc|realloc|free)$'
+ffi_syms=$(arm-none-eabi-readelf -sW "$FFI_M7" 2>/dev/null) || fail "readelf $FFI_M7"
+if echo "$ffi_syms" | awk '$7 == "UND" { print $8 }' | grep -E "$ALLOC_SYMBOLS"; then
+  fail "the no_std C library references an allocator"
+fi
+echo "$ffi_syms" | awk '$7 != "UND" && $5 == "GLOBAL" && $8 ~ /^dsr_/ { print $8 }' | sort | tr '\n' ' '
+echo "(exported; no allocator symbol referenced)"
 
 # ---------------------------------------------------------------------------------------------
 step "Cortex-M7 (qemu-system-arm mps2-an500): firmware"
@@ -138,7 +147,9 @@ FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7
   || fail "build the Cortex-M7 firmware"
 ELF=$FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
 set +e
-timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -semihosting-config enable=on,target=native \
+# -icount shift=0: QEMU's virtual clock advances 1 ns per guest instruction, so the firmware's
+# SysTick readings count instructions (calibrated below); without it they follow the host.
+timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -icount shift=0 -semihosting-config enable=on,target=native \
   -nographic -monitor none -serial none -kernel "$ELF" > "$OUT/cortex-m7.txt" 2> "$OUT/cortex-m7.err"
 fw_status=$?
 set -e
@@ -146,6 +157,10 @@ grep -v '^out ' "$OUT/cortex-m7.txt" || true
 cat "$OUT/cortex-m7.err" >&2
 [ "$fw_status" = 0 ] || fail "firmware exited with status $fw_status (124 = timeout)"
 grep -qx done "$OUT/cortex-m7.txt" || fail "firmware did not finish"
+fw_syms=$(arm-none-eabi-readelf -sW "$ELF") || fail "readelf $ELF"
+if echo "$fw_syms" | awk '{ print $8 }' | grep -E "$ALLOC_SYMBOLS"; then
+  fail "the firmware contains an allocator"
+fi
 compare "$OUT/cortex-m7.txt" cortex-m7
 
 step "Cortex-M7: flash and RAM"
@@ -160,15 +175,27 @@ stack=$(( load_stack > decide_stack ? load_stack : decide_stack ))
 ram=$(( static_ram + stack ))
 model_bytes=$(stat -c %s "$MODEL")
 kib() { awk -v b="$1" 'BEGIN { printf "%.1f KiB", b / 1024 }'; }
-weights_sym=$(arm-none-eabi-nm -S -C "$ELF" | awk '/MODEL::\{\{nested\}\}|MODEL$/ { print $0 }' | head -n 1)
+# The embedded file: address and size of the static the firmware reads its weights from.
+weights_sym="not found"
+if read -r m_addr m_size m_type _ < <(arm-none-eabi-nm -S -C "$ELF" | grep 'MODEL::{{nested}}'); then
+  weights_sym="address 0x$m_addr, $(( 16#$m_size )) bytes, symbol type $m_type (read-only data)"
+fi
 echo "flash: $flash bytes ($(kib $flash)) = vector table + code $(( $(num .text) )) + read-only data $(num .rodata) (model file $model_bytes, used in place) + .data $(num .data)"
 echo "RAM:   $ram bytes ($(kib $ram)) = static $static_ram (.data + .bss: Scratch, results) + stack high-water $stack (load $load_stack, decide $decide_stack)"
-echo "model in flash: ${weights_sym:-?}"
+echo "model in flash: $weights_sym"
 budget_ok=1
 if [ "$flash" -le "$FLASH_TARGET_BYTES" ]; then echo "flash target $(kib $FLASH_TARGET_BYTES): met";
 else echo "flash target $(kib $FLASH_TARGET_BYTES): MISSED by $(( flash - FLASH_TARGET_BYTES )) bytes"; budget_ok=0; fi
 if [ "$ram" -le "$RAM_TARGET_BYTES" ]; then echo "RAM target $(kib $RAM_TARGET_BYTES): met";
 else echo "RAM target $(kib $RAM_TARGET_BYTES): MISSED by $(( ram - RAM_TARGET_BYTES )) bytes"; budget_ok=0; fi
+read -r _ _ tick_min _ tick_max _ tick_total _ n_dec < <(grep '^systick_ticks_per_decide' "$OUT/cortex-m7.txt") \
+  || fail "no SysTick figure in the firmware output"
+read -r _ _ cal_instr _ cal_ticks < <(grep '^systick_calibration' "$OUT/cortex-m7.txt") \
+  || fail "no SysTick calibration in the firmware output"
+awk -v mn="$tick_min" -v mx="$tick_max" -v tot="$tick_total" -v n="$n_dec" -v ci="$cal_instr" -v ct="$cal_ticks" 'BEGIN {
+  ipt = ci / ct
+  printf "instructions per decide (QEMU -icount, %.1f instructions per SysTick tick by calibration; NOT cycles): min %.0f, mean %.0f, max %.0f\n", ipt, mn * ipt, tot / n * ipt, mx * ipt
+}'
 if [ "$budget_ok" = 0 ] && [ "$BUDGETS" = enforce ]; then fail "Cortex-M7 memory targets missed (DSRNET_DEPLOY_BUDGETS=enforce)"; fi
 
-step "deploy: all targets decide like the host ($(( $(date +%s) - start_s )) s)"
+step "done: aarch64 Linux, Cortex-M7 and the C ABI decide exactly like the host"

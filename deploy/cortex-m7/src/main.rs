@@ -9,6 +9,8 @@
 //! out <case> <input hash> <action> <fallback> <q bits> ..   (one line per case)
 //! stack_high_water_bytes load <n> decide <n> room <n>
 //! sizes_bytes model <n> scratch <n> case <n> outcomes <n>
+//! systick_ticks_per_decide min <n> max <n> total <n> cases <n>
+//! systick_calibration instructions <n> ticks <n>
 //! done
 //! ```
 //!
@@ -24,6 +26,8 @@ mod stack;
 use core::fmt::Write;
 
 use core::mem::size_of;
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
@@ -100,8 +104,11 @@ fn run() -> Result<(), ()> {
     )
     .map_err(|_| ())?;
 
+    let mut core = cortex_m::Peripherals::take().ok_or(())?;
+    start_tick_counter(&mut core.SYST);
+
     stack::paint();
-    decide_all(&model, scratch, outcomes);
+    let ticks = decide_all(&model, scratch, outcomes);
     let decide_high_water = stack::high_water_bytes();
 
     for (i, o) in outcomes.iter().enumerate() {
@@ -130,7 +137,55 @@ fn run() -> Result<(), ()> {
         size_of::<[Outcome; N_CASES]>()
     )
     .map_err(|_| ())?;
+    // SysTick runs on the 25 MHz board clock; under `qemu-system-arm -icount shift=0` QEMU's
+    // virtual time advances 1 ns per guest instruction, so one tick is ~40 instructions.
+    // Instructions, not cycles: QEMU models no pipeline, cache or flash wait state.
+    writeln!(
+        out,
+        "systick_ticks_per_decide min {} max {} total {} cases {N_CASES}",
+        ticks.min, ticks.max, ticks.total
+    )
+    .map_err(|_| ())?;
+    // Calibration: `asm::delay(n)` runs exactly 2n + 2 instructions (a `subs`/`bne` loop).
+    let t0 = SYST::get_current();
+    cortex_m::asm::delay(CALIBRATION_LOOPS);
+    let calibration_ticks = ticks_between(t0, SYST::get_current());
+    writeln!(
+        out,
+        "systick_calibration instructions {} ticks {calibration_ticks}",
+        2 * CALIBRATION_LOOPS + 2
+    )
+    .map_err(|_| ())?;
     writeln!(out, "done").map_err(|_| ())
+}
+
+/// Iterations of the calibration loop (well inside one 24-bit SysTick period).
+const CALIBRATION_LOOPS: u32 = 100_000;
+
+/// Free-running SysTick on the processor clock, counting down from its 24-bit maximum.
+fn start_tick_counter(syst: &mut cortex_m::peripheral::SYST) {
+    syst.disable_interrupt();
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(SYST_RELOAD);
+    syst.clear_current();
+    syst.enable_counter();
+}
+
+/// SysTick's largest reload value (24 bits).
+const SYST_RELOAD: u32 = 0x00FF_FFFF;
+
+/// Ticks elapsed between two SysTick readings (it counts down and wraps at 24 bits; one
+/// decision is far shorter than a wrap).
+fn ticks_between(start: u32, end: u32) -> u32 {
+    start.wrapping_sub(end) & SYST_RELOAD
+}
+
+/// SysTick ticks per decision over the fixed set.
+#[derive(Clone, Copy)]
+struct Ticks {
+    min: u32,
+    max: u32,
+    total: u32,
 }
 
 /// Validates the embedded file and maps its weights in place (no copy: they stay in flash).
@@ -140,13 +195,28 @@ fn load() -> Result<Model<'static>, LoadError> {
     Model::from_bytes(&MODEL.bytes)
 }
 
-/// Decides on every case of the fixed set; the part whose stack use is reported.
+/// Decides on every case of the fixed set; the part whose stack use is reported. Returns the
+/// SysTick ticks each `decide` call took (case generation and hashing excluded).
 #[inline(never)]
-fn decide_all(model: &Model<'_>, scratch: &mut Scratch, outcomes: &mut [Outcome; N_CASES]) {
+fn decide_all(
+    model: &Model<'_>,
+    scratch: &mut Scratch,
+    outcomes: &mut [Outcome; N_CASES],
+) -> Ticks {
+    let mut ticks = Ticks {
+        min: u32::MAX,
+        max: 0,
+        total: 0,
+    };
     for (i, slot) in outcomes.iter_mut().enumerate() {
         let c = case(i);
         let obs = c.observation();
+        let t0 = SYST::get_current();
         let d = model.decide(&obs, scratch);
+        let dt = ticks_between(t0, SYST::get_current());
+        ticks.min = ticks.min.min(dt);
+        ticks.max = ticks.max.max(dt);
+        ticks.total = ticks.total.wrapping_add(dt);
         *slot = Outcome {
             input_hash: input_hash(&obs),
             action_index: d.action.index() as u8,
@@ -154,6 +224,7 @@ fn decide_all(model: &Model<'_>, scratch: &mut Scratch, outcomes: &mut [Outcome;
             q: d.q,
         };
     }
+    ticks
 }
 
 /// A fault ends the run at once with a failure status instead of hanging until the timeout.
