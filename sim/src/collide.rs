@@ -22,11 +22,15 @@ impl Env {
         } else {
             0.0
         };
-        // Anything that can touch UAV i this step ends within this horizontal distance of it.
-        let collide_reach = r
-            + c.max_entity_radius_m()
-            + (c.max_speed_mps + c.max_speed_mps.max(ball_speed)) * c.dt_s;
-        let reach = collide_reach.max(2.0 * r + c.reward.proximity_range_m) + 1e-3;
+        // Anything that can touch UAV i this step ends within these horizontal distances of
+        // it (the UAV reach also covers the proximity-reward range).
+        let uav_reach = (2.0 * r + 2.0 * c.max_speed_mps * c.dt_s)
+            .max(2.0 * r + c.reward.proximity_range_m)
+            + 1e-3;
+        let obstacle_reach = r
+            + c.ball_radius_m.max(c.pillar_radius_m)
+            + (c.max_speed_mps + ball_speed) * c.dt_s
+            + 1e-3;
         let uav2 = (2.0 * r) * (2.0 * r);
         let ball2 = (r + c.ball_radius_m) * (r + c.ball_radius_m);
         let pillar2 = (r + c.pillar_radius_m) * (r + c.pillar_radius_m);
@@ -34,7 +38,8 @@ impl Env {
         let cap_m = c.sensing_radius_m;
 
         let Env {
-            grid,
+            uav_grid,
+            obstacle_grid,
             pos,
             prev_pos,
             alive,
@@ -54,43 +59,41 @@ impl Env {
             let p0 = prev_pos[i];
             let p1 = pos[i];
             let disp = sub(p1, p0);
-            grid.for_each_near(p1, reach, |it| {
+            uav_grid.for_each_near(p1, uav_reach, |it| {
                 let k = it.index as usize;
-                match it.kind {
-                    ItemKind::Uav => {
-                        if k <= i {
-                            return;
-                        }
-                        let rel0 = sub(prev_pos[k], p0);
-                        let d = sub(sub(pos[k], prev_pos[k]), disp);
-                        let m2 = swept_min_dist2(rel0, d);
-                        if m2 <= uav2 {
-                            events[i].uav_collision = true;
-                            events[k].uav_collision = true;
-                        }
-                        let m = m2.sqrt();
-                        if m < *min_separation_m {
-                            *min_separation_m = m.min(cap_m);
-                        }
-                        let e = sub(pos[k], p1);
-                        let gap = dot(e, e).sqrt() - 2.0 * r;
-                        nearest_gap_m[i] = nearest_gap_m[i].min(gap);
-                        nearest_gap_m[k] = nearest_gap_m[k].min(gap);
-                    }
+                if k <= i {
+                    return;
+                }
+                let rel0 = sub(prev_pos[k], p0);
+                let d = sub(sub(pos[k], prev_pos[k]), disp);
+                let m2 = swept_min_dist2(rel0, d);
+                if m2 <= uav2 {
+                    events[i].uav_collision = true;
+                    events[k].uav_collision = true;
+                }
+                if m2 < *min_separation_m * *min_separation_m {
+                    *min_separation_m = m2.sqrt().min(cap_m);
+                }
+                let e = sub(pos[k], p1);
+                let gap = dot(e, e).sqrt() - 2.0 * r;
+                nearest_gap_m[i] = nearest_gap_m[i].min(gap);
+                nearest_gap_m[k] = nearest_gap_m[k].min(gap);
+            });
+            obstacle_grid.for_each_near(p1, obstacle_reach, |it| {
+                let k = it.index as usize;
+                let hit = match it.kind {
                     ItemKind::Ball => {
                         let rel0 = sub(prev_ball_pos[k], p0);
                         let d = sub(sub(balls[k].pos_m, prev_ball_pos[k]), disp);
-                        if swept_min_dist2(rel0, d) <= ball2 {
-                            events[i].obstacle_collision = true;
-                        }
+                        swept_min_dist2(rel0, d) <= ball2
                     }
                     ItemKind::Pillar => {
                         let rel0 = [pillars[k][0] - p0[0], pillars[k][1] - p0[1]];
-                        if swept_min_dist2_xy(rel0, [-disp[0], -disp[1]]) <= pillar2 {
-                            events[i].obstacle_collision = true;
-                        }
+                        swept_min_dist2_xy(rel0, [-disp[0], -disp[1]]) <= pillar2
                     }
-                }
+                    ItemKind::Uav => false,
+                };
+                events[i].obstacle_collision |= hit;
             });
             let touches_wall = (0..3).any(|a| p1[a] - lo[a] <= r || hi[a] - p1[a] <= r);
             if touches_wall {

@@ -104,7 +104,13 @@ pub struct Env {
     done: bool,
     timed_out: bool,
     info: GenerationInfo,
-    pub(crate) grid: Grid,
+    /// UAVs in the world (rebuilt every step).
+    pub(crate) uav_grid: Grid,
+    /// Balls and pillars (rebuilt every step; few items, so cheap).
+    pub(crate) obstacle_grid: Grid,
+    /// Per UAV: distance of its farthest sensed UAV last time the UAV list was full (else ∞),
+    /// the hint for the first, short query of the two-phase search in `sensing`.
+    pub(crate) uav_query_hint_m: Vec<f32>,
     /// Sensed entities of every UAV, UAV `i` at `ent_start[i]..ent_start[i] + ent_len[i]`.
     pub(crate) ents: Vec<Entity>,
     pub(crate) ent_start: Vec<u32>,
@@ -131,7 +137,7 @@ impl Env {
         }
         let c = &config;
         let cell_m = (c.sensing_radius_m + c.max_entity_radius_m()) / 2.0;
-        let grid = Grid::new(
+        let uav_grid = Grid::new(
             [c.corridor_min_m[0], c.corridor_min_m[1]],
             [c.corridor_max_m[0], c.corridor_max_m[1]],
             cell_m,
@@ -163,7 +169,9 @@ impl Env {
                 pillar_spacing_m: 0.0,
                 lattice_fallback: false,
             },
-            grid,
+            obstacle_grid: uav_grid.clone(),
+            uav_grid,
+            uav_query_hint_m: vec![f32::INFINITY; n_uavs],
             ents: Vec::with_capacity(cap * n_uavs),
             ent_start: vec![0; n_uavs],
             ent_len: vec![0; n_uavs],
@@ -206,6 +214,9 @@ impl Env {
         self.done = false;
         self.timed_out = false;
         self.min_separation_m = self.config.sensing_radius_m;
+        self.uav_query_hint_m
+            .iter_mut()
+            .for_each(|h| *h = f32::INFINITY);
         self.rebuild_grid();
         self.sense_all();
     }
@@ -314,31 +325,33 @@ impl Env {
     }
 
     pub(crate) fn rebuild_grid(&mut self) {
-        self.grid.clear();
+        self.uav_grid.clear();
         for i in 0..self.n {
             if self.alive[i] {
-                self.grid.push(Item {
+                self.uav_grid.push(Item {
                     pos: self.pos[i],
                     kind: ItemKind::Uav,
                     index: i as u32,
                 });
             }
         }
+        self.uav_grid.finish();
+        self.obstacle_grid.clear();
         for (k, b) in self.balls.iter().enumerate() {
-            self.grid.push(Item {
+            self.obstacle_grid.push(Item {
                 pos: b.pos_m,
                 kind: ItemKind::Ball,
                 index: k as u32,
             });
         }
         for (k, p) in self.pillars.iter().enumerate() {
-            self.grid.push(Item {
+            self.obstacle_grid.push(Item {
                 pos: [p[0], p[1], 0.0],
                 kind: ItemKind::Pillar,
                 index: k as u32,
             });
         }
-        self.grid.finish();
+        self.obstacle_grid.finish();
     }
 
     /// Applies crashes and arrivals, computes rewards; returns the team reward.

@@ -98,7 +98,7 @@ impl Grid {
     }
 
     /// Calls `f` for every item in the cells overlapping the square `centre ± reach` (x–y).
-    #[inline]
+    #[inline(always)]
     pub fn for_each_near(&self, centre: [f32; 3], reach: f32, mut f: impl FnMut(&Item)) {
         let x0 = self.cell_coord(centre[0] - reach, 0, self.nx);
         let x1 = self.cell_coord(centre[0] + reach, 0, self.nx);

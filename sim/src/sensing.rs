@@ -16,26 +16,59 @@ use crate::env::Env;
 use crate::geometry::{dot, scale, sub, V3};
 use crate::grid::{Item, ItemKind};
 
-/// Nearest-first bounded list keyed by (key, id); `key` is any monotone distance measure.
+/// Nearest-first bounded list keyed by (key, id); `key` is any monotone distance measure
+/// (finite: positions are finite for every UAV in the world).
 struct Nearest<'a> {
     list: &'a mut Vec<(f32, u32)>,
     cap: usize,
+    /// Key of the last entry once full, else +∞: anything farther is rejected at once.
+    worst: f32,
 }
 
-impl Nearest<'_> {
+#[inline]
+fn precedes(a: (f32, u32), b: (f32, u32)) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+}
+
+impl<'a> Nearest<'a> {
+    fn new(list: &'a mut Vec<(f32, u32)>, cap: usize) -> Self {
+        list.clear();
+        Nearest {
+            list,
+            cap,
+            worst: if cap == 0 {
+                f32::NEG_INFINITY
+            } else {
+                f32::INFINITY
+            },
+        }
+    }
+
     #[inline]
     fn offer(&mut self, key: f32, id: u32) {
-        let before = |&(k, j): &(f32, u32)| key.total_cmp(&k).then(id.cmp(&j)).is_lt();
+        // Most candidates are farther than the current worst: one comparison rejects them.
+        if key > self.worst {
+            return;
+        }
+        let x = (key, id);
         if self.list.len() == self.cap {
             match self.list.last() {
-                Some(last) if before(last) => {
+                Some(&last) if precedes(x, last) => {
                     self.list.pop();
                 }
                 _ => return,
             }
         }
-        let at = self.list.iter().position(before).unwrap_or(self.list.len());
-        self.list.insert(at, (key, id));
+        // Insertion from the end keeps the list sorted without a memmove call.
+        self.list.push(x);
+        let mut j = self.list.len() - 1;
+        while j > 0 && precedes(x, self.list[j - 1]) {
+            self.list.swap(j, j - 1);
+            j -= 1;
+        }
+        if self.list.len() == self.cap {
+            self.worst = self.list[self.cap - 1].0;
+        }
     }
 }
 
@@ -47,26 +80,27 @@ pub(crate) struct SenseScratch {
 }
 
 impl Env {
-    /// Offers one world item to UAV `i`'s selection. UAVs are keyed by squared centre
-    /// distance (all UAVs share one radius, so this orders like the surface distance without
-    /// a square root); obstacles by surface distance, balls with ids `0..n_balls`, pillars after.
-    #[inline]
-    fn consider(&self, i: usize, p: V3, it: &Item, u: &mut Nearest<'_>, o: &mut Nearest<'_>) {
+    /// Offers UAV item `it` to UAV `i`'s selection, keyed by squared centre distance (all
+    /// UAVs share one radius, so this orders like the surface distance, without a root).
+    #[inline(always)]
+    fn consider_uav(&self, i: usize, p: V3, it: &Item, u: &mut Nearest<'_>) {
+        let k = it.index as usize;
+        let d = sub(it.pos, p);
+        let reach = self.config.sensing_radius_m + self.config.uav_radius_m;
+        let d2 = dot(d, d);
+        if d2 <= reach * reach && d2 <= u.worst && k != i && self.alive[k] {
+            u.offer(d2, k as u32);
+        }
+    }
+
+    /// Offers obstacle item `it` to the selection, keyed by surface distance; balls have ids
+    /// `0..n_balls`, pillars the ids after.
+    #[inline(always)]
+    fn consider_obstacle(&self, p: V3, it: &Item, o: &mut Nearest<'_>) {
         let c = &self.config;
         let range = c.sensing_radius_m;
         let k = it.index as usize;
         match it.kind {
-            ItemKind::Uav => {
-                if k == i || !self.alive[k] {
-                    return;
-                }
-                let d = sub(it.pos, p);
-                let reach = range + c.uav_radius_m;
-                let d2 = dot(d, d);
-                if d2 <= reach * reach {
-                    u.offer(d2, k as u32);
-                }
-            }
             ItemKind::Ball => {
                 let d = sub(it.pos, p);
                 let reach = range + c.ball_radius_m;
@@ -83,6 +117,7 @@ impl Env {
                     o.offer(d2.sqrt() - c.pillar_radius_m, (self.balls.len() + k) as u32);
                 }
             }
+            ItemKind::Uav => {}
         }
     }
 
@@ -134,8 +169,6 @@ impl Env {
         let mut scratch = std::mem::take(&mut self.sense_scratch);
         let mut ents = std::mem::take(&mut self.ents);
         ents.clear();
-        let c = &self.config;
-        let reach = c.sensing_radius_m + c.max_entity_radius_m();
         let mut min_sep2 = self.min_separation_m * self.min_separation_m;
         for i in 0..self.n {
             self.ent_start[i] = ents.len() as u32;
@@ -144,7 +177,7 @@ impl Env {
                 continue;
             }
             let p = self.pos[i];
-            self.select(i, p, reach, &mut scratch);
+            self.uav_query_hint_m[i] = self.select(i, p, &mut scratch);
             if let Some(&(d2, _)) = scratch.uavs.first() {
                 min_sep2 = min_sep2.min(d2);
             }
@@ -156,20 +189,42 @@ impl Env {
         self.sense_scratch = scratch;
     }
 
-    fn select(&self, i: usize, p: V3, reach: f32, s: &mut SenseScratch) {
+    /// Selects UAV `i`'s entities into `s`.
+    ///
+    /// Obstacles: one grid query at the full reach. UAVs: two phases. When the UAV list was
+    /// full last step, a first query uses a short reach `h` (last step's farthest sensed UAV
+    /// plus what two UAVs can close in a step); if that fills the list with every kept UAV
+    /// within `h`, no UAV outside the short query's square can be nearer (it is more than `h`
+    /// away), so the result is exact. Otherwise the full-reach query runs from scratch. In
+    /// crowds this skips most candidates; the brute-force test checks the exactness.
+    fn select(&self, i: usize, p: V3, s: &mut SenseScratch) -> f32 {
         let c = &self.config;
-        s.uavs.clear();
-        s.obstacles.clear();
-        let mut u = Nearest {
-            list: &mut s.uavs,
-            cap: c.max_uavs_sensed,
-        };
-        let mut o = Nearest {
-            list: &mut s.obstacles,
-            cap: c.max_obstacles_sensed,
-        };
-        self.grid
-            .for_each_near(p, reach, |it| self.consider(i, p, it, &mut u, &mut o));
+        let full_reach = c.sensing_radius_m + c.max_entity_radius_m();
+        let mut o = Nearest::new(&mut s.obstacles, c.max_obstacles_sensed);
+        self.obstacle_grid
+            .for_each_near(p, full_reach, |it| self.consider_obstacle(p, it, &mut o));
+
+        let sensed_uav_reach = c.sensing_radius_m + c.uav_radius_m;
+        let hint = self.uav_query_hint_m[i] + 2.0 * c.max_speed_mps * c.dt_s + 0.05;
+        // Only worth it when the short square is much smaller than the full one.
+        if hint < 0.6 * sensed_uav_reach {
+            let mut u = Nearest::new(&mut s.uavs, c.max_uavs_sensed);
+            self.uav_grid
+                .for_each_near(p, hint, |it| self.consider_uav(i, p, it, &mut u));
+            if let Some(&(worst2, _)) = s.uavs.last() {
+                if s.uavs.len() == c.max_uavs_sensed && worst2 <= hint * hint {
+                    return worst2.sqrt();
+                }
+            }
+        }
+        let mut u = Nearest::new(&mut s.uavs, c.max_uavs_sensed);
+        self.uav_grid.for_each_near(p, sensed_uav_reach, |it| {
+            self.consider_uav(i, p, it, &mut u)
+        });
+        match s.uavs.last() {
+            Some(&(worst2, _)) if s.uavs.len() == c.max_uavs_sensed => worst2.sqrt(),
+            _ => f32::INFINITY,
+        }
     }
 
     /// Reference implementation of sensing: scans every UAV, ball and pillar without the grid.
@@ -180,14 +235,8 @@ impl Env {
         }
         let c = &self.config;
         let mut s = SenseScratch::default();
-        let mut u = Nearest {
-            list: &mut s.uavs,
-            cap: c.max_uavs_sensed,
-        };
-        let mut o = Nearest {
-            list: &mut s.obstacles,
-            cap: c.max_obstacles_sensed,
-        };
+        let mut u = Nearest::new(&mut s.uavs, c.max_uavs_sensed);
+        let mut o = Nearest::new(&mut s.obstacles, c.max_obstacles_sensed);
         let p = self.pos[i];
         let items = (0..self.n)
             .map(|k| (ItemKind::Uav, k, self.pos[k]))
@@ -209,7 +258,10 @@ impl Env {
                 kind,
                 index: k as u32,
             };
-            self.consider(i, p, &it, &mut u, &mut o);
+            match kind {
+                ItemKind::Uav => self.consider_uav(i, p, &it, &mut u),
+                _ => self.consider_obstacle(p, &it, &mut o),
+            }
         }
         let mut out = Vec::new();
         self.emit(i, &s, &mut out);
