@@ -143,7 +143,9 @@ echo "(exported; no allocator symbol referenced)"
 # ---------------------------------------------------------------------------------------------
 step "Cortex-M7 (qemu-system-arm mps2-an500): firmware"
 FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7
-(cd deploy/cortex-m7 && DSRNET_MODEL="$MODEL" CARGO_TARGET_DIR="$FW_TARGET_DIR" cargo build -q --release --locked) \
+# Not --locked: a dependency the runtime gains must not break this build before someone
+# refreshes deploy/cortex-m7/Cargo.lock (cargo then adds it, pinned versions stay pinned).
+(cd deploy/cortex-m7 && DSRNET_MODEL="$MODEL" CARGO_TARGET_DIR="$FW_TARGET_DIR" cargo build -q --release) \
   || fail "build the Cortex-M7 firmware"
 ELF=$FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
 set +e
