@@ -9,9 +9,28 @@
 //!
 //! Each step (dt = 0.1 s): every flying UAV's velocity moves toward its command by at most
 //! `max_accel · dt` and is capped at `max_speed`; it then moves in a straight line at that
-//! velocity. Collisions are checked over the swept motion ([`collide`](crate::Env)); a UAV
-//! that collides or arrives leaves the world. The episode ends when no UAV is flying or after
-//! 400 steps.
+//! velocity. Collisions are checked over the swept motion of the step (closest approach of
+//! two linearly moving centres), so a pass-through between two samples is caught; a UAV that
+//! collides or arrives leaves the world. The episode ends when no UAV is flying or after 400
+//! steps.
+//!
+//! Sensing (5 m): up to 8 nearest UAVs and 8 nearest obstacles (balls; pillars as their
+//! nearest surface point, radius 0); walls, floor and ceiling through the own state's
+//! clearances. Neighbour queries go through a uniform grid; `Env::sensed_entities_brute_force`
+//! is the reference it is tested against.
+//!
+//! Episode generation is seeded (`ChaCha8Rng::seed_from_u64(seed)`) rejection sampling with
+//! bounded retries; when a crowded start zone (128+ UAVs) cannot keep the 1.0 m spacing, the
+//! spacing is relaxed and, last, a lattice is used — see [`GenerationInfo`].
+//!
+//! # Example
+//! ```
+//! use dsrnet_sim::baselines::Straight;
+//! use dsrnet_sim::{evaluate, ScenarioConfig};
+//! let m = evaluate(&mut Straight, &ScenarioConfig::pathway_v1(), 4, 3).unwrap();
+//! assert_eq!(m.episodes, 3);
+//! println!("success {:.2} [{:.2}, {:.2}]", m.success.value, m.success.low, m.success.high);
+//! ```
 //!
 //! # Interfaces
 //! - [`Env`]: PyMARL-style `new` / `reset(seed)` / `observation(i)` / `global_state(i)` /

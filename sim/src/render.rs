@@ -278,3 +278,38 @@ impl Trajectory {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baselines::Straight;
+    use crate::{run_episode, ScenarioConfig};
+
+    #[test]
+    fn an_episode_renders_and_exports() {
+        let mut env = Env::new(ScenarioConfig::pathway_v1(), 8).unwrap();
+        let mut traj = Trajectory::new(&env);
+        let ep = run_episode(&mut env, &mut Straight, 2, |e| traj.record(e));
+        assert_eq!(traj.frames.len() as u32, ep.steps + 1);
+        // Every UAV leaves (straight never times out here) and gets exactly one event.
+        assert_eq!(traj.events.len(), 8);
+        let crashes = traj.events.iter().filter(|e| e.kind != "arrived").count();
+        assert_eq!(crashes, ep.uavs.iter().filter(|u| !u.arrived).count());
+
+        let dir = std::env::temp_dir().join(format!("dsrnet-sim-render-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let svg = dir.join("ep.svg");
+        traj.write_svg(&svg).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.starts_with("<svg") && text.contains("top view") && text.contains("side view")
+        );
+        let json = dir.join("ep.json");
+        traj.write_json(&json).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert_eq!(v["n_uavs"], 8);
+        assert_eq!(v["frames"].as_array().unwrap().len(), traj.frames.len());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -176,3 +176,34 @@ impl Controller for Orca {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn agent(p: [f32; 3], v: [f32; 3], r: f32) -> Agent {
+        Agent {
+            position: Vec3::from_array(p),
+            velocity: Vec3::from_array(v),
+            radius: r,
+            avoidance_responsibility: 1.0,
+        }
+    }
+
+    #[test]
+    fn coincident_agents_are_separated_before_dodgy_could_draw_randomly() {
+        let me = agent([0.0; 3], [1.0, 0.0, 0.0], 0.3);
+        let mut n = agent([0.0; 3], [1.0, 0.0, 0.0], 0.2);
+        guard_coincident(&me, &mut n, 0.1);
+        assert_eq!(n.position, Vec3::new(0.0, 0.0, 1e-3));
+        // The same call twice gives the same answer (no thread-RNG draw).
+        let opts = AvoidanceOptions { time_horizon: 2.0 };
+        let run =
+            || me.compute_avoiding_velocity(&[Cow::Borrowed(&n)], Vec3::X * 2.0, 2.0, 0.1, &opts);
+        assert_eq!(run(), run());
+        // Agents apart are left alone.
+        let mut far = agent([3.0, 0.0, 0.0], [0.0; 3], 0.2);
+        guard_coincident(&me, &mut far, 0.1);
+        assert_eq!(far.position, Vec3::new(3.0, 0.0, 0.0));
+    }
+}
