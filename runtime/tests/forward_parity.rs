@@ -4,7 +4,8 @@
 mod common;
 
 use common::{assert_close, model_bytes, random_features, rng};
-use dsrnet_runtime::{reference, Architecture, Model, Scratch, MAX_ENTITIES};
+use dsrnet_runtime::kernels::{Blocked, Kernels, Nalgebra};
+use dsrnet_runtime::{reference, Architecture, Features, Model, Scratch, MAX_ENTITIES};
 use proptest::prelude::*;
 
 const TOL: f32 = 1e-5;
@@ -18,11 +19,20 @@ fn reference_presets_agree_for_every_entity_count() {
         let mut r = rng(seed);
         for n in 0..=MAX_ENTITIES {
             let f = random_features(&mut r, n);
-            let fast = model.q_values(&f, &mut scratch);
-            let slow = reference::q_values(&model, &f);
-            assert_close(&fast, &slow, TOL, &format!("{arch:?} n={n}"));
+            check_backends(&model, &f, &mut scratch, &format!("{arch:?} n={n}"));
         }
     }
+}
+
+/// Every no_std backend, and the default path, against the reference.
+fn check_backends(model: &Model<'_>, f: &Features, scratch: &mut Scratch, what: &str) {
+    fn one<K: Kernels>(model: &Model<'_>, f: &Features, scratch: &mut Scratch) -> [f32; 9] {
+        model.q_values_with::<K>(f, scratch)
+    }
+    let slow = reference::q_values(model, f);
+    assert_close(&model.q_values(f, scratch), &slow, TOL, what);
+    assert_close(&one::<Blocked>(model, f, scratch), &slow, TOL, what);
+    assert_close(&one::<Nalgebra>(model, f, scratch), &slow, TOL, what);
 }
 
 fn arch_strategy() -> impl Strategy<Value = Architecture> {
@@ -47,9 +57,25 @@ proptest! {
         let bytes = model_bytes(&arch, seed);
         let model = Model::from_bytes_owned(&bytes).unwrap();
         let f = random_features(&mut rng(seed ^ 0xfeed), n);
-        let mut scratch = Scratch::new();
-        let fast = model.q_values(&f, &mut scratch);
-        let slow = reference::q_values(&model, &f);
-        assert_close(&fast, &slow, TOL, &format!("{arch:?} n={n}"));
+        check_backends(&model, &f, &mut Scratch::new(), &format!("{arch:?} n={n}"));
+    }
+}
+
+#[cfg(feature = "faer")]
+#[test]
+fn faer_backend_agrees_with_reference_and_nalgebra() {
+    use dsrnet_runtime::kernels::Faer;
+    let mut scratch = Scratch::new();
+    for (arch, seed) in [(Architecture::student(), 5), (Architecture::teacher(), 6)] {
+        let model = Model::from_bytes_owned(&model_bytes(&arch, seed)).unwrap();
+        let mut r = rng(seed);
+        for n in 0..=MAX_ENTITIES {
+            let f = random_features(&mut r, n);
+            let faer = model.q_values_with::<Faer>(&f, &mut scratch);
+            let nalgebra = model.q_values_with::<Nalgebra>(&f, &mut scratch);
+            let slow = reference::q_values(&model, &f);
+            assert_close(&faer, &slow, TOL, &format!("faer {arch:?} n={n}"));
+            assert_close(&faer, &nalgebra, TOL, &format!("faer/nalgebra n={n}"));
+        }
     }
 }

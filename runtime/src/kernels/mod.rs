@@ -1,17 +1,21 @@
 //! Dense kernels behind the forward pass: matrix–vector products on row-major weights.
 //!
 //! The forward pass ([`crate::Model::q_values_with`]) is generic over [`Kernels`] so one
-//! definition of the network runs on every backend: [`Nalgebra`] (no_std, the default) and
-//! [`Faer`] (feature `faer`, for companion computers). Both are property-tested against the
-//! plain loops in [`crate::reference`].
+//! definition of the network runs on every backend: [`Blocked`] (register-blocked plain Rust,
+//! no_std, the default: fastest on the reference shapes), [`Nalgebra`] (nalgebra matrix views,
+//! no_std) and [`Faer`] (feature `faer`, for companion computers). Every kernel is
+//! property-tested against plain loops below, and the whole forward pass against
+//! [`crate::reference`].
 
-mod nalgebra;
+mod blocked;
 #[cfg(feature = "faer")]
 mod faer;
+mod nalgebra;
 
-pub use self::nalgebra::Nalgebra;
+pub use self::blocked::Blocked;
 #[cfg(feature = "faer")]
 pub use self::faer::Faer;
+pub use self::nalgebra::Nalgebra;
 
 /// Matrix–vector kernels over row-major f32 matrices (`M[row][col]`, rows contiguous).
 ///
@@ -32,6 +36,99 @@ pub(crate) fn relu_in_place(y: &mut [f32]) {
     for v in y {
         if *v < 0.0 {
             *v = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every backend kernel against plain loops, on random shapes (including empty ones).
+    use super::*;
+    use proptest::prelude::*;
+
+    fn loops_matvec(m: &[f32], x: &[f32], rows: usize) -> std::vec::Vec<f32> {
+        (0..rows)
+            .map(|i| (0..x.len()).map(|j| m[i * x.len() + j] * x[j]).sum())
+            .collect()
+    }
+
+    fn loops_matvec_t(m: &[f32], x: &[f32], cols: usize) -> std::vec::Vec<f32> {
+        (0..cols)
+            .map(|j| (0..x.len()).map(|i| m[i * cols + j] * x[i]).sum())
+            .collect()
+    }
+
+    fn close(a: &[f32], b: &[f32]) -> bool {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-5 * 1f32.max(x.abs()).max(y.abs()))
+    }
+
+    fn values(n: usize, seed: u32) -> std::vec::Vec<f32> {
+        // A cheap deterministic spread in [-2, 2), distinct per seed.
+        (0..n)
+            .map(|i| {
+                let h = (i as u32 ^ seed).wrapping_mul(2_654_435_761);
+                (h >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 2.0
+            })
+            .collect()
+    }
+
+    fn check<K: Kernels>(rows: usize, cols: usize, seed: u32) -> Result<(), TestCaseError> {
+        let m = values(rows * cols, seed);
+        let x = values(cols, seed.wrapping_add(1));
+        let b = values(rows, seed.wrapping_add(2));
+        let mut y = std::vec![7.0; rows];
+        K::matvec(&m, &x, &mut y);
+        let want = loops_matvec(&m, &x, rows);
+        prop_assert!(close(&y, &want), "matvec {rows}x{cols}: {y:?} vs {want:?}");
+
+        for relu in [false, true] {
+            K::affine(&m, &b, &x, &mut y, relu);
+            let want: std::vec::Vec<f32> = want
+                .iter()
+                .zip(&b)
+                .map(|(v, b)| if relu { (v + b).max(0.0) } else { v + b })
+                .collect();
+            prop_assert!(close(&y, &want), "affine {rows}x{cols} relu {relu}");
+        }
+
+        let xt = values(rows, seed.wrapping_add(3));
+        let mut yt = std::vec![7.0; cols];
+        K::matvec_t(&m, &xt, &mut yt);
+        let want = loops_matvec_t(&m, &xt, cols);
+        prop_assert!(
+            close(&yt, &want),
+            "matvec_t {rows}x{cols}: {yt:?} vs {want:?}"
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn relu_keeps_nan() {
+        let mut v = [-1.0, 0.5, f32::NAN, -0.0];
+        relu_in_place(&mut v);
+        assert_eq!(v[..2], [0.0, 0.5]);
+        assert!(v[2].is_nan());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        #[test]
+        fn nalgebra_matches_loops(rows in 0usize..70, cols in 0usize..70, seed in any::<u32>()) {
+            check::<Nalgebra>(rows, cols, seed)?;
+        }
+
+        #[test]
+        fn blocked_matches_loops(rows in 0usize..70, cols in 0usize..70, seed in any::<u32>()) {
+            check::<Blocked>(rows, cols, seed)?;
+        }
+
+        #[cfg(feature = "faer")]
+        #[test]
+        fn faer_matches_loops(rows in 0usize..70, cols in 0usize..70, seed in any::<u32>()) {
+            check::<Faer>(rows, cols, seed)?;
         }
     }
 }
