@@ -21,7 +21,9 @@
 
 use rand::Rng;
 
-use super::kernels::{add_col_sums, axpy, dot, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
+use super::kernels::{
+    add_col_sums, axpy, dot, exp_fast, gemm_ab, gemm_abt, gemm_atb, View, ViewMut,
+};
 use super::linear::{uniform_fan_in, Linear};
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
 
@@ -55,6 +57,25 @@ pub struct AttentionCache {
     tokens: Vec<f32>,
     /// Mask copy, kept only by [`AttentionPool::forward`].
     mask: Vec<bool>,
+}
+
+/// Reusable backward buffers of [`AttentionPool::backward_into`] (no allocation per step).
+#[derive(Clone, Debug, Default)]
+pub struct AttentionScratch {
+    d_o: Vec<f32>,
+    dp: Vec<f32>,
+    dr: Vec<f32>,
+    dq: Vec<f32>,
+    da: Vec<f32>,
+}
+
+/// `buf` resized to `n` values; contents unspecified unless `zero`.
+pub(crate) fn sized(buf: &mut Vec<f32>, n: usize, zero: bool) -> &mut [f32] {
+    if zero {
+        buf.clear();
+    }
+    buf.resize(n, 0.0);
+    &mut buf[..n]
 }
 
 impl AttentionCache {
@@ -167,7 +188,16 @@ impl AttentionPool {
     ) -> Vec<f32> {
         let mut dt = vec![0.0; cache.tokens.len()];
         let dc = View::new(dc, cache.batch, self.d());
-        self.backward_into(cache, &cache.tokens, &cache.mask, dc, grads, &mut dt);
+        let mut scratch = AttentionScratch::default();
+        self.backward_into(
+            cache,
+            &cache.tokens,
+            &cache.mask,
+            dc,
+            grads,
+            &mut dt,
+            &mut scratch,
+        );
         dt
     }
 
@@ -234,11 +264,10 @@ impl AttentionPool {
                     continue; // nothing present: pool to zero
                 }
                 let mut sum = 0.0;
-                for j in 0..n_tok {
-                    if m[j] {
-                        a[j] = (a[j] - max_s).exp();
-                        sum += a[j];
-                    }
+                for (aj, &mj) in a.iter_mut().zip(m) {
+                    let e = exp_fast(*aj - max_s);
+                    *aj = if mj { e } else { 0.0 };
+                    sum += *aj;
                 }
                 let inv = 1.0 / sum;
                 for j in 0..n_tok {
@@ -272,6 +301,7 @@ impl AttentionPool {
         dc: View<'_>,
         grads: &mut AttentionPool,
         dtokens: &mut [f32],
+        scratch: &mut AttentionScratch,
     ) {
         let (d, n_heads) = (self.d(), self.n_heads);
         let d_h = d / n_heads;
@@ -282,25 +312,25 @@ impl AttentionPool {
         // 5. c = W_o o + b_o
         let o = View::new(&cache.o, batch, d);
         self.o.backward_params(o, dc, &mut grads.o);
-        let mut d_o = vec![0.0; batch * d];
+        let d_o = sized(&mut scratch.d_o, batch * d, false);
         self.o
-            .backward_input(dc, ViewMut::new(&mut d_o, batch, d), false);
+            .backward_input(dc, ViewMut::new(d_o, batch, d), false);
         // 4. o_h = W_{v,h} p_h + b_{v,h}
-        let d_o = View::new(&d_o, batch, d);
+        let d_o = View::new(d_o, batch, d);
         add_col_sums(&mut grads.v.b, d_o);
-        let mut dp = vec![0.0; batch * n_heads * d];
+        let dp = sized(&mut scratch.dp, batch * n_heads * d, false);
         for h in 0..n_heads {
             let do_h = d_o.cols_range(h * d_h, d_h);
             let p_h = View::new(&cache.p, batch, n_heads * d).cols_range(h * d, d);
             let gw = &mut grads.v.w[h * d_h * d..(h + 1) * d_h * d];
             gemm_atb(ViewMut::new(gw, d_h, d), true, do_h, p_h);
-            let dst = ViewMut::new(&mut dp, batch, n_heads * d).into_cols(h * d, d);
+            let dst = ViewMut::new(&mut *dp, batch, n_heads * d).into_cols(h * d, d);
             gemm_ab(dst, false, do_h, self.v.weight().rows_range(h * d_h, d_h));
         }
         // 3. pooling and softmax, per row and head
         let scale = 1.0 / (d_h as f32).sqrt();
-        let mut dr = vec![0.0; batch * n_heads * d];
-        let mut da = vec![0.0f32; n_tok];
+        let dr = sized(&mut scratch.dr, batch * n_heads * d, true);
+        let da = sized(&mut scratch.da, n_tok, false);
         for b in 0..batch {
             let toks = &tokens[b * n_tok * d..(b + 1) * n_tok * d];
             let dtoks = &mut dtokens[b * n_tok * d..(b + 1) * n_tok * d];
@@ -322,27 +352,35 @@ impl AttentionPool {
                     if m[j] {
                         let ds = a[j] * (da[j] - a_da) * scale;
                         let dt = &mut dtoks[j * d..(j + 1) * d];
-                        axpy(dt, a[j], dp_h);
-                        axpy(dt, ds, r);
-                        axpy(dr_h, ds, &toks[j * d..(j + 1) * d]);
+                        let t = &toks[j * d..(j + 1) * d];
+                        // dt_j += α_j dp_h + ds r_h and dr_h += ds t_j in one pass.
+                        for (((dtc, drc), (&dpc, &rc)), &tc) in dt
+                            .iter_mut()
+                            .zip(dr_h.iter_mut())
+                            .zip(dp_h.iter().zip(r))
+                            .zip(t)
+                        {
+                            *dtc += a[j] * dpc + ds * rc;
+                            *drc += ds * tc;
+                        }
                     }
                 }
             }
         }
         // 2. r_h = W_{k,h}ᵀ q_h
-        let mut dq = vec![0.0; batch * d];
+        let dq = sized(&mut scratch.dq, batch * d, false);
         let q = View::new(&cache.q, batch, d);
         let k_w = View::new(&self.k_w, d, d);
         for h in 0..n_heads {
             let q_h = q.cols_range(h * d_h, d_h);
-            let dr_h = View::new(&dr, batch, n_heads * d).cols_range(h * d, d);
+            let dr_h = View::new(dr, batch, n_heads * d).cols_range(h * d, d);
             let gk = &mut grads.k_w[h * d_h * d..(h + 1) * d_h * d];
             gemm_atb(ViewMut::new(gk, d_h, d), true, q_h, dr_h);
-            let dst = ViewMut::new(&mut dq, batch, d).into_cols(h * d_h, d_h);
+            let dst = ViewMut::new(&mut *dq, batch, d).into_cols(h * d_h, d_h);
             gemm_abt(dst, false, dr_h, k_w.rows_range(h * d_h, d_h));
         }
         // 1. q = W_q t_0 + b_q
-        let dq = View::new(&dq, batch, d);
+        let dq = View::new(dq, batch, d);
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q.backward_params(tok0, dq, &mut grads.q);
         self.q

@@ -15,12 +15,12 @@ use dsrnet_runtime::{D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
 
 use super::activation::{relu, relu_backward};
-use super::attention::{AttentionCache, AttentionPool};
+use super::attention::{sized, AttentionCache, AttentionPool, AttentionScratch};
 use super::batch::AgentBatch;
 use super::embedding::{EmbeddingCache, KindEmbedding};
 use super::kernels::{axpy, View, ViewMut};
 use super::linear::Linear;
-use super::mlp::{Mlp, MlpCache};
+use super::mlp::{Mlp, MlpCache, MlpScratch};
 use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
 
 /// Sizes of a DSRNet agent.
@@ -283,32 +283,54 @@ impl DsrNet {
     /// Adds dL/dθ into `grads` (same shape as `self`, e.g. from `zeros_like`) given
     /// `dq` = dL/dQ (B, A) row-major.
     pub fn backward(&self, cache: &DsrCache, dq: &[f32], grads: &mut DsrNet) {
+        self.backward_with(cache, dq, grads, &mut DsrScratch::default());
+    }
+
+    /// [`DsrNet::backward`] with reused buffers: keep one [`DsrScratch`] per learner so the
+    /// large per-step buffers are not allocated (and page-faulted in) again every update.
+    pub fn backward_with(
+        &self,
+        cache: &DsrCache,
+        dq: &[f32],
+        grads: &mut DsrNet,
+        scratch: &mut DsrScratch,
+    ) {
         let d = self.cfg.d_model;
         let (n, k) = (cache.batch, cache.k_pad);
         let n_tok = k + 1;
         assert_eq!(dq.len(), n * N_ACTIONS, "dq shape");
+        let DsrScratch {
+            dz,
+            dtokens,
+            d_own,
+            attn,
+            mlp,
+            emb,
+        } = scratch;
         // 4. MLP
-        let mut dz = vec![0.0; n * 2 * d];
+        let dz = sized(dz, n * 2 * d, false);
         let z = View::new(&cache.z, n, 2 * d);
         self.mlp.backward_view(
             z,
             &cache.mlp,
             dq,
             &mut grads.mlp,
-            Some(ViewMut::new(&mut dz, n, 2 * d)),
+            Some(ViewMut::new(&mut *dz, n, 2 * d)),
+            mlp,
         );
         // 3. attention, then the direct e_0 path of z
-        let mut dtokens = vec![0.0; n * n_tok * d];
-        let dc = View::new(&dz, n, 2 * d).cols_range(d, d);
+        let dtokens = sized(dtokens, n * n_tok * d, true);
+        let dc = View::new(dz, n, 2 * d).cols_range(d, d);
         self.attn.backward_into(
             &cache.attn,
             &cache.tokens,
             &cache.token_mask,
             dc,
             &mut grads.attn,
-            &mut dtokens,
+            dtokens,
+            attn,
         );
-        let mut d_own = vec![0.0; n * d];
+        let d_own = sized(d_own, n * d, false);
         for b in 0..n {
             let t0 = b * n_tok * d;
             let row = &mut d_own[b * d..(b + 1) * d];
@@ -319,12 +341,23 @@ impl DsrNet {
         // 1. own embedding
         let own_in = View::new(&cache.own_in, n, D_OWN);
         self.own
-            .backward_params(own_in, View::new(&d_own, n, d), &mut grads.own);
+            .backward_params(own_in, View::new(d_own, n, d), &mut grads.own);
         // 2. entity embeddings
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
         self.ent
-            .backward_gather(&cache.emb, &dtokens, slot, &mut grads.ent, None);
+            .backward_gather(&cache.emb, dtokens, slot, &mut grads.ent, None, emb);
     }
+}
+
+/// Reusable backward buffers of [`DsrNet::backward_with`].
+#[derive(Clone, Debug, Default)]
+pub struct DsrScratch {
+    dz: Vec<f32>,
+    dtokens: Vec<f32>,
+    d_own: Vec<f32>,
+    attn: AttentionScratch,
+    mlp: MlpScratch,
+    emb: Vec<f32>,
 }
 
 impl Parameters for DsrNet {

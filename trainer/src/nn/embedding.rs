@@ -119,6 +119,7 @@ impl KindEmbedding {
             |m| m,
             grads,
             Some(ViewMut::new(&mut dx, rows, self.d_in())),
+            &mut Vec::new(),
         );
         dx
     }
@@ -180,6 +181,7 @@ impl KindEmbedding {
         out_row: impl Fn(usize) -> usize,
         grads: &mut KindEmbedding,
         mut dx: Option<ViewMut<'_>>,
+        dek: &mut Vec<f32>,
     ) {
         let (d_in, d) = (self.d_in(), self.d_out());
         if let Some(dx) = dx.as_mut() {
@@ -187,7 +189,6 @@ impl KindEmbedding {
                 dx.row_mut(i).fill(0.0);
             }
         }
-        let mut dek = Vec::new();
         for (k, table) in self.tables.iter().enumerate() {
             let rows = &cache.rows[k];
             if rows.is_empty() {
@@ -198,8 +199,8 @@ impl KindEmbedding {
                 let o = out_row(m) * d;
                 dek.extend_from_slice(&dout[o..o + d]);
             }
-            relu_backward(&cache.e[k], &mut dek);
-            let dy = View::new(&dek, rows.len(), d);
+            relu_backward(&cache.e[k], dek);
+            let dy = View::new(dek, rows.len(), d);
             table.backward_params(
                 View::new(&cache.x[k], rows.len(), d_in),
                 dy,

@@ -293,9 +293,42 @@ pub fn axpy(y: &mut [f32], alpha: f32, x: &[f32]) {
     }
 }
 
+/// `eˣ` for `x ≤ 88`, relative error below 2e-7 (Cephes `expf` polynomial after
+/// `x = n ln 2 + r`). Plain arithmetic, so loops over it vectorise; the libm call it replaces
+/// dominated the attention softmax.
+#[inline]
+pub fn exp_fast(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 · 2²³: adding and subtracting it rounds to the nearest integer without a libm call.
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * LOG2E + ROUND) - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = ((((1.987_569_1e-4 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
+        + 1.666_666_5e-1)
+        * r
+        + 5.000_000_1e-1;
+    let e = p * r * r + r + 1.0;
+    e * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_fast_matches_std_exp() {
+        let mut worst = 0.0f64;
+        for i in 0..=20_000 {
+            let x = -87.0 + (i as f32) * (87.0 + 88.0) / 20_000.0;
+            let want = f64::from(x).exp();
+            let rel = ((f64::from(exp_fast(x)) - want) / want).abs();
+            worst = worst.max(rel);
+        }
+        assert!(worst < 3e-7, "worst relative error {worst:e}");
+    }
 
     #[test]
     fn gemms_match_naive_loops_on_strided_blocks() {

@@ -23,7 +23,7 @@ use super::activation::{elu, elu_backward, relu, relu_backward};
 use super::dsrnet::ConfigError;
 use super::kernels::{add_col_sums, axpy, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
 use super::linear::Linear;
-use super::mlp::{Mlp, MlpCache};
+use super::mlp::{Mlp, MlpCache, MlpScratch};
 use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
 
 /// Sizes of the mixer.
@@ -283,6 +283,7 @@ impl Mixer {
             dq_tot,
             &mut grads.v,
             Some(ViewMut::new(&mut dg, n_g, m)),
+            &mut MlpScratch::default(),
         );
         let mut dwc = vec![0.0; n_g * e];
         let mut dpre_h = vec![0.0; n_g * e];

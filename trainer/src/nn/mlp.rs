@@ -36,6 +36,13 @@ pub struct MlpCache {
     x: Vec<f32>,
 }
 
+/// Reusable backward buffers of [`Mlp::backward_view`].
+#[derive(Clone, Debug, Default)]
+pub struct MlpScratch {
+    cur: Vec<f32>,
+    next: Vec<f32>,
+}
+
 impl MlpCache {
     /// The MLP output y, (batch, d_out).
     pub fn output(&self) -> &[f32] {
@@ -117,6 +124,7 @@ impl Mlp {
             dy,
             grads,
             Some(ViewMut::new(&mut dx, cache.batch, self.d_in())),
+            &mut MlpScratch::default(),
         );
         dx
     }
@@ -151,18 +159,20 @@ impl Mlp {
         dy: &[f32],
         grads: &mut Mlp,
         dx: Option<ViewMut<'_>>,
+        scratch: &mut MlpScratch,
     ) {
         let batch = cache.batch;
         let last = self.layers.len() - 1;
         assert_eq!(dy.len(), batch * self.d_out(), "dy shape");
-        let mut cur = dy.to_vec();
-        let mut next = Vec::new();
+        let MlpScratch { cur, next } = scratch;
+        cur.clear();
+        cur.extend_from_slice(dy);
         for i in (0..self.layers.len()).rev() {
             let layer = &self.layers[i];
             if i < last {
-                relu_backward(&cache.acts[i], &mut cur);
+                relu_backward(&cache.acts[i], cur);
             }
-            let dcur = View::new(&cur, batch, layer.d_out());
+            let dcur = View::new(cur, batch, layer.d_out());
             let input = if i == 0 {
                 x
             } else {
@@ -171,8 +181,8 @@ impl Mlp {
             layer.backward_params(input, dcur, &mut grads.layers[i]);
             if i > 0 {
                 next.resize(batch * layer.d_in(), 0.0);
-                layer.backward_input(dcur, ViewMut::new(&mut next, batch, layer.d_in()), false);
-                std::mem::swap(&mut cur, &mut next);
+                layer.backward_input(dcur, ViewMut::new(next, batch, layer.d_in()), false);
+                std::mem::swap(cur, next);
             } else if let Some(dx) = dx {
                 layer.backward_input(dcur, dx, false);
                 return;

@@ -18,14 +18,16 @@ pub mod mlp;
 pub mod params;
 
 #[cfg(test)]
+mod chain_tests;
+#[cfg(test)]
 pub(crate) mod gradcheck;
 
-pub use attention::{AttentionCache, AttentionPool};
+pub use attention::{AttentionCache, AttentionPool, AttentionScratch};
 pub use batch::{AgentBatch, TooManyEntities};
-pub use dsrnet::{ConfigError, DsrCache, DsrNet, DsrNetConfig};
+pub use dsrnet::{ConfigError, DsrCache, DsrNet, DsrNetConfig, DsrScratch};
 pub use embedding::{EmbeddingCache, KindEmbedding, KIND_NAMES};
 pub use export::ImportError;
 pub use linear::{Linear, LinearCache};
 pub use mixer::{Mixer, MixerBatch, MixerCache, MixerConfig};
-pub use mlp::{Mlp, MlpCache};
+pub use mlp::{Mlp, MlpCache, MlpScratch};
 pub use params::{ParamError, Parameters, ParametersExt};
