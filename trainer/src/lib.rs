@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod controller;
+pub mod distill;
 pub mod env;
 pub mod eval;
 pub mod export;

@@ -1,0 +1,146 @@
+//! `dsrnet distill`: distill a `.dsr` teacher into a small student.
+//!
+//! ```text
+//! dsrnet distill --teacher models/pathway-v1/teacher.dsr --student-config student \
+//!     --loss kl --tau 0.01 --uavs 2,4,8,16,32 --rounds 4 --steps-per-round 2000 \
+//!     --seed 0 --out runs/distill-kl [--compare-losses]
+//! ```
+//! Writes `student.dsr`, `metrics.jsonl`, `config.toml` and `report.md` into `--out`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use super::config::{parse_student_spec, DistillConfig};
+use super::loss::DistillLoss;
+use super::run::{distill, read_teacher, DistillOptions};
+
+/// Arguments of `distill`; flags override the config file.
+#[derive(clap::Args, Debug, Clone)]
+pub struct DistillArgs {
+    /// Teacher policy to distill (a `.dsr` model file, e.g. from `dsrnet export`).
+    #[arg(long)]
+    pub teacher: PathBuf,
+    /// TOML distillation config (see configs/distill.toml); omitted fields take defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Student size: a preset (`student`, `teacher`) or a TOML file with d_model, n_heads
+    /// and mlp_hidden (overrides the config's `[student]`).
+    #[arg(long)]
+    pub student_config: Option<String>,
+    /// Distillation loss (overrides `loss`).
+    #[arg(long, value_enum)]
+    pub loss: Option<DistillLoss>,
+    /// Temperature τ sharpening the teacher's softmax in the KL loss (overrides `tau`).
+    #[arg(long)]
+    pub tau: Option<f32>,
+    /// Swarm sizes to collect and evaluate at, comma-separated (overrides `uavs`).
+    #[arg(long, value_delimiter = ',')]
+    pub uavs: Option<Vec<usize>>,
+    /// DAgger rounds; round 0 flies the teacher only (overrides `rounds`).
+    #[arg(long)]
+    pub rounds: Option<u32>,
+    /// Env steps collected per swarm size per round (overrides `steps_per_round`).
+    #[arg(long)]
+    pub steps_per_round: Option<u64>,
+    /// Training epochs over the dataset after each round (overrides `epochs_per_round`).
+    #[arg(long)]
+    pub epochs_per_round: Option<u32>,
+    /// Most training samples kept, reservoir-sampled (overrides `dataset_capacity`).
+    #[arg(long)]
+    pub dataset_capacity: Option<usize>,
+    /// Evaluation episodes per swarm size, seeds 0..E; 0 skips the sim evaluation
+    /// (overrides `eval_episodes`).
+    #[arg(long)]
+    pub eval_episodes: Option<u64>,
+    /// Run seed (overrides `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run directory; default `runs/{scenario}__{exp}-{loss}__{seed}`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Also train one fresh student per loss (KL, NLL, MSE) on the same collected dataset
+    /// and add a comparison table to the report.
+    #[arg(long)]
+    pub compare_losses: bool,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl DistillArgs {
+    /// The config file (or the defaults) with every given flag applied.
+    pub fn resolve(&self) -> anyhow::Result<DistillConfig> {
+        let mut cfg = match &self.config {
+            Some(p) => DistillConfig::from_toml_file(p)
+                .with_context(|| format!("reading config {}", p.display()))?,
+            None => DistillConfig::default(),
+        };
+        if let Some(s) = &self.student_config {
+            cfg.student = parse_student_spec(s)?;
+        }
+        if let Some(v) = self.loss {
+            cfg.loss = v;
+        }
+        if let Some(v) = self.tau {
+            cfg.tau = v;
+        }
+        if let Some(v) = &self.uavs {
+            cfg.uavs = v.clone();
+        }
+        if let Some(v) = self.rounds {
+            cfg.rounds = v;
+        }
+        if let Some(v) = self.steps_per_round {
+            cfg.steps_per_round = v;
+        }
+        if let Some(v) = self.epochs_per_round {
+            cfg.epochs_per_round = v;
+        }
+        if let Some(v) = self.dataset_capacity {
+            cfg.dataset_capacity = v;
+        }
+        if let Some(v) = self.eval_episodes {
+            cfg.eval_episodes = v;
+        }
+        if let Some(v) = self.seed {
+            cfg.seed = v;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+/// Runs `distill`.
+pub fn run(args: &DistillArgs) -> anyhow::Result<()> {
+    let cfg = args.resolve()?;
+    let teacher = read_teacher(&args.teacher)?;
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(cfg.run_name()));
+    let opts = DistillOptions {
+        out_dir,
+        progress: !args.quiet,
+        compare_losses: args.compare_losses,
+        teacher_name: args.teacher.display().to_string(),
+    };
+    let s = distill(&cfg, &teacher, &opts)?;
+    println!(
+        "distilled {} → {} parameters; agreement {:.1}% held out, {:.1}% training set; \
+         student {}, report {}",
+        s.params.0,
+        s.params.1,
+        100.0 * s.held_out.agreement,
+        100.0 * s.train.agreement,
+        s.student_path.display(),
+        s.report_path.display()
+    );
+    for e in &s.eval {
+        println!(
+            "  N = {:>2}: success teacher {:.3}, student {:.3}",
+            e.n_uavs, e.teacher.success.value, e.student.success.value
+        );
+    }
+    Ok(())
+}

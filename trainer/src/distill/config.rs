@@ -1,0 +1,241 @@
+//! Every hyperparameter of a distillation run, in one typed struct read from TOML
+//! (`configs/distill*.toml`); the command line overrides single fields.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::loss::DistillLoss;
+use crate::config::{AgentNetConfig, Scenario};
+use crate::nn::DsrNetConfig;
+
+/// A distillation run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DistillConfig {
+    /// Experiment name, part of the default run directory (default "distill").
+    pub exp_name: String,
+    /// World collected in and evaluated on (default pathway-v1; `pathway-v1-open` is for
+    /// tests only).
+    pub scenario: Scenario,
+    /// Loss that trains the student (default KL).
+    pub loss: DistillLoss,
+    /// Temperature τ that sharpens the teacher's softmax in the KL loss (default 0.01).
+    pub tau: f32,
+    /// Swarm sizes data is collected and evaluated at (default 2, 4, 8, 16, 32).
+    pub uavs: Vec<usize>,
+    /// DAgger rounds: round 0 flies the teacher, later rounds the β-mixture (default 4).
+    pub rounds: u32,
+    /// Env steps collected per swarm size per round (default 2000). A step yields one
+    /// sample per flying UAV, so larger swarms give more samples per step.
+    pub steps_per_round: u64,
+    /// Episode step limit while collecting (default 400, the benchmark's).
+    pub max_episode_steps: u32,
+    /// Probability that the teacher acts in round r is `beta_decay^r` (default 0.5).
+    pub beta_decay: f64,
+    /// Training samples kept (reservoir sampling over everything collected; default 200000).
+    pub dataset_capacity: usize,
+    /// Share of collected episodes held out for the agreement metric (default 0.1).
+    pub holdout_fraction: f64,
+    /// Passes over the training set after each round's collection (default 4).
+    pub epochs_per_round: u32,
+    /// Minibatch size in samples (default 256).
+    pub batch_size: usize,
+    /// Adam learning rate (default 1e-3).
+    pub lr: f32,
+    /// Global gradient-norm clip (default 10).
+    pub grad_clip_norm: f32,
+    /// Evaluation episodes per swarm size, seeds 0..E (default 100).
+    pub eval_episodes: u64,
+    /// Run seed: student init, shuffling, collection seeds, β draws (default 0).
+    pub seed: u64,
+    /// Student size (default the reference student: d 16, 2 heads, MLP 32, 32).
+    pub student: AgentNetConfig,
+}
+
+impl Default for DistillConfig {
+    fn default() -> Self {
+        DistillConfig {
+            exp_name: "distill".into(),
+            scenario: Scenario::PathwayV1,
+            loss: DistillLoss::Kl,
+            tau: 0.01,
+            uavs: vec![2, 4, 8, 16, 32],
+            rounds: 4,
+            steps_per_round: 2000,
+            max_episode_steps: 400,
+            beta_decay: 0.5,
+            dataset_capacity: 200_000,
+            holdout_fraction: 0.1,
+            epochs_per_round: 4,
+            batch_size: 256,
+            lr: 1e-3,
+            grad_clip_norm: 10.0,
+            eval_episodes: 100,
+            seed: 0,
+            student: AgentNetConfig::student(),
+        }
+    }
+}
+
+/// A [`DistillConfig`] that cannot run.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum DistillConfigError {
+    /// The TOML did not parse or named an unknown field.
+    Toml(String),
+    /// A field is out of range; the message names it.
+    Invalid(String),
+}
+
+impl core::fmt::Display for DistillConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            DistillConfigError::Toml(e) => write!(f, "invalid distillation config: {e}"),
+            DistillConfigError::Invalid(e) => write!(f, "invalid distillation config: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for DistillConfigError {}
+
+impl DistillConfig {
+    /// Parses a TOML document; omitted fields take their defaults.
+    pub fn from_toml_str(s: &str) -> Result<Self, DistillConfigError> {
+        toml::from_str(s).map_err(|e| DistillConfigError::Toml(e.to_string()))
+    }
+
+    /// Reads and parses a TOML file.
+    pub fn from_toml_file(path: &Path) -> anyhow::Result<Self> {
+        let s = std::fs::read_to_string(path)?;
+        Ok(Self::from_toml_str(&s)?)
+    }
+
+    /// The config as TOML (stored beside the run's results).
+    pub fn to_toml(&self) -> String {
+        // A struct of plain fields always serialises.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The student's network sizes.
+    pub fn student_net(&self) -> DsrNetConfig {
+        agent_to_net(&self.student)
+    }
+
+    /// `{scenario}__{exp_name}-{loss}__{seed}`, the default run directory name.
+    pub fn run_name(&self) -> String {
+        format!(
+            "{}__{}-{}__{}",
+            self.scenario.name(),
+            self.exp_name,
+            self.loss,
+            self.seed
+        )
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), DistillConfigError> {
+        let bad = |m: String| Err(DistillConfigError::Invalid(m));
+        if !(self.tau.is_finite() && self.tau > 0.0) {
+            return bad(format!("tau must be positive and finite, got {}", self.tau));
+        }
+        if self.uavs.is_empty() {
+            return bad("uavs needs at least one swarm size".into());
+        }
+        if let Some(&n) = self
+            .uavs
+            .iter()
+            .find(|&&n| n == 0 || n > dsrnet_sim::MAX_UAVS)
+        {
+            return bad(format!(
+                "swarm size {n} is outside 1..={}",
+                dsrnet_sim::MAX_UAVS
+            ));
+        }
+        if self.rounds == 0 || self.steps_per_round == 0 || self.epochs_per_round == 0 {
+            return bad("rounds, steps_per_round and epochs_per_round must be positive".into());
+        }
+        if self.max_episode_steps == 0 {
+            return bad("max_episode_steps must be positive".into());
+        }
+        if !(0.0..=1.0).contains(&self.beta_decay) {
+            return bad(format!(
+                "beta_decay must be in [0, 1], got {}",
+                self.beta_decay
+            ));
+        }
+        if !(0.0..1.0).contains(&self.holdout_fraction) {
+            return bad(format!(
+                "holdout_fraction must be in [0, 1), got {}",
+                self.holdout_fraction
+            ));
+        }
+        if self.dataset_capacity == 0 || self.batch_size == 0 {
+            return bad("dataset_capacity and batch_size must be positive".into());
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad(format!("lr must be positive, got {}", self.lr));
+        }
+        if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm > 0.0) {
+            return bad(format!(
+                "grad_clip_norm must be positive, got {}",
+                self.grad_clip_norm
+            ));
+        }
+        self.student_net()
+            .validate()
+            .map_err(|e| DistillConfigError::Invalid(format!("student: {e}")))
+    }
+}
+
+/// The trainer's network config as the nn module's.
+pub fn agent_to_net(a: &AgentNetConfig) -> DsrNetConfig {
+    DsrNetConfig {
+        d_model: a.d_model,
+        n_heads: a.n_heads,
+        mlp_hidden: a.mlp_hidden.clone(),
+    }
+}
+
+/// A student size from a preset name (`student`, `teacher`) or a TOML file holding
+/// `d_model`, `n_heads` and `mlp_hidden`.
+pub fn parse_student_spec(spec: &str) -> anyhow::Result<AgentNetConfig> {
+    match spec {
+        "student" => Ok(AgentNetConfig::student()),
+        "teacher" => Ok(AgentNetConfig::teacher()),
+        path => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                anyhow::anyhow!(
+                    "student config `{path}` is neither a preset (student, teacher) nor a \
+                     readable TOML file: {e}"
+                )
+            })?;
+            toml::from_str(&text).map_err(|e| anyhow::anyhow!("student config {path}: {e}"))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_and_validate() {
+        let c = DistillConfig::default();
+        c.validate().unwrap();
+        assert_eq!(DistillConfig::from_toml_str(&c.to_toml()).unwrap(), c);
+        let c = DistillConfig::from_toml_str("loss = \"nll\"\nuavs = [4]\n").unwrap();
+        assert_eq!((c.loss, c.uavs.as_slice()), (DistillLoss::Nll, &[4][..]));
+        assert!(DistillConfig::from_toml_str("bogus = 1").is_err());
+        let bad = DistillConfig {
+            holdout_fraction: 1.0,
+            ..DistillConfig::default()
+        };
+        assert!(bad.validate().is_err());
+        assert_eq!(
+            parse_student_spec("student").unwrap(),
+            AgentNetConfig::student()
+        );
+        assert!(parse_student_spec("/no/such/file.toml").is_err());
+    }
+}

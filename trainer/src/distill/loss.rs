@@ -1,0 +1,218 @@
+//! The three distillation losses, per sample, with their gradient with respect to the
+//! student's Q-values `q_S ∈ R^A` given the teacher's `q_T ∈ R^A`.
+//!
+//! Notation: `softmax(x)_a = exp(x_a − lse(x))`, `lse(x) = log Σ_b exp(x_b)` computed as
+//! `m + log Σ_b exp(x_b − m)` with `m = max_b x_b`, so nothing overflows even when the
+//! teacher's Q-values are divided by τ = 0.01.
+//!
+//! - **KL** (the paper's and DESIGN's default): the teacher's distribution is sharpened by
+//!   the temperature τ, the student's is taken at temperature 1,
+//!   ```text
+//!   p_T = softmax(q_T / τ),  p_S = softmax(q_S)
+//!   L   = KL(p_T ‖ p_S) = Σ_a p_T,a (log p_T,a − log p_S,a)
+//!   ∂L/∂q_S = p_S − p_T
+//!   ```
+//!   Terms with `p_T,a = 0` (underflowed) contribute `0 · log 0 = 0`. As τ → 0, `p_T`
+//!   becomes the one-hot of the teacher's argmax, its entropy `−Σ p_T log p_T` goes to 0
+//!   and `L` becomes the NLL below.
+//! - **NLL**: cross-entropy on the teacher's greedy action `a* = argmax q_T` (lowest index
+//!   on ties, as the runtime picks it),
+//!   ```text
+//!   L = −log p_S,a* = lse(q_S) − q_S,a*,   ∂L/∂q_S = p_S − onehot(a*)
+//!   ```
+//! - **MSE**: regression on the Q-values themselves,
+//!   ```text
+//!   L = ½ ‖q_S − q_T‖²,   ∂L/∂q_S = q_S − q_T
+//!   ```
+//!
+//! A batch's loss is the mean over its samples ([`batch_loss_and_grad`]), so its gradient is
+//! the per-sample gradient divided by the batch size.
+
+use dsrnet_runtime::N_ACTIONS;
+use serde::{Deserialize, Serialize};
+
+use crate::controller::argmax;
+
+/// Which distillation loss trains the student.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum DistillLoss {
+    /// KL(softmax(q_T/τ) ‖ softmax(q_S)): the teacher sharpened by τ, the student at
+    /// temperature 1.
+    #[default]
+    Kl,
+    /// Negative log-likelihood of the teacher's greedy action.
+    Nll,
+    /// ½‖q_S − q_T‖² on the Q-values.
+    Mse,
+}
+
+impl DistillLoss {
+    /// All three, in report order.
+    pub const ALL: [DistillLoss; 3] = [DistillLoss::Kl, DistillLoss::Nll, DistillLoss::Mse];
+
+    /// The lower-case name used on the command line, in file names and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            DistillLoss::Kl => "kl",
+            DistillLoss::Nll => "nll",
+            DistillLoss::Mse => "mse",
+        }
+    }
+
+    /// The per-sample loss of `q_s` against `q_t`; writes ∂L/∂q_S into `dq`.
+    /// `tau` is only read by [`DistillLoss::Kl`].
+    ///
+    /// # Panics
+    /// When the slices are not all `N_ACTIONS` long (a programming error).
+    pub fn loss_and_grad(self, tau: f32, q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
+        match self {
+            DistillLoss::Kl => kl(q_s, q_t, tau, dq),
+            DistillLoss::Nll => nll(q_s, q_t, dq),
+            DistillLoss::Mse => mse(q_s, q_t, dq),
+        }
+    }
+}
+
+impl core::fmt::Display for DistillLoss {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `log softmax(scale · x)` into `out`, in f64 (log-sum-exp with the max subtracted).
+fn log_softmax(x: &[f32], scale: f64, out: &mut [f64; N_ACTIONS]) {
+    assert_eq!(x.len(), N_ACTIONS, "Q-value row length");
+    let mut m = f64::NEG_INFINITY;
+    for (o, &v) in out.iter_mut().zip(x) {
+        *o = scale * f64::from(v);
+        m = m.max(*o);
+    }
+    let sum: f64 = out.iter().map(|&v| (v - m).exp()).sum();
+    let lse = m + sum.ln();
+    out.iter_mut().for_each(|v| *v -= lse);
+}
+
+/// KL(softmax(q_t/τ) ‖ softmax(q_s)); writes `softmax(q_s) − softmax(q_t/τ)` into `dq`.
+pub fn kl(q_s: &[f32], q_t: &[f32], tau: f32, dq: &mut [f32]) -> f64 {
+    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
+    let mut log_pt = [0.0; N_ACTIONS];
+    let mut log_ps = [0.0; N_ACTIONS];
+    log_softmax(q_t, 1.0 / f64::from(tau), &mut log_pt);
+    log_softmax(q_s, 1.0, &mut log_ps);
+    let mut loss = 0.0;
+    for a in 0..N_ACTIONS {
+        let pt = log_pt[a].exp();
+        // 0 · log 0 = 0: an underflowed teacher probability contributes nothing.
+        if pt > 0.0 {
+            loss += pt * (log_pt[a] - log_ps[a]);
+        }
+        dq[a] = (log_ps[a].exp() - pt) as f32;
+    }
+    // KL ≥ 0; rounding can leave a tiny negative value when the distributions coincide.
+    loss.max(0.0)
+}
+
+/// −log softmax(q_s)[argmax q_t]; writes `softmax(q_s) − onehot(argmax q_t)` into `dq`.
+pub fn nll(q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
+    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
+    assert_eq!(q_t.len(), N_ACTIONS, "Q-value row length");
+    let target = argmax(q_t);
+    let mut log_ps = [0.0; N_ACTIONS];
+    log_softmax(q_s, 1.0, &mut log_ps);
+    for a in 0..N_ACTIONS {
+        dq[a] = (log_ps[a].exp() - f64::from(u8::from(a == target))) as f32;
+    }
+    -log_ps[target]
+}
+
+/// ½‖q_s − q_t‖²; writes `q_s − q_t` into `dq`.
+pub fn mse(q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
+    assert_eq!(q_s.len(), N_ACTIONS, "Q-value row length");
+    assert_eq!(q_t.len(), N_ACTIONS, "Q-value row length");
+    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
+    let mut loss = 0.0;
+    for a in 0..N_ACTIONS {
+        let e = q_s[a] - q_t[a];
+        dq[a] = e;
+        loss += 0.5 * f64::from(e) * f64::from(e);
+    }
+    loss
+}
+
+/// Mean loss over a batch of rows (`q_s`, `q_t`: (B, A) row-major); writes the gradient of
+/// that mean, (B, A), into `dq`. An empty batch has loss 0.
+///
+/// # Panics
+/// When the three slices differ in length or are not a multiple of `N_ACTIONS`.
+pub fn batch_loss_and_grad(
+    loss: DistillLoss,
+    tau: f32,
+    q_s: &[f32],
+    q_t: &[f32],
+    dq: &mut [f32],
+) -> f64 {
+    assert_eq!(q_s.len(), q_t.len(), "student/teacher batch length");
+    assert_eq!(q_s.len(), dq.len(), "gradient batch length");
+    assert_eq!(
+        q_s.len() % N_ACTIONS,
+        0,
+        "batch is not a whole number of rows"
+    );
+    let n = q_s.len() / N_ACTIONS;
+    if n == 0 {
+        return 0.0;
+    }
+    let mut total = 0.0;
+    for ((s, t), g) in q_s
+        .chunks_exact(N_ACTIONS)
+        .zip(q_t.chunks_exact(N_ACTIONS))
+        .zip(dq.chunks_exact_mut(N_ACTIONS))
+    {
+        total += loss.loss_and_grad(tau, s, t, g);
+    }
+    let inv = 1.0 / n as f32;
+    dq.iter_mut().for_each(|g| *g *= inv);
+    total / n as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_computed_values() {
+        let q_s = [0.0f32; N_ACTIONS];
+        let mut q_t = [0.0f32; N_ACTIONS];
+        q_t[3] = 1.0;
+        let mut g = [0.0f32; N_ACTIONS];
+        // Uniform student, one-hot teacher (τ small): KL = NLL = log 9.
+        let ln9 = (N_ACTIONS as f64).ln();
+        assert!((kl(&q_s, &q_t, 0.01, &mut g) - ln9).abs() < 1e-9);
+        assert!((g[3] - (1.0 / 9.0 - 1.0)).abs() < 1e-6);
+        assert!((nll(&q_s, &q_t, &mut g) - ln9).abs() < 1e-12);
+        assert!((mse(&q_s, &q_t, &mut g) - 0.5).abs() < 1e-12);
+        assert_eq!(g[3], -1.0);
+        // Identical distributions: KL 0 and zero gradient, even at huge logits.
+        let big = [900.0f32, -3.0, 2.0, 0.0, 1.0, 5.0, -7.0, 8.0, 899.0];
+        let l = kl(&big, &big, 1.0, &mut g);
+        assert!(
+            l.abs() < 1e-12 && g.iter().all(|x| x.abs() < 1e-6),
+            "{l} {g:?}"
+        );
+    }
+
+    #[test]
+    fn batch_is_the_mean() {
+        let q_s = [0.5f32; 2 * N_ACTIONS];
+        let mut q_t = [0.0f32; 2 * N_ACTIONS];
+        q_t[N_ACTIONS] = 2.0;
+        let mut g = [0.0f32; 2 * N_ACTIONS];
+        let l = batch_loss_and_grad(DistillLoss::Mse, 0.01, &q_s, &q_t, &mut g);
+        let want = (9.0 * 0.125 + 8.0 * 0.125 + 0.5 * 2.25) / 2.0;
+        assert!((l - want).abs() < 1e-9, "{l} vs {want}");
+        assert!((g[N_ACTIONS] - (-1.5 / 2.0)).abs() < 1e-7);
+    }
+}

@@ -1,0 +1,44 @@
+//! Policy distillation: compress a trained DSRNet teacher (a `.dsr` file) into a small
+//! student DSRNet, as DESIGN's "Learning" section and the paper's gradient-based policy
+//! distillation describe.
+//!
+//! 1. [`collect`]: fly the swarm at N = 2..32 on training seeds and label every flying UAV's
+//!    features with the teacher's Q-values (through the runtime); from round 1 on the
+//!    student flies part of the decisions (DAgger β-mixture), the labels stay the teacher's.
+//! 2. [`dataset`]: aggregate everything in a bounded reservoir, held-out split by episode.
+//! 3. [`train`]: minibatch Adam on one of the [`loss`]es — KL on the τ-sharpened teacher
+//!    distribution (default), NLL on the teacher's argmax, or MSE on the Q-values.
+//! 4. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
+//!    student through `Model::decide` and [`report`]; [`cli`] is `dsrnet distill`.
+//!
+//! ```no_run
+//! use dsrnet_trainer::distill::{distill, DistillConfig, DistillOptions};
+//! let teacher = std::fs::read("models/pathway-v1/teacher.dsr")?;
+//! let opts = DistillOptions {
+//!     out_dir: "runs/distill".into(),
+//!     progress: true,
+//!     compare_losses: false,
+//!     teacher_name: "teacher.dsr".into(),
+//! };
+//! let summary = distill(&DistillConfig::default(), &teacher, &opts)?;
+//! println!("agreement {:.3}", summary.held_out.agreement);
+//! # Ok::<(), anyhow::Error>(())
+//! ```
+
+pub mod cli;
+pub mod collect;
+pub mod config;
+pub mod dataset;
+pub mod eval;
+pub mod log;
+pub mod loss;
+pub mod report;
+pub mod run;
+pub mod train;
+
+pub use collect::{Behaviour, CollectPlan, CollectStats, Teacher};
+pub use config::{parse_student_spec, DistillConfig, DistillConfigError};
+pub use dataset::{Dataset, Reservoir, Sample};
+pub use loss::{batch_loss_and_grad, DistillLoss};
+pub use run::{distill, DistillOptions, DistillSummary};
+pub use train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};

@@ -1,0 +1,367 @@
+//! The whole distillation pipeline, top to bottom: load the teacher, DAgger rounds of
+//! collection and training, export, (optionally) the loss comparison, evaluation of teacher
+//! and students through the runtime, and the report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use dsrnet_sim::{Metrics, ScenarioConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::collect::{collect, Behaviour, CollectPlan, CollectStats, Teacher};
+use super::config::DistillConfig;
+use super::dataset::{Dataset, Sample};
+use super::eval::evaluate_dsr;
+use super::log::JsonlLog;
+use super::loss::DistillLoss;
+use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
+use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
+use crate::env::{scenario_config, training_episode_seed};
+use crate::nn::{DsrNet, ParametersExt};
+use crate::rng::{stream_rng, Stream};
+
+/// Files a run writes into its directory.
+pub const STUDENT_FILE: &str = "student.dsr";
+/// The metrics log.
+pub const LOG_FILE: &str = "metrics.jsonl";
+/// The report.
+pub const REPORT_FILE: &str = "report.md";
+/// The resolved config.
+pub const CONFIG_FILE: &str = "config.toml";
+
+/// Random stream of the dataset's episode split and reservoirs (the learner's streams are
+/// 1..=4; this one is distillation's own).
+const DATASET_STREAM: u64 = 17;
+
+/// How to run (not part of the experiment's config).
+#[derive(Clone, Debug)]
+pub struct DistillOptions {
+    /// Run directory (created).
+    pub out_dir: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+    /// Also train one fresh student per loss on the final dataset and compare them.
+    pub compare_losses: bool,
+    /// Name of the teacher shown in the report (e.g. its path).
+    pub teacher_name: String,
+}
+
+/// What a run produced.
+#[derive(Clone, Debug)]
+pub struct DistillSummary {
+    /// The exported student.
+    pub student_path: PathBuf,
+    /// The report.
+    pub report_path: PathBuf,
+    /// Teacher and student parameter counts.
+    pub params: (usize, usize),
+    /// Final held-out figures (training set when nothing was held out).
+    pub held_out: HeldOutStats,
+    /// Final figures on the training set.
+    pub train: HeldOutStats,
+    /// Teacher and student metrics per swarm size (empty when `eval_episodes` is 0).
+    pub eval: Vec<EvalRow>,
+    /// One row per loss when comparing.
+    pub compare: Vec<CompareRow>,
+    /// Everything collected.
+    pub collected: CollectStats,
+}
+
+/// Runs a distillation of the `.dsr` teacher in `teacher_bytes` with `cfg`.
+pub fn distill(
+    cfg: &DistillConfig,
+    teacher_bytes: &[u8],
+    opts: &DistillOptions,
+) -> anyhow::Result<DistillSummary> {
+    cfg.validate()?;
+    let mut teacher = Teacher::from_bytes(teacher_bytes)
+        .map_err(|e| anyhow::anyhow!("loading the teacher model: {e}"))?;
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join(CONFIG_FILE), cfg.to_toml())?;
+    let mut log = JsonlLog::create(&out.join(LOG_FILE))?;
+    let collect_scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
+
+    // 1. The student, its trainer and the (empty) dataset, each on its own seeded stream.
+    let init = DsrNet::init(&cfg.student_net(), &mut stream_rng(cfg.seed, Stream::Init))?;
+    let settings = TrainSettings {
+        loss: cfg.loss,
+        tau: cfg.tau,
+        batch_size: cfg.batch_size,
+        lr: cfg.lr,
+        grad_clip_norm: cfg.grad_clip_norm,
+    };
+    let mut trainer =
+        StudentTrainer::new(init.clone(), settings, stream_rng(cfg.seed, Stream::Replay));
+    let mut dataset_rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    dataset_rng.set_stream(DATASET_STREAM);
+    let mut dataset = Dataset::new(cfg.dataset_capacity, cfg.holdout_fraction, dataset_rng);
+    let mut beta_rng = stream_rng(cfg.seed, Stream::Explore);
+
+    let n_compare = if opts.compare_losses { 3 } else { 0 };
+    let units = u64::from(cfg.rounds) * (cfg.uavs.len() as u64 + u64::from(cfg.epochs_per_round))
+        + n_compare * u64::from(cfg.rounds * cfg.epochs_per_round)
+        + (2 + n_compare) * cfg.uavs.len() as u64;
+    let bar = progress_bar(units, opts.progress);
+
+    // 2. DAgger rounds: collect at every N, then train on everything kept so far.
+    let mut episode_counter = 0u64;
+    let mut collected = CollectStats::default();
+    let mut rounds = Vec::new();
+    for round in 0..cfg.rounds {
+        // Round 0 is the teacher alone; β = beta_decay^round afterwards.
+        let beta = if round == 0 {
+            1.0
+        } else {
+            cfg.beta_decay.powi(round as i32)
+        };
+        let behaviour = Behaviour {
+            student: (round > 0).then_some(&trainer.net),
+            beta,
+        };
+        let mut this_round = CollectStats::default();
+        for &n in &cfg.uavs {
+            bar.set_message(format!("round {round}: collecting at N = {n}"));
+            let plan = CollectPlan {
+                scenario: &collect_scenario,
+                n_uavs: n,
+                env_steps: cfg.steps_per_round,
+            };
+            let start = episode_counter;
+            let s = collect(
+                &mut teacher,
+                behaviour,
+                plan,
+                |k| training_episode_seed(cfg.seed, start + k),
+                &mut beta_rng,
+                &mut dataset,
+            )
+            .with_context(|| format!("collecting at {n} UAVs"))?;
+            episode_counter += s.episodes;
+            this_round += s;
+            bar.inc(1);
+        }
+        collected += this_round;
+        let decisions = (this_round.teacher_actions + this_round.student_actions).max(1);
+        log.record(
+            &[("kind", "collect"), ("loss", cfg.loss.name())],
+            &[
+                ("round", f64::from(round)),
+                ("distill/beta", beta),
+                ("distill/samples", this_round.samples as f64),
+                ("distill/episodes", this_round.episodes as f64),
+                (
+                    "distill/student_action_share",
+                    this_round.student_actions as f64 / decisions as f64,
+                ),
+                ("distill/dataset_size", dataset.train.len() as f64),
+                ("distill/holdout_size", dataset.holdout.len() as f64),
+                (
+                    "distill/samples_seen",
+                    (dataset.train.seen() + dataset.holdout.seen()) as f64,
+                ),
+            ],
+        )?;
+        let mut last = None;
+        for epoch in 0..cfg.epochs_per_round {
+            let e = trainer.epoch(dataset.train.items());
+            let h = held_out_stats(&trainer.net, cfg.loss, cfg.tau, eval_split(&dataset));
+            log.record(
+                &[("kind", "train"), ("loss", cfg.loss.name())],
+                &[
+                    ("round", f64::from(round)),
+                    ("epoch", f64::from(epoch)),
+                    ("updates", trainer.updates() as f64),
+                    ("distill/loss", e.loss),
+                    ("distill/grad_norm_max", f64::from(e.max_grad_norm)),
+                    ("distill/holdout_loss", h.loss),
+                    ("distill/agreement", h.agreement),
+                ],
+            )?;
+            bar.set_message(format!(
+                "round {round} epoch {epoch}: loss {:.4}, agreement {:.3}",
+                e.loss, h.agreement
+            ));
+            bar.inc(1);
+            last = Some((e, h));
+        }
+        if let Some((e, h)) = last {
+            rounds.push(RoundRow {
+                round,
+                beta,
+                samples: this_round.samples,
+                student_share: this_round.student_actions as f64 / decisions as f64,
+                dataset_size: dataset.train.len(),
+                loss: e.loss,
+                agreement: h.agreement,
+            });
+        }
+        log.flush()?;
+    }
+    let held_out = held_out_stats(&trainer.net, cfg.loss, cfg.tau, eval_split(&dataset));
+    let train = held_out_stats(&trainer.net, cfg.loss, cfg.tau, dataset.train.items());
+    log.record(
+        &[("kind", "final"), ("loss", cfg.loss.name())],
+        &[
+            ("updates", trainer.updates() as f64),
+            ("distill/agreement", held_out.agreement),
+            ("distill/train_agreement", train.agreement),
+        ],
+    )?;
+
+    // 3. Export, and check that the file loads and decides in the runtime.
+    let student_bytes = crate::export::dsr_bytes(&trainer.net)?;
+    let student_path = out.join(STUDENT_FILE);
+    crate::checkpoint::write_atomic(&student_path, &student_bytes)
+        .with_context(|| format!("writing {}", student_path.display()))?;
+    dsrnet_runtime::Model::from_bytes_owned(&student_bytes)
+        .map_err(|e| anyhow::anyhow!("the exported student does not load: {e}"))?;
+
+    // 4. Optional loss comparison: fresh students from the same init on the same data.
+    let mut compare_nets = Vec::new();
+    if opts.compare_losses {
+        let epochs = cfg.rounds * cfg.epochs_per_round;
+        for loss in DistillLoss::ALL {
+            let mut t = StudentTrainer::new(
+                init.clone(),
+                TrainSettings { loss, ..settings },
+                stream_rng(cfg.seed, Stream::Replay),
+            );
+            for epoch in 0..epochs {
+                let e = t.epoch(dataset.train.items());
+                let h = held_out_stats(&t.net, loss, cfg.tau, eval_split(&dataset));
+                log.record(
+                    &[("kind", "compare"), ("loss", loss.name())],
+                    &[
+                        ("epoch", f64::from(epoch)),
+                        ("updates", t.updates() as f64),
+                        ("distill/loss", e.loss),
+                        ("distill/agreement", h.agreement),
+                    ],
+                )?;
+                bar.set_message(format!(
+                    "compare {loss} epoch {epoch}: agreement {:.3}",
+                    h.agreement
+                ));
+                bar.inc(1);
+            }
+            let bytes = crate::export::dsr_bytes(&t.net)?;
+            crate::checkpoint::write_atomic(&out.join(format!("student_{loss}.dsr")), &bytes)?;
+            let h = held_out_stats(&t.net, loss, cfg.tau, eval_split(&dataset));
+            compare_nets.push((loss, bytes, h));
+        }
+        log.flush()?;
+    }
+
+    // 5. Teacher and students in the sim, every UAV through the runtime's decide.
+    let eval_scenario = scenario_config(cfg.scenario, ScenarioConfig::pathway_v1().max_steps);
+    let mut eval = Vec::new();
+    let mut compare: Vec<CompareRow> = compare_nets
+        .iter()
+        .map(|(loss, _, h)| CompareRow {
+            loss: *loss,
+            agreement: h.agreement,
+            success: Vec::new(),
+        })
+        .collect();
+    if cfg.eval_episodes > 0 {
+        for &n in &cfg.uavs {
+            bar.set_message(format!("evaluating at N = {n}"));
+            let tick = || bar.tick();
+            let teacher_m =
+                evaluate_dsr(teacher_bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
+            bar.inc(1);
+            let student_m =
+                evaluate_dsr(&student_bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
+            bar.inc(1);
+            for (row, (_, bytes, _)) in compare.iter_mut().zip(&compare_nets) {
+                let m = evaluate_dsr(bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
+                row.success
+                    .push((n, m.success.value, ratio(&m, &teacher_m)));
+                bar.inc(1);
+            }
+            for (tag, m) in [("teacher", &teacher_m), ("student", &student_m)] {
+                log.record(
+                    &[("kind", "eval"), ("policy", tag)],
+                    &[
+                        ("n_uavs", n as f64),
+                        ("eval/success", m.success.value),
+                        ("eval/uav_uav_safe", m.uav_uav_safe.value),
+                        ("eval/uav_obstacle_safe", m.uav_obstacle_safe.value),
+                    ],
+                )?;
+            }
+            eval.push(EvalRow {
+                n_uavs: n,
+                teacher: teacher_m,
+                student: student_m,
+            });
+        }
+    }
+    bar.finish_and_clear();
+    log.flush()?;
+
+    // 6. The report.
+    let params = (teacher.model().param_count(), trainer.net.n_params());
+    let report_path = out.join(REPORT_FILE);
+    let input = ReportInput {
+        cfg,
+        teacher_name: &opts.teacher_name,
+        params,
+        bytes: (teacher_bytes.len(), student_bytes.len()),
+        collected,
+        samples_kept: (dataset.train.len(), dataset.holdout.len()),
+        rounds: &rounds,
+        held_out: &held_out,
+        held_out_is_train: dataset.holdout.is_empty(),
+        train: &train,
+        eval: &eval,
+        compare: &compare,
+    };
+    std::fs::write(&report_path, write_report(&input))
+        .with_context(|| format!("writing {}", report_path.display()))?;
+    Ok(DistillSummary {
+        student_path,
+        report_path,
+        params,
+        held_out,
+        train,
+        eval,
+        compare,
+        collected,
+    })
+}
+
+/// Student success over teacher success (`None` when the teacher never succeeds).
+pub fn ratio(student: &Metrics, teacher: &Metrics) -> Option<f64> {
+    (teacher.success.value > 0.0).then(|| student.success.value / teacher.success.value)
+}
+
+/// The held-out samples, or the training samples when nothing was held out (tiny runs).
+fn eval_split(d: &Dataset) -> &[Sample] {
+    if d.holdout.is_empty() {
+        d.train.items()
+    } else {
+        d.holdout.items()
+    }
+}
+
+fn progress_bar(len: u64, show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Reads a teacher `.dsr` file.
+pub fn read_teacher(path: &Path) -> anyhow::Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("reading teacher {}", path.display()))
+}

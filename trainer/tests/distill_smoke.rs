@@ -1,0 +1,210 @@
+//! The whole `dsrnet distill` on tiny budgets with a random-weight teacher: the student file
+//! loads and decides in the runtime, agreement is well above chance, the report and log are
+//! written, and the DAgger rounds label student-flown states with the teacher.
+
+use dsrnet_runtime::{random_model_bytes, Architecture, Model, Observation, OwnState, Scratch};
+use dsrnet_trainer::config::{AgentNetConfig, Scenario};
+use dsrnet_trainer::distill::cli::DistillArgs;
+use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
+use dsrnet_trainer::distill::{distill, Dataset, DistillConfig, DistillOptions, Teacher};
+use dsrnet_trainer::nn::{DsrNet, DsrNetConfig};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn tiny_cfg() -> DistillConfig {
+    DistillConfig {
+        exp_name: "smoke".into(),
+        scenario: Scenario::PathwayV1,
+        uavs: vec![2, 4],
+        rounds: 2,
+        steps_per_round: 60,
+        max_episode_steps: 20,
+        epochs_per_round: 15,
+        batch_size: 32,
+        lr: 3e-3,
+        eval_episodes: 2,
+        dataset_capacity: 2000,
+        holdout_fraction: 0.3,
+        student: AgentNetConfig {
+            d_model: 8,
+            n_heads: 2,
+            mlp_hidden: vec![16],
+        },
+        ..DistillConfig::default()
+    }
+}
+
+#[test]
+fn distill_command_on_a_random_teacher() {
+    let dir = tempfile::tempdir().unwrap();
+    let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
+    let opts = DistillOptions {
+        out_dir: dir.path().join("run"),
+        progress: false,
+        compare_losses: true,
+        teacher_name: "random teacher (seed 3)".into(),
+    };
+    let s = distill(&tiny_cfg(), &teacher, &opts).unwrap();
+    eprintln!(
+        "samples {}, agreement held out {:.3} ({} samples), train {:.3} ({} samples), compare {:?}",
+        s.collected.samples,
+        s.held_out.agreement,
+        s.held_out.samples,
+        s.train.agreement,
+        s.train.samples,
+        s.compare
+            .iter()
+            .map(|c| (c.loss, c.agreement))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        s.params,
+        (
+            53_065,
+            8 * 13 + 8 + 2 * 88 + 4 * 64 + 3 * 8 + 16 * 16 + 16 + 9 * 16 + 9
+        )
+    );
+    // A random teacher is a fixed function of the features; the tiny student fits it well
+    // above chance (1/9) on the training distribution.
+    assert!(
+        s.train.agreement > 0.6,
+        "train agreement {}",
+        s.train.agreement
+    );
+    assert!(
+        s.collected.student_actions > 0,
+        "round 1 never let the student fly"
+    );
+    assert_eq!(s.eval.len(), 2);
+    assert_eq!(s.compare.len(), 3);
+    // The exported student loads and decides through the runtime.
+    let bytes = std::fs::read(&s.student_path).unwrap();
+    let model = Model::from_bytes_owned(&bytes).unwrap();
+    let own = OwnState {
+        vel_mps: [1.0, 0.0, 0.0],
+        goal_rel_m: [20.0, 0.0, 0.5],
+        wall_clearance_m: [3.0, 37.0, 6.0, 6.0, 2.0, 4.0],
+        radius_m: 0.2,
+    };
+    let d = model.decide(&Observation { own, entities: &[] }, &mut Scratch::new());
+    assert!(d.fallback.is_none() && d.q.iter().all(|q| q.is_finite()));
+    let report = std::fs::read_to_string(&s.report_path).unwrap();
+    for needle in [
+        "53065",
+        "Action agreement",
+        "teacher success",
+        "Loss comparison",
+        "| nll |",
+    ] {
+        assert!(report.contains(needle), "report lacks {needle}:\n{report}");
+    }
+    let log = std::fs::read_to_string(dir.path().join("run/metrics.jsonl")).unwrap();
+    assert!(log.contains("\"distill/loss\"") && log.contains("\"distill/agreement\""));
+    for f in [
+        "student_kl.dsr",
+        "student_nll.dsr",
+        "student_mse.dsr",
+        "config.toml",
+    ] {
+        assert!(dir.path().join("run").join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn dagger_rounds_label_student_states_with_the_teacher() {
+    let teacher_bytes = random_model_bytes(&Architecture::student(), 5).unwrap();
+    let mut teacher = Teacher::from_bytes(&teacher_bytes).unwrap();
+    let student =
+        DsrNet::init(&DsrNetConfig::student(), &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let mut dataset = Dataset::new(100, 0.0, ChaCha8Rng::seed_from_u64(2));
+    let scenario = dsrnet_sim::ScenarioConfig::pathway_v1();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let plan = CollectPlan {
+        scenario: &scenario,
+        n_uavs: 4,
+        env_steps: 50,
+    };
+    let behaviour = Behaviour {
+        student: Some(&student),
+        beta: 0.5,
+    };
+    let mut seeds = Vec::new();
+    let stats = collect(
+        &mut teacher,
+        behaviour,
+        plan,
+        |k| {
+            seeds.push(1_000_000 + k);
+            1_000_000 + k
+        },
+        &mut rng,
+        &mut dataset,
+    )
+    .unwrap();
+    assert_eq!(stats.env_steps, 50);
+    assert!(seeds.iter().all(|&s| s >= 1_000_000));
+    let total = stats.teacher_actions + stats.student_actions;
+    assert_eq!(total, stats.samples);
+    // β = 0.5 over ~200 decisions: both policies fly a fair share.
+    assert!(
+        stats.student_actions * 4 > total && stats.teacher_actions * 4 > total,
+        "{stats:?}"
+    );
+    // Bounded: the reservoir keeps 100 of the ~200 samples; every label is the teacher's.
+    assert!(stats.samples > 100);
+    assert_eq!(dataset.train.len(), 100);
+    for s in dataset.train.items() {
+        assert_eq!(s.q_teacher, teacher.q_values(&s.features));
+    }
+}
+
+#[test]
+fn shipped_distill_configs_parse_and_validate() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    for name in ["distill.toml", "distill-smoke.toml"] {
+        let c = DistillConfig::from_toml_file(&dir.join(name)).unwrap();
+        c.validate().unwrap();
+    }
+    let c = DistillConfig::from_toml_file(&dir.join("distill.toml")).unwrap();
+    assert_eq!(
+        c,
+        DistillConfig::default(),
+        "distill.toml documents the defaults"
+    );
+}
+
+#[test]
+fn cli_flags_override_the_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let student = dir.path().join("s.toml");
+    std::fs::write(&student, "d_model = 8\nn_heads = 2\nmlp_hidden = [8]\n").unwrap();
+    let cfg_path = dir.path().join("d.toml");
+    std::fs::write(&cfg_path, "rounds = 7\ntau = 0.5\n").unwrap();
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: DistillArgs,
+    }
+    let cli = <Cli as clap::Parser>::try_parse_from([
+        "distill",
+        "--teacher",
+        "t.dsr",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--student-config",
+        student.to_str().unwrap(),
+        "--loss",
+        "mse",
+        "--uavs",
+        "2,8",
+        "--tau",
+        "0.02",
+    ])
+    .unwrap();
+    let cfg = cli.args.resolve().unwrap();
+    assert_eq!(cfg.rounds, 7);
+    assert_eq!(cfg.tau, 0.02);
+    assert_eq!(cfg.uavs, vec![2, 8]);
+    assert_eq!(cfg.student.mlp_hidden, vec![8]);
+    assert_eq!(cfg.loss, dsrnet_trainer::distill::DistillLoss::Mse);
+}
