@@ -293,6 +293,9 @@ impl AttentionPool {
 
     /// Backward of [`AttentionPool::forward_into`]: adds the parameter gradients into `grads`
     /// and dL/dT into `dtokens` (batch, n_tok, d).
+    // The inputs are exactly forward's inputs, the cache, the two outputs and the scratch;
+    // bundling them would only rename them.
+    #[allow(clippy::too_many_arguments)]
     pub fn backward_into(
         &self,
         cache: &AttentionCache,
