@@ -60,12 +60,18 @@ impl<'a> Nearest<'a> {
             }
         }
         // Insertion from the end keeps the list sorted without a memmove call.
+        // (Shifting, not swapping: a swap chain stalls on store-to-load forwarding.)
         self.list.push(x);
         let mut j = self.list.len() - 1;
-        while j > 0 && precedes(x, self.list[j - 1]) {
-            self.list.swap(j, j - 1);
+        while j > 0 {
+            let prev = self.list[j - 1];
+            if !precedes(x, prev) {
+                break;
+            }
+            self.list[j] = prev;
             j -= 1;
         }
+        self.list[j] = x;
         if self.list.len() == self.cap {
             self.worst = self.list[self.cap - 1].0;
         }
