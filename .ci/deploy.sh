@@ -8,8 +8,8 @@
 #   3. Cortex-M7 (flight controller, thumbv7em-none-eabihf), under qemu-system-arm
 #      (mps2-an500): firmware with the model in flash, golden decisions, flash/RAM figures
 #   4. C ABI: the committed header is cbindgen's output; the C test program (golden decisions
-#      and bad input) against the static library; the library also builds without std for
-#      thumbv7em
+#      and bad input) against the static library, also under valgrind; the library also
+#      builds without std for thumbv7em, referencing no allocator
 #
 # Runs as root on a fresh Debian 12 machine (CI=true, no stdin) and installs what it needs;
 # idempotent; stops at the first failure with a message saying what failed.
@@ -39,9 +39,9 @@ case "$BUDGETS" in report|enforce) ;; *) fail "DSRNET_DEPLOY_BUDGETS must be rep
 
 # ---------------------------------------------------------------------------------------------
 step "toolchains"
-APT_PACKAGES="gcc libc6-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user qemu-system-arm binutils-arm-none-eabi"
+APT_PACKAGES="gcc libc6-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user qemu-system-arm binutils-arm-none-eabi valgrind"
 missing=""
-for tool in cc aarch64-linux-gnu-gcc qemu-aarch64 qemu-system-arm arm-none-eabi-size arm-none-eabi-readelf; do
+for tool in cc aarch64-linux-gnu-gcc qemu-aarch64 qemu-system-arm arm-none-eabi-size arm-none-eabi-readelf valgrind; do
   command -v "$tool" >/dev/null 2>&1 || missing="$missing $tool"
 done
 [ -e /usr/aarch64-linux-gnu/lib/libc.so.6 ] || missing="$missing aarch64-libc"
@@ -115,6 +115,10 @@ cc $CFLAGS -I ffi/include deploy/c/test_decide.c "$HOST_TARGET_DIR/release/libds
 "$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64.txt" || { grep -v '^out ' "$OUT/c-x86_64.txt"; fail "C test program (x86_64)"; }
 grep -v '^out ' "$OUT/c-x86_64.txt"
 compare "$OUT/c-x86_64.txt" c-abi-x86_64
+# The same run under valgrind: no invalid read or write, no leak, on either side of the ABI.
+valgrind -q --error-exitcode=3 --leak-check=full "$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64-valgrind.txt" \
+  || fail "C test program under valgrind (status $?)"
+echo "valgrind: $(tail -n 1 "$OUT/c-x86_64-valgrind.txt"), no memory error, no leak"
 
 step "C ABI (aarch64, qemu-user): test program against the static library"
 cargo build -q -p dsrnet-ffi --release --target aarch64-unknown-linux-gnu || fail "build dsrnet-ffi for aarch64"
