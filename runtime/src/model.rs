@@ -9,7 +9,7 @@ use crate::format::header;
 use crate::format::validate::{validate, TensorRange, Validated};
 use crate::format::{LoadError, ModelSpec};
 use crate::forward::{forward, Dims, Weights};
-use crate::kernels::{Blocked, Kernels};
+use crate::kernels::{Kernels, Nalgebra};
 use crate::observation::Observation;
 use crate::scratch::Scratch;
 
@@ -180,12 +180,12 @@ impl<'a> Model<'a> {
         &self.dims
     }
 
-    /// Featurizes `obs`, runs the network and picks the action ([`Blocked`] kernels).
+    /// Featurizes `obs`, runs the network and picks the action ([`Nalgebra`] kernels).
     ///
     /// Never fails, allocates or panics: unusable input (non-finite, out of range) or a
     /// non-finite network output gives [`Action::Hover`] with the reason in `fallback`.
     pub fn decide(&self, obs: &Observation<'_>, scratch: &mut Scratch) -> Decision {
-        self.decide_with::<Blocked>(obs, scratch)
+        self.decide_with::<Nalgebra>(obs, scratch)
     }
 
     /// [`Model::decide`] on the kernel backend `K`.
@@ -214,11 +214,11 @@ impl<'a> Model<'a> {
         }
     }
 
-    /// Q-values for already featurized input ([`Blocked`] kernels); for parity tests and
+    /// Q-values for already featurized input ([`Nalgebra`] kernels); for parity tests and
     /// trainers. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
     /// non-finite Q-values.
     pub fn q_values(&self, features: &Features, scratch: &mut Scratch) -> [f32; N_ACTIONS] {
-        self.q_values_with::<Blocked>(features, scratch)
+        self.q_values_with::<Nalgebra>(features, scratch)
     }
 
     /// [`Model::q_values`] on the kernel backend `K`.

@@ -1,17 +1,18 @@
-//! The fast backend: register-blocked matrix–vector products in plain safe Rust.
+//! Matrix–vector products in plain safe Rust, no dependency: a reference point for the
+//! library backends and a fallback where nalgebra is unwanted.
 //!
-//! Written for the shapes DSRNet has (a few dozen to a few hundred columns): `W x` takes
-//! four rows at a time with eight-lane accumulators, so every load of `x` serves four rows
-//! and the compiler vectorises the lanes (SSE2 by default, AVX with `-C target-cpu`); `Mᵀ x`
-//! is four fused axpys per pass over `y`. No intrinsics, no `unsafe`; chunked iteration lets
-//! the compiler drop the bounds checks.
+//! `W x` is one dot product per row with eight independent accumulator lanes (so the
+//! compiler vectorises it and the adds do not wait on each other); `Mᵀ x` is four fused
+//! axpys per pass over `y`. No intrinsics, no `unsafe`; chunked iteration lets the compiler
+//! drop the bounds checks. (A four-rows-at-a-time `W x` that shares loads of `x` measured
+//! slower on x86-64: the compiler spilled its 32 accumulators.)
 
 use super::{relu_in_place, Kernels};
 
 /// Accumulator lanes per row.
 const LANES: usize = 8;
 
-/// Register-blocked backend; see the module docs. The default of [`crate::Model::decide`].
+/// Plain-Rust backend; see the module docs.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Blocked;
 
@@ -38,34 +39,6 @@ fn dot(w: &[f32], x: &[f32]) -> f32 {
     lane_sum(&acc) + tail
 }
 
-/// `[x · w0, x · w1, x · w2, x · w3]`, sharing every load of `x`.
-#[inline(always)]
-fn dot4(w: [&[f32]; 4], x: &[f32]) -> [f32; 4] {
-    let mut acc = [[0.0f32; LANES]; 4];
-    let xc = x.chunks_exact(LANES);
-    let xt = xc.remainder();
-    let [c0, c1, c2, c3] = w.map(|r| r.chunks_exact(LANES));
-    let tails = [
-        c0.remainder(),
-        c1.remainder(),
-        c2.remainder(),
-        c3.remainder(),
-    ];
-    for ((((xv, w0), w1), w2), w3) in xc.zip(c0).zip(c1).zip(c2).zip(c3) {
-        for k in 0..LANES {
-            acc[0][k] += w0[k] * xv[k];
-            acc[1][k] += w1[k] * xv[k];
-            acc[2][k] += w2[k] * xv[k];
-            acc[3][k] += w3[k] * xv[k];
-        }
-    }
-    let mut out = [0.0; 4];
-    for ((o, a), t) in out.iter_mut().zip(&acc).zip(tails) {
-        *o = lane_sum(a) + t.iter().zip(xt).map(|(a, b)| a * b).sum::<f32>();
-    }
-    out
-}
-
 /// `y[i] = W[i] · x` (+ `y[i]` when `accumulate`), `W` row-major `y.len() × x.len()`.
 #[inline(always)]
 fn gemv_rows(w: &[f32], x: &[f32], y: &mut [f32], accumulate: bool) {
@@ -76,22 +49,7 @@ fn gemv_rows(w: &[f32], x: &[f32], y: &mut [f32], accumulate: bool) {
         }
         return;
     }
-    let mut yb = y.chunks_exact_mut(4);
-    let mut wb = w.chunks_exact(4 * cols);
-    for (yv, block) in (&mut yb).zip(&mut wb) {
-        let (r0, rest) = block.split_at(cols);
-        let (r1, rest) = rest.split_at(cols);
-        let (r2, r3) = rest.split_at(cols);
-        let d = dot4([r0, r1, r2, r3], x);
-        for (yo, di) in yv.iter_mut().zip(d) {
-            *yo = if accumulate { *yo + di } else { di };
-        }
-    }
-    for (yo, row) in yb
-        .into_remainder()
-        .iter_mut()
-        .zip(wb.remainder().chunks_exact(cols))
-    {
+    for (yo, row) in y.iter_mut().zip(w.chunks_exact(cols)) {
         let d = dot(row, x);
         *yo = if accumulate { *yo + d } else { d };
     }

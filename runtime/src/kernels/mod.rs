@@ -1,9 +1,10 @@
 //! Dense kernels behind the forward pass: matrix–vector products on row-major weights.
 //!
 //! The forward pass ([`crate::Model::q_values_with`]) is generic over [`Kernels`] so one
-//! definition of the network runs on every backend: [`Blocked`] (register-blocked plain Rust,
-//! no_std, the default: fastest on the reference shapes), [`Nalgebra`] (nalgebra matrix views,
-//! no_std) and [`Faer`] (feature `faer`, for companion computers). Every kernel is
+//! definition of the network runs on every backend: [`Nalgebra`] (nalgebra matrix views,
+//! no_std, the default), [`Blocked`] (plain Rust with multi-lane accumulators, no_std, no
+//! dependency; as fast as nalgebra on the reference shapes) and [`Faer`] (feature `faer`, for
+//! companion computers). Every kernel is
 //! property-tested against plain loops below, and the whole forward pass against
 //! [`crate::reference`].
 
