@@ -14,7 +14,7 @@
 use dsrnet_runtime::{D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
 
-use super::activation::{relu, relu_backward};
+use super::activation::relu_backward;
 use super::attention::{sized, AttentionCache, AttentionPool, AttentionScratch};
 use super::batch::AgentBatch;
 use super::embedding::{EmbeddingCache, KindEmbedding};
@@ -238,10 +238,7 @@ impl DsrNet {
         // 1. Own tokens straight into token slot 0 of every agent (row stride n_tok·d).
         let own_in = View::new(&batch.own, n, D_OWN);
         self.own
-            .forward_view(own_in, ViewMut::strided(&mut cache.tokens, n, d, n_tok * d));
-        for b in 0..n {
-            relu(&mut cache.tokens[b * n_tok * d..b * n_tok * d + d]);
-        }
+            .forward_view_relu(own_in, ViewMut::strided(&mut cache.tokens, n, d, n_tok * d));
         // 2. Entity tokens: one GEMM per kind over all agents, scattered into slots 1..=k.
         let ents = View::new(&batch.entities, n * k, D_ENT);
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;

@@ -18,7 +18,6 @@
 
 use rand::Rng;
 
-use super::activation::{relu, relu_backward};
 use super::kernels::{gemm_ab, View, ViewMut};
 use super::linear::Linear;
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
@@ -159,14 +158,19 @@ impl KindEmbedding {
             }
             let ek = &mut cache.e[k];
             ek.resize(rows.len() * d, 0.0);
-            table.forward_view(
+            table.forward_view_unbiased(
                 View::new(xk, rows.len(), d_in),
                 ViewMut::new(ek, rows.len(), d),
             );
-            relu(ek);
+            // Bias, relu and the scatter in one pass; `ek` keeps relu(·) for backward's mask.
+            let bias = table.bias();
             for (r, &m) in rows.iter().enumerate() {
                 let o = out_row(m) * d;
-                out[o..o + d].copy_from_slice(&ek[r * d..(r + 1) * d]);
+                let dst = &mut out[o..o + d];
+                for ((e, y), &b) in ek[r * d..(r + 1) * d].iter_mut().zip(dst).zip(bias) {
+                    *e = (*e + b).max(0.0);
+                    *y = *e;
+                }
             }
         }
     }
@@ -194,12 +198,17 @@ impl KindEmbedding {
             if rows.is_empty() {
                 continue;
             }
-            dek.clear();
-            for &m in rows {
+            // Gather and relu mask in one pass: dek_r = dout_{out_row(m)} ⊙ [e_r > 0].
+            dek.resize(rows.len() * d, 0.0);
+            for (r, &m) in rows.iter().enumerate() {
                 let o = out_row(m) * d;
-                dek.extend_from_slice(&dout[o..o + d]);
+                let src = &dout[o..o + d];
+                let e = &cache.e[k][r * d..(r + 1) * d];
+                for ((g, &s), &v) in dek[r * d..(r + 1) * d].iter_mut().zip(src).zip(e) {
+                    *g = if v > 0.0 { s } else { 0.0 };
+                }
             }
-            relu_backward(&cache.e[k], dek);
+            let dek = &dek[..rows.len() * d];
             let dy = View::new(dek, rows.len(), d);
             table.backward_params(
                 View::new(&cache.x[k], rows.len(), d_in),

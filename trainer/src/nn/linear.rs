@@ -120,6 +120,22 @@ impl Linear {
         gemm_abt(y, true, x, self.weight());
     }
 
+    /// `y = relu(x Wᵀ + b)`: bias and activation in one pass over `y` after the GEMM, which
+    /// saves two sweeps over large activations.
+    pub fn forward_view_relu(&self, x: View<'_>, mut y: ViewMut<'_>) {
+        self.forward_view_unbiased(x, y.rb());
+        for i in 0..y.rows() {
+            for (v, &b) in y.row_mut(i).iter_mut().zip(&self.b) {
+                *v = (*v + b).max(0.0);
+            }
+        }
+    }
+
+    /// `y = x Wᵀ` (the caller adds the bias).
+    pub fn forward_view_unbiased(&self, x: View<'_>, y: ViewMut<'_>) {
+        gemm_abt(y, false, x, self.weight());
+    }
+
     /// `grads.W += dyᵀ x`, `grads.b += Σ_rows dy`.
     pub fn backward_params(&self, x: View<'_>, dy: View<'_>, grads: &mut Linear) {
         assert_eq!(

@@ -16,7 +16,7 @@
 
 use rand::Rng;
 
-use super::activation::{relu, relu_backward};
+use super::activation::relu_backward;
 use super::kernels::{View, ViewMut};
 use super::linear::Linear;
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
@@ -144,9 +144,10 @@ impl Mlp {
             } else {
                 View::new(&before[i - 1], batch, layer.d_in())
             };
-            layer.forward_view(input, ViewMut::new(out, batch, layer.d_out()));
             if i < last {
-                relu(out);
+                layer.forward_view_relu(input, ViewMut::new(out, batch, layer.d_out()));
+            } else {
+                layer.forward_view(input, ViewMut::new(out, batch, layer.d_out()));
             }
         }
     }
