@@ -21,6 +21,9 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Evaluate controllers on pathway-v1: the benchmark metrics table per swarm size.
     Eval(eval::EvalArgs),
+    /// Training, export and inspection (`train`, `export`, `inspect`).
+    #[command(flatten)]
+    Trainer(dsrnet_trainer::cli::TrainerCommand),
 }
 
 /// Runs one parsed command line.
@@ -28,5 +31,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Trainer(cmd) => dsrnet_trainer::cli::run(cmd),
     }
 }

@@ -265,6 +265,8 @@ impl TrainConfig {
     }
 
     /// Checks ranges the learner relies on.
+    // Negated comparisons are deliberate: a NaN must fail every check.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |m: String| Err(ConfigError::Invalid(m));
         if self.n_uavs == 0 {

@@ -24,11 +24,7 @@ fn smoke(learner: LearnerKind) {
     // Metrics carry namespaced names and finite losses.
     let jsonl = std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();
     assert!(jsonl.contains("\"eval/success\"") && jsonl.contains("\"loss/td\""));
-    let last_train = jsonl
-        .lines()
-        .filter(|l| l.contains("loss/td"))
-        .last()
-        .unwrap();
+    let last_train = jsonl.lines().rev().find(|l| l.contains("loss/td")).unwrap();
     let v: serde_json::Value = serde_json::from_str(last_train).unwrap();
     assert!(v["loss/td"].as_f64().unwrap().is_finite());
     assert!(v["env_steps"].as_u64().unwrap() >= 400);
