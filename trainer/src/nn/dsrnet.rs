@@ -460,6 +460,29 @@ mod tests {
     }
 
     #[test]
+    fn empty_batches_and_entity_free_batches_run() {
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+        let (q, cache) = net.forward(&AgentBatch::from_features(&[]));
+        assert!(q.is_empty());
+        net.backward(&cache, &[], &mut net.zeros_like());
+        let feats = [random_features(0, &mut rng), random_features(0, &mut rng)];
+        let (q, cache) = net.forward(&AgentBatch::from_features(&feats));
+        assert!(q.len() == 2 * N_ACTIONS && q.iter().all(|v| v.is_finite()));
+        let mut g = net.zeros_like();
+        net.backward(&cache, &[1.0; 2 * N_ACTIONS], &mut g);
+        // Without entities the kind tables get no gradient, everything else does.
+        let mut ent_norm = 0.0;
+        g.visit(&mut |name, v| {
+            if name.starts_with("ent.") {
+                ent_norm += v.iter().map(|x| x * x).sum::<f32>();
+            }
+        });
+        assert_eq!(ent_norm, 0.0);
+        assert!(g.sq_norm() > 0.0);
+    }
+
+    #[test]
     fn entity_order_does_not_change_q() {
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
