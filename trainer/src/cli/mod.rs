@@ -18,6 +18,8 @@ pub enum TrainerCommand {
     Export(ExportArgs),
     /// Print what a `.dsr` model or a training checkpoint holds.
     Inspect(InspectArgs),
+    /// Distill a `.dsr` teacher into a small student (KL, NLL or MSE; DAgger collection).
+    Distill(crate::distill::cli::DistillArgs),
 }
 
 /// Runs one trainer subcommand.
@@ -26,5 +28,6 @@ pub fn run(cmd: TrainerCommand) -> anyhow::Result<()> {
         TrainerCommand::Train(a) => train::run(&a),
         TrainerCommand::Export(a) => export::run(&a),
         TrainerCommand::Inspect(a) => inspect::run(&a),
+        TrainerCommand::Distill(a) => crate::distill::cli::run(&a),
     }
 }
