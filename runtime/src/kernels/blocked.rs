@@ -4,8 +4,8 @@
 //! `W x` is one dot product per row with eight independent accumulator lanes (so the
 //! compiler vectorises it and the adds do not wait on each other); `Mᵀ x` is four fused
 //! axpys per pass over `y`. No intrinsics, no `unsafe`; chunked iteration lets the compiler
-//! drop the bounds checks. (A four-rows-at-a-time `W x` that shares loads of `x` measured
-//! slower on x86-64: the compiler spilled its 32 accumulators.)
+//! drop the bounds checks. (Two- and four-rows-at-a-time `W x` variants that share loads
+//! of `x` measured 1.2–1.5× slower on x86-64 SSE2: the compiler spilled the accumulators.)
 
 use super::{relu_in_place, Kernels};
 
