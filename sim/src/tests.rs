@@ -320,3 +320,22 @@ fn swarm_sizes_up_to_256_run() {
     assert!(Env::new(ScenarioConfig::pathway_v1(), 0).is_err());
     assert!(Env::new(ScenarioConfig::pathway_v1(), 5000).is_err());
 }
+
+#[test]
+fn the_short_first_query_is_used_in_crowds_and_stays_exact() {
+    let mut env = Env::new(ScenarioConfig::pathway_v1(), 128).unwrap();
+    env.reset(8);
+    for _ in 0..3 {
+        env.step(&vec![Action::Hover; 128]);
+    }
+    let c = env.config().clone();
+    let short = 0.6 * (c.sensing_radius_m + c.uav_radius_m) - 2.0 * c.max_speed_mps * c.dt_s - 0.05;
+    let used = env.uav_query_hint_m.iter().filter(|h| **h < short).count();
+    assert!(used > 64, "only {used} UAVs took the short query");
+    for i in 0..128 {
+        assert_eq!(
+            env.observation(i).entities,
+            &env.sensed_entities_brute_force(i)[..]
+        );
+    }
+}
