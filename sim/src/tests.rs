@@ -326,7 +326,7 @@ fn the_short_first_query_is_used_in_crowds_and_stays_exact() {
     let mut env = Env::new(ScenarioConfig::pathway_v1(), 128).unwrap();
     env.reset(8);
     for _ in 0..3 {
-        env.step(&vec![Action::Hover; 128]);
+        env.step(&[Action::Hover; 128]);
     }
     let c = env.config().clone();
     let short = 0.6 * (c.sensing_radius_m + c.uav_radius_m) - 2.0 * c.max_speed_mps * c.dt_s - 0.05;
