@@ -10,7 +10,10 @@
 //!
 //! Held-out samples (for the agreement metric) are chosen per *episode*, not per sample:
 //! consecutive steps of one episode are nearly identical, and splitting them would let the
-//! held-out figure measure memorisation.
+//! held-out figure measure memorisation. The split is stratified by swarm size and
+//! deterministic: of the episodes at each N, episode `c` (counting from 0) is held out when
+//! `⌊(c + 1)·f⌋ > ⌊c·f⌋`, so every N holds out its share `f` as soon as it has `1/f` episodes
+//! (a random per-episode draw left whole swarm sizes without held-out data in short runs).
 
 use dsrnet_runtime::{Features, N_ACTIONS};
 use rand::Rng;
@@ -88,28 +91,36 @@ pub struct Dataset {
     /// Samples of held-out episodes, for the agreement metric only.
     pub holdout: Reservoir<Sample>,
     holdout_fraction: f64,
+    /// Episodes added so far per swarm size (for the stratified split).
+    episodes_per_n: std::collections::BTreeMap<u16, u64>,
     rng: ChaCha8Rng,
 }
 
 impl Dataset {
     /// An empty dataset of `capacity` training samples (plus up to
-    /// `capacity · holdout_fraction` held-out ones); `rng` drives the split and the reservoirs.
+    /// `capacity · holdout_fraction` held-out ones); `rng` drives the reservoirs.
     pub fn new(capacity: usize, holdout_fraction: f64, rng: ChaCha8Rng) -> Self {
         let holdout_capacity = ((capacity as f64) * holdout_fraction).ceil() as usize;
         Dataset {
             train: Reservoir::new(capacity),
             holdout: Reservoir::new(holdout_capacity.max(1)),
             holdout_fraction,
+            episodes_per_n: Default::default(),
             rng,
         }
     }
 
-    /// Adds one episode's samples, all to the training set or all to the held-out set.
+    /// Adds one episode's samples (all of one swarm size), all to the training set or all to
+    /// the held-out set.
     pub fn add_episode(&mut self, samples: Vec<Sample>) {
         if samples.is_empty() {
             return;
         }
-        let held_out = self.rng.random::<f64>() < self.holdout_fraction;
+        let count = self.episodes_per_n.entry(samples[0].n_uavs).or_insert(0);
+        let c = *count as f64;
+        *count += 1;
+        let f = self.holdout_fraction;
+        let held_out = ((c + 1.0) * f).floor() > (c * f).floor();
         let target = if held_out {
             &mut self.holdout
         } else {
@@ -144,5 +155,25 @@ mod tests {
         for c in counts {
             assert!((1700..2300).contains(&c), "{counts:?}");
         }
+    }
+
+    #[test]
+    fn holdout_is_stratified_by_swarm_size() {
+        let mut d = Dataset::new(1000, 0.25, ChaCha8Rng::seed_from_u64(2));
+        let episode = |n: u16| {
+            vec![Sample {
+                features: Features::default(),
+                q_teacher: [0.0; N_ACTIONS],
+                n_uavs: n,
+            }]
+        };
+        for _ in 0..8 {
+            d.add_episode(episode(2));
+            d.add_episode(episode(32));
+        }
+        let held: Vec<u16> = d.holdout.items().iter().map(|s| s.n_uavs).collect();
+        assert_eq!(held.iter().filter(|&&n| n == 2).count(), 2, "{held:?}");
+        assert_eq!(held.iter().filter(|&&n| n == 32).count(), 2, "{held:?}");
+        assert_eq!(d.train.len(), 12);
     }
 }
