@@ -6,7 +6,7 @@
 //!
 //! A policy is a `.dsr` file ([`format`]): validated once by [`Model::from_bytes`], after
 //! which [`Model::decide`] turns an [`Observation`] into an [`Action`] without failing,
-//! allocating or panicking. The network is defined in `docs/NETWORK.md`; [`reference`] holds
+//! allocating or panicking. The network is defined in `docs/NETWORK.md`; [`reference`](mod@reference) holds
 //! the textbook version of it that the fast path is tested against.
 //!
 //! # Example

@@ -2,7 +2,7 @@
 //!
 //! All vectors are in the world frame (x east along the corridor, y north, z up), metres and
 //! metres per second. The sim produces these types and a UAV's perception stack would too;
-//! [`crate::featurize`] turns them into the network's feature vectors.
+//! [`crate::featurize()`] turns them into the network's feature vectors.
 
 /// What kind of thing a sensed entity is; each kind has its own embedding in the network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

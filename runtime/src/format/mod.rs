@@ -1,6 +1,6 @@
 //! The `.dsr` model file: header, spec, tensor data; validation; the writer (`alloc`).
 //!
-//! Layout: a fixed little-endian [header](header) (magic, version, flags, section lengths,
+//! Layout: a fixed little-endian [header](mod@header) (magic, version, flags, section lengths,
 //! CRC-32 over everything after it), the postcard-encoded [`ModelSpec`], zero padding to a
 //! 16-byte file offset, then every tensor as little-endian f32, row-major (`W[out][in]`),
 //! in the order of [`crate::Architecture::expected_tensors`].

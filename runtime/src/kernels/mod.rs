@@ -6,7 +6,7 @@
 //! dependency; as fast as nalgebra on the reference shapes) and [`Faer`] (feature `faer`, for
 //! companion computers). Every kernel is
 //! property-tested against plain loops below, and the whole forward pass against
-//! [`crate::reference`].
+//! [`crate::reference`](mod@crate::reference).
 
 mod blocked;
 #[cfg(feature = "faer")]
