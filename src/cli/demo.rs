@@ -13,8 +13,7 @@ use dsrnet_runtime::{Architecture, Model, Scratch};
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{run_episode, DiscreteController, Env, ScenarioConfig};
 
-use super::eval::{self, EvalArgs, NamedController, ScenarioArg};
-use crate::figures;
+use super::eval::{self, ControllerArg, EvalArgs, ScenarioArg};
 use crate::policy::RuntimePolicy;
 
 /// Where the shipped student lives, relative to the repository root.
@@ -71,28 +70,16 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         .file_stem()
         .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
     let eval_args = EvalArgs {
-        controllers: Vec::new(),
+        controllers: vec![ControllerArg::Straight, ControllerArg::Orca],
+        models: vec![model_path.clone()],
         uavs: args.uavs.clone(),
         episodes: args.episodes,
         out: args.out.clone(),
         render: false,
         scenario: ScenarioArg::PathwayV1,
     };
-    let mut controllers = eval::controllers_for(&eval_args)?;
-    let path = model_path.clone();
-    controllers.push(NamedController {
-        name: label.clone(),
-        make: Box::new(move || {
-            Ok(
-                Box::new(DiscreteController::new(RuntimePolicy::load(&path)?))
-                    as Box<dyn dsrnet_sim::Controller>,
-            )
-        }),
-    });
-    let results = eval::run_controllers(&eval_args, &controllers)?;
-    for p in figures::write_figure_8(&results, &args.out)? {
-        println!("wrote {p}");
-    }
+    let controllers = eval::controllers_for(&eval_args)?;
+    eval::run_controllers(&eval_args, &controllers)?;
 
     let render_n = 8.min(*args.uavs.iter().max().unwrap_or(&8));
     let svg = render_episode(

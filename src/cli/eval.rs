@@ -12,8 +12,13 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use dsrnet_sim::baselines::Baseline;
 use dsrnet_sim::render::Trajectory;
-use dsrnet_sim::{evaluate_seeds, run_episode, Controller, Env, Metrics, ScenarioConfig};
+use dsrnet_sim::{
+    evaluate_seeds, run_episode, Controller, DiscreteController, Env, Metrics, ScenarioConfig,
+};
 use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::figures;
+use crate::policy::RuntimePolicy;
 
 /// Baseline controllers selectable on the command line.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,8 +62,10 @@ pub struct EvalArgs {
     /// Baseline controller to evaluate (repeatable).
     #[arg(long = "controller", value_enum)]
     pub controllers: Vec<ControllerArg>,
-    // Learned policies go here: the trainer adds `#[arg(long = "model")] pub models:
-    // Vec<PathBuf>` and pushes one `NamedController` per model in `controllers_for`.
+    /// Learned policy to evaluate: a `.dsr` file, decided through the runtime's
+    /// `Model::decide` exactly as on a UAV (repeatable).
+    #[arg(long = "model")]
+    pub models: Vec<PathBuf>,
     /// Swarm sizes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
     pub uavs: Vec<usize>,
@@ -87,7 +94,7 @@ pub struct NamedController {
 /// Everything `args` asks to evaluate; straight and orca when nothing is named.
 pub fn controllers_for(args: &EvalArgs) -> anyhow::Result<Vec<NamedController>> {
     let mut picked = args.controllers.clone();
-    if picked.is_empty() {
+    if picked.is_empty() && args.models.is_empty() {
         picked = vec![ControllerArg::Straight, ControllerArg::Orca];
     }
     let mut out: Vec<NamedController> = Vec::new();
@@ -99,6 +106,26 @@ pub fn controllers_for(args: &EvalArgs) -> anyhow::Result<Vec<NamedController>> 
         out.push(NamedController {
             name: b.name().to_string(),
             make: Box::new(move || Ok(b.controller())),
+        });
+    }
+    for path in &args.models {
+        // Fail now, not after the baselines have run, on a missing or corrupt file.
+        RuntimePolicy::load(path)?;
+        let mut name = path
+            .file_stem()
+            .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
+        while out.iter().any(|n| n.name == name) {
+            name.push('\'');
+        }
+        let path = path.clone();
+        out.push(NamedController {
+            name,
+            make: Box::new(move || {
+                Ok(
+                    Box::new(DiscreteController::new(RuntimePolicy::load(&path)?))
+                        as Box<dyn Controller>,
+                )
+            }),
         });
     }
     Ok(out)
@@ -155,6 +182,11 @@ pub fn run_controllers(
     }
     std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
     println!("wrote {}", csv_path.display());
+    if args.uavs.len() > 1 {
+        for p in figures::write_figure_8(&results, &args.out)? {
+            println!("wrote {p}");
+        }
+    }
 
     if args.render {
         let n = *args.uavs.iter().max().unwrap_or(&2);
@@ -187,9 +219,15 @@ fn pct(p: &dsrnet_sim::Proportion) -> String {
 
 /// The metrics as a fixed-width text table (percentages with Wilson 95 % intervals).
 pub fn table(scenario: &str, results: &[(String, Metrics)]) -> String {
+    let w = results
+        .iter()
+        .map(|(name, _)| name.len())
+        .max()
+        .unwrap_or(0)
+        .max("controller".len());
     let mut s = format!(
         "{scenario}: % of UAVs (episode_success: % of episodes), Wilson 95% intervals\n\
-         {:<10} {:>3} {:>5}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:>7}  {:>7}\n",
+         {:<w$} {:>3} {:>5}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:>7}  {:>7}\n",
         "controller",
         "N",
         "eps",
@@ -208,7 +246,7 @@ pub fn table(scenario: &str, results: &[(String, Metrics)]) -> String {
             .map_or("-".to_string(), |t| format!("{t:.2}"));
         let _ = writeln!(
             s,
-            "{:<10} {:>3} {:>5}  {}  {}  {}  {}  {}  {}  {:>7}  {:>7.3}",
+            "{:<w$} {:>3} {:>5}  {}  {}  {}  {}  {}  {}  {:>7}  {:>7.3}",
             name,
             m.n_uavs,
             m.episodes,
