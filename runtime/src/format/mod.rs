@@ -5,6 +5,7 @@
 //! 16-byte file offset, then every tensor as little-endian f32, row-major (`W[out][in]`),
 //! in the order of [`crate::Architecture::expected_tensors`].
 
+pub(crate) mod crc32;
 mod error;
 pub mod header;
 #[cfg(feature = "alloc")]

@@ -38,7 +38,7 @@ pub(crate) fn validate(bytes: &[u8]) -> Result<Validated, LoadError> {
     let body = bytes.get(HEADER_LEN..h.file_len).unwrap_or_default();
 
     // 2. Checksum before decoding anything, so corruption is reported as corruption.
-    let crc = crc32fast::hash(body);
+    let crc = super::crc32::hash(body);
     if crc != h.crc {
         return Err(LoadError::ChecksumMismatch {
             expected: h.crc,

@@ -170,7 +170,7 @@ pub fn encode_raw(spec: &ModelSpec, data: &[f32]) -> Result<Vec<u8>, WriteError>
     for w in data {
         out.extend_from_slice(&w.to_le_bytes());
     }
-    let crc = crc32fast::hash(&out[HEADER_LEN..]);
+    let crc = super::crc32::hash(&out[HEADER_LEN..]);
     out[..HEADER_LEN].copy_from_slice(&header::encode(spec_len, data_len, crc));
     Ok(out)
 }
