@@ -174,7 +174,7 @@ pub fn train(
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
     let ck_path = opts.out_dir.join(CHECKPOINT_FILE);
-    let mut state = if opts.resume {
+    let state = if opts.resume {
         let ck = Checkpoint::load(&ck_path)
             .with_context(|| format!("loading checkpoint {}", ck_path.display()))?;
         TrainState::from_checkpoint(&ck, total_env_steps_override.or(Some(cfg.total_env_steps)))?
@@ -191,6 +191,76 @@ pub fn train(
         }
         TrainState::new(cfg)?
     };
+    run_to_end(state, opts)
+}
+
+/// Transfer: a fresh run of `cfg` (typically at a larger swarm size) whose agent and mixer
+/// start from the online weights stored in the checkpoint at `from`.
+///
+/// What carries over is exactly what the method needs (the N-invariant agent and mixer);
+/// what starts fresh is everything tied to the old run: optimizer state, replay, ε schedule,
+/// counters and random streams (seeded from `cfg.seed`, as in the matching from-scratch run,
+/// so transfer and scratch differ only in the initial weights). The target networks start
+/// as copies of the loaded online networks.
+pub fn transfer(
+    cfg: TrainConfig,
+    from: &Path,
+    opts: &TrainOptions,
+    total_env_steps_override: Option<u64>,
+) -> anyhow::Result<TrainSummary> {
+    let ck = Checkpoint::load(from)
+        .with_context(|| format!("loading the transfer source {}", from.display()))?;
+    let source =
+        TrainConfig::from_toml_str(&ck.config_toml).context("config stored in the source")?;
+    // Equal flat lengths do not imply equal shapes (d 64 × 4 heads vs × 8 heads): compare
+    // the architectures themselves.
+    if source.agent != cfg.agent {
+        bail!(
+            "agent network mismatch: the run expects {:?}, the source {} holds {:?}",
+            cfg.agent,
+            from.display(),
+            source.agent
+        );
+    }
+    if source.learner != cfg.learner || source.mixer != cfg.mixer {
+        bail!(
+            "learner/mixer mismatch: the run expects {:?} with {:?}, the source holds {:?} with {:?}",
+            cfg.learner,
+            cfg.mixer,
+            source.learner,
+            source.mixer
+        );
+    }
+    std::fs::create_dir_all(&opts.out_dir)
+        .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
+    if opts.out_dir.join(CHECKPOINT_FILE).exists() {
+        bail!(
+            "{} already holds a run; resume it with `train --resume` or choose another --out",
+            opts.out_dir.display()
+        );
+    }
+    let mut cfg = cfg;
+    if let Some(n) = total_env_steps_override {
+        cfg.total_env_steps = n;
+    }
+    let mut state = TrainState::new(cfg)?;
+    state
+        .learner
+        .load_weights(
+            (&ck.agent.online, &ck.agent.online),
+            (&ck.mixer.online, &ck.mixer.online),
+        )
+        .context("source weights do not fit the run's networks")?;
+    let opts = TrainOptions {
+        resume: false,
+        ..opts.clone()
+    };
+    run_to_end(state, &opts)
+}
+
+/// Runs `state` to its step budget, then leaves the checkpoint and `model.dsr` in the run
+/// directory.
+fn run_to_end(mut state: TrainState, opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
     std::fs::write(opts.out_dir.join("config.toml"), state.cfg.to_toml_string())?;
     let mut log = MetricsLog::open(
         &opts.out_dir,

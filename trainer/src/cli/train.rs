@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use crate::checkpoint::Checkpoint;
 use crate::config::{LearnerKind, TrainConfig};
-use crate::train::{train, TrainOptions};
+use crate::train::{train, transfer, TrainOptions, TrainSummary};
 
 /// Arguments of `train`; flags override the config file.
 #[derive(clap::Args, Debug, Clone)]
@@ -37,13 +38,54 @@ pub struct TrainArgs {
     pub quiet: bool,
 }
 
+/// Arguments of `transfer`: a `train` run that starts from another run's weights.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TransferArgs {
+    /// Checkpoint of the source run (e.g. `runs/<4-UAV run>/checkpoint.bin`); its agent and
+    /// mixer weights are the starting point, its optimizer, replay and counters are not.
+    #[arg(long)]
+    pub from: PathBuf,
+    /// The new run: without --config, the source run's stored config is used, so that only
+    /// --uavs (and what else you override) differs from it.
+    #[command(flatten)]
+    pub train: TrainArgs,
+}
+
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
-    let mut cfg = match &args.config {
+    let cfg = match &args.config {
         Some(p) => TrainConfig::from_toml_file(p)
             .with_context(|| format!("reading config {}", p.display()))?,
         None => TrainConfig::default(),
     };
+    let (cfg, opts) = resolve(args, cfg)?;
+    report(&train(cfg, &opts, args.steps)?);
+    Ok(())
+}
+
+/// Runs `transfer`.
+pub fn run_transfer(args: &TransferArgs) -> anyhow::Result<()> {
+    if args.train.resume {
+        anyhow::bail!(
+            "--resume continues a run with `train --resume`; `transfer` starts a new one"
+        );
+    }
+    let cfg = match &args.train.config {
+        Some(p) => TrainConfig::from_toml_file(p)
+            .with_context(|| format!("reading config {}", p.display()))?,
+        None => {
+            let ck = Checkpoint::load(&args.from)
+                .with_context(|| format!("loading {}", args.from.display()))?;
+            TrainConfig::from_toml_str(&ck.config_toml).context("config stored in the source")?
+        }
+    };
+    let (cfg, opts) = resolve(&args.train, cfg)?;
+    report(&transfer(cfg, &args.from, &opts, args.train.steps)?);
+    Ok(())
+}
+
+/// Applies the command-line overrides to `cfg` and picks the run directory.
+fn resolve(args: &TrainArgs, mut cfg: TrainConfig) -> anyhow::Result<(TrainConfig, TrainOptions)> {
     if let Some(n) = args.uavs {
         cfg.n_uavs = n;
     }
@@ -63,7 +105,10 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         resume: args.resume,
         progress: !args.quiet,
     };
-    let s = train(cfg, &opts, args.steps)?;
+    Ok((cfg, opts))
+}
+
+fn report(s: &TrainSummary) {
     println!(
         "trained {} env steps, {} episodes, {} updates; last eval success {}; run in {}",
         s.counters.env_steps,
@@ -73,5 +118,4 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
             .map_or("n/a".into(), |v| format!("{v:.3}")),
         s.out_dir.display()
     );
-    Ok(())
 }

@@ -1,0 +1,77 @@
+//! Transfer (issue 5): a run at a new swarm size starts from the source run's agent and
+//! mixer weights, with everything else (optimizer, replay, counters) fresh; mismatched
+//! architectures are refused.
+
+mod common;
+
+use dsrnet_trainer::checkpoint::Checkpoint;
+use dsrnet_trainer::config::LearnerKind;
+use dsrnet_trainer::train::{train, transfer, TrainOptions, CHECKPOINT_FILE};
+
+fn opts(dir: &std::path::Path) -> TrainOptions {
+    TrainOptions {
+        out_dir: dir.to_path_buf(),
+        resume: false,
+        progress: false,
+    }
+}
+
+#[test]
+fn transfer_starts_from_the_source_weights_at_the_new_size() {
+    let src_dir = tempfile::tempdir().unwrap();
+    let src_cfg = common::tiny(LearnerKind::Qmix, 300);
+    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    let src = Checkpoint::load(&src_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    assert!(
+        src.counters.updates > 0,
+        "the source must have learned something"
+    );
+
+    // 4 UAVs, and no update before the budget ends: the weights must be the source's.
+    let mut cfg = src_cfg.clone();
+    cfg.n_uavs = 4;
+    cfg.learning_starts_episodes = 1_000;
+    let dst_dir = tempfile::tempdir().unwrap();
+    let from = src_dir.path().join(CHECKPOINT_FILE);
+    transfer(cfg.clone(), &from, &opts(dst_dir.path()), Some(120)).unwrap();
+    let dst = Checkpoint::load(&dst_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&dst.agent.online), bits(&src.agent.online));
+    assert_eq!(bits(&dst.agent.target), bits(&src.agent.online));
+    assert_eq!(bits(&dst.mixer.online), bits(&src.mixer.online));
+    assert_eq!(dst.counters.updates, 0);
+    assert!(dst.counters.env_steps >= 120 && dst.counters.env_steps < src.counters.env_steps);
+    assert!(
+        dst.config_toml.contains("n_uavs = 4"),
+        "{}",
+        dst.config_toml
+    );
+
+    // The matching from-scratch run (same config and seed) starts elsewhere.
+    let scratch_dir = tempfile::tempdir().unwrap();
+    train(cfg, &opts(scratch_dir.path()), Some(120)).unwrap();
+    let scratch = Checkpoint::load(&scratch_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    assert_ne!(bits(&scratch.agent.online), bits(&src.agent.online));
+
+    // Transferring into an existing run directory is refused rather than overwriting it.
+    let again = transfer(src_cfg.clone(), &from, &opts(dst_dir.path()), Some(120));
+    assert!(again.is_err());
+}
+
+#[test]
+fn transfer_refuses_a_different_architecture() {
+    let src_dir = tempfile::tempdir().unwrap();
+    let src_cfg = common::tiny(LearnerKind::Qmix, 120);
+    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    let mut cfg = src_cfg;
+    cfg.agent.d_model = 16;
+    let dst_dir = tempfile::tempdir().unwrap();
+    let err = transfer(
+        cfg,
+        &src_dir.path().join(CHECKPOINT_FILE),
+        &opts(dst_dir.path()),
+        None,
+    )
+    .unwrap_err();
+    assert!(format!("{err:#}").contains("mismatch"), "{err:#}");
+}
