@@ -8,6 +8,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use dsrnet_runtime::kernels::{Blocked, Faer, Kernels, Nalgebra};
 use dsrnet_runtime::{
     random_model_bytes, Architecture, Entity, EntityKind, Model, Observation, OwnState, Scratch,
+    MAX_D_MODEL, MAX_HIDDEN,
 };
 
 /// A deterministic scene: `n` entities within the sensing radius, alternating kinds.
@@ -52,12 +53,14 @@ fn bench_backend<K: Kernels>(c: &mut Criterion, backend: &str) {
                 entities: &entities,
             };
             assert!(model
-                .decide_with::<K>(&obs, &mut scratch)
+                .decide_with::<K, MAX_D_MODEL, MAX_HIDDEN>(&obs, &mut scratch)
                 .fallback
                 .is_none());
             group.throughput(Throughput::Elements(arch.flops_per_forward(n)));
             group.bench_with_input(BenchmarkId::new(name, n), &obs, |b, obs| {
-                b.iter(|| model.decide_with::<K>(black_box(obs), &mut scratch))
+                b.iter(|| {
+                    model.decide_with::<K, MAX_D_MODEL, MAX_HIDDEN>(black_box(obs), &mut scratch)
+                })
             });
         }
     }

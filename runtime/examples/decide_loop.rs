@@ -8,6 +8,7 @@ use std::hint::black_box;
 use dsrnet_runtime::kernels::{Blocked, Kernels, Nalgebra};
 use dsrnet_runtime::{
     random_model_bytes, Architecture, Entity, EntityKind, Model, Observation, OwnState, Scratch,
+    MAX_D_MODEL, MAX_HIDDEN,
 };
 
 fn scene(n: usize) -> (OwnState, Vec<Entity>) {
@@ -39,7 +40,11 @@ fn run<K: Kernels>(model: &Model<'_>, obs: &Observation<'_>, iters: u64) -> u32 
     let mut scratch = Scratch::new();
     let mut acc = 0u32;
     for _ in 0..iters {
-        acc = acc.wrapping_add(model.decide_with::<K>(black_box(obs), &mut scratch).action as u32);
+        acc = acc.wrapping_add(
+            model
+                .decide_with::<K, MAX_D_MODEL, MAX_HIDDEN>(black_box(obs), &mut scratch)
+                .action as u32,
+        );
     }
     acc
 }

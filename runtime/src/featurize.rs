@@ -75,6 +75,9 @@ pub enum FallbackReason {
     OutOfRange,
     /// The network produced a NaN or infinite Q-value (an overflow in the weights' range).
     NonFiniteOutput,
+    /// The [`crate::Scratch`] passed to `decide` is too small for the model's `d_model` or
+    /// MLP width (see [`crate::Model::fits_scratch`]).
+    ScratchTooSmall,
 }
 
 impl core::fmt::Display for FallbackReason {
@@ -84,6 +87,7 @@ impl core::fmt::Display for FallbackReason {
             FallbackReason::NonFiniteEntity => "an entity holds a NaN or infinite value",
             FallbackReason::OutOfRange => "an input value is outside the accepted range",
             FallbackReason::NonFiniteOutput => "the network produced a NaN or infinite Q-value",
+            FallbackReason::ScratchTooSmall => "the scratch memory is too small for the model",
         })
     }
 }

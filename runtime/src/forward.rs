@@ -41,6 +41,12 @@ impl Dims {
             inv_sqrt_d_head: 1.0 / libm::sqrtf(d_head as f32),
         }
     }
+
+    /// Whether buffers for `d_model <= max_d_model` and MLP widths `<= max_hidden` hold this
+    /// model's activations.
+    pub fn fits(&self, max_d_model: usize, max_hidden: usize) -> bool {
+        self.d_model <= max_d_model && self.mlp[..self.n_mlp].iter().all(|&h| h <= max_hidden)
+    }
 }
 
 /// Every tensor of a model as a slice, resolved once per call from the validated ranges.
@@ -120,18 +126,26 @@ fn softmax_scaled(s: &mut [f32], scale: f32) {
 
 /// Q-values for `f`. `w` and `dims` come from a validated model, so every slice has the
 /// length its kernel expects.
-pub(crate) fn forward<K: Kernels>(
+///
+/// The buffers must fit the model ([`Dims::fits`]); callers check, as a model that does not
+/// fit would index out of bounds.
+pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     w: &Weights<'_>,
     dims: &Dims,
     f: &Features,
-    b: &mut Buffers,
+    b: &mut Buffers<D, H>,
 ) -> [f32; N_ACTIONS] {
     let (d, d_head) = (dims.d_model, dims.d_head);
     let n = f.n_entities.min(MAX_ENTITIES);
     let n_tok = n + 1;
+    // Nested arrays read flat, rows of stride `d <= D`.
+    let b_tokens = b.tokens.as_flattened_mut();
+    let b_keys = b.keys.as_flattened_mut();
+    let b_pooled = b.pooled.as_flattened_mut();
+    let b_z = b.z.as_flattened_mut();
 
     // 1. Tokens: the own token e_0, then one per entity with its kind's embedding.
-    let (e0, ents) = b.tokens[..n_tok * d].split_at_mut(d);
+    let (e0, ents) = b_tokens[..n_tok * d].split_at_mut(d);
     K::affine(w.own_w, w.own_b, &f.own, e0, true);
     for ((row, x), kind) in ents
         .chunks_exact_mut(d)
@@ -141,7 +155,7 @@ pub(crate) fn forward<K: Kernels>(
         let k = kind.index();
         K::affine(w.ent_w[k], w.ent_b[k], x, row, true);
     }
-    let tokens = &b.tokens[..n_tok * d];
+    let tokens = &b_tokens[..n_tok * d];
     let e0 = &tokens[..d];
 
     // 2. Query from the own token.
@@ -153,12 +167,12 @@ pub(crate) fn forward<K: Kernels>(
     for h in 0..dims.n_heads {
         let head_rows = h * d_head..(h + 1) * d_head;
         let head_block = h * d_head * d..(h + 1) * d_head * d;
-        let r = &mut b.keys[h * d..(h + 1) * d];
+        let r = &mut b_keys[h * d..(h + 1) * d];
         K::matvec_t(&w.k_w[head_block.clone()], &q[head_rows.clone()], r);
         let alpha = &mut b.scores[h * n_tok..(h + 1) * n_tok];
         K::matvec(tokens, r, alpha);
         softmax_scaled(alpha, dims.inv_sqrt_d_head);
-        let p = &mut b.pooled[h * d..(h + 1) * d];
+        let p = &mut b_pooled[h * d..(h + 1) * d];
         K::matvec_t(tokens, alpha, p);
         K::affine(
             &w.v_w[head_block],
@@ -170,7 +184,7 @@ pub(crate) fn forward<K: Kernels>(
     }
 
     // 4. z = [e_0; c], c = W_o concat_h(o_h) + b_o.
-    let (z_own, z_c) = b.z[..2 * d].split_at_mut(d);
+    let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
     z_own.copy_from_slice(e0);
     K::affine(w.o_w, w.o_b, &b.heads[..d], z_c, false);
 
@@ -179,7 +193,7 @@ pub(crate) fn forward<K: Kernels>(
     K::affine(
         w.mlp_w[0],
         w.mlp_b[0],
-        &b.z[..2 * d],
+        &b_z[..2 * d],
         &mut h0[..dims.mlp[0]],
         true,
     );

@@ -86,4 +86,4 @@ pub use format::{LoadError, ModelSpec, TensorEntry};
 pub use frame::GoalFrame;
 pub use model::{Decision, Model};
 pub use observation::{Entity, EntityKind, Observation, OwnState};
-pub use scratch::Scratch;
+pub use scratch::{Scratch, StudentScratch};

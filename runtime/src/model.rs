@@ -180,24 +180,44 @@ impl<'a> Model<'a> {
         &self.dims
     }
 
+    /// Whether working memory for `d_model <= max_d_model` and MLP widths `<= max_hidden`
+    /// holds this model (check once at load; see [`Model::fits_scratch`]).
+    pub fn fits(&self, max_d_model: usize, max_hidden: usize) -> bool {
+        self.dims.fits(max_d_model, max_hidden)
+    }
+
+    /// Whether a [`Scratch<D, H>`] holds this model; when not, [`Model::decide`] with it
+    /// always falls back to [`Action::Hover`] ([`FallbackReason::ScratchTooSmall`]).
+    pub fn fits_scratch<const D: usize, const H: usize>(&self) -> bool {
+        self.fits(D, H)
+    }
+
     /// Featurizes `obs`, runs the network and picks the action ([`Nalgebra`] kernels).
     ///
-    /// Never fails, allocates or panics: unusable input (non-finite, out of range) or a
-    /// non-finite network output gives [`Action::Hover`] with the reason in `fallback`.
-    pub fn decide(&self, obs: &Observation<'_>, scratch: &mut Scratch) -> Decision {
-        self.decide_with::<Nalgebra>(obs, scratch)
+    /// Never fails, allocates or panics: unusable input (non-finite, out of range), a
+    /// `scratch` too small for the model or a non-finite network output gives
+    /// [`Action::Hover`] with the reason in `fallback`.
+    pub fn decide<const D: usize, const H: usize>(
+        &self,
+        obs: &Observation<'_>,
+        scratch: &mut Scratch<D, H>,
+    ) -> Decision {
+        self.decide_with::<Nalgebra, D, H>(obs, scratch)
     }
 
     /// [`Model::decide`] on the kernel backend `K`.
-    pub fn decide_with<K: Kernels>(
+    pub fn decide_with<K: Kernels, const D: usize, const H: usize>(
         &self,
         obs: &Observation<'_>,
-        scratch: &mut Scratch,
+        scratch: &mut Scratch<D, H>,
     ) -> Decision {
+        if !self.fits_scratch::<D, H>() {
+            return Decision::fallback(FallbackReason::ScratchTooSmall, [0.0; N_ACTIONS]);
+        }
         if let Err(reason) = featurize(obs, &mut scratch.features) {
             return Decision::fallback(reason, [0.0; N_ACTIONS]);
         }
-        let q = forward::<K>(
+        let q = forward::<K, D, H>(
             &self.weights(),
             &self.dims,
             &scratch.features,
@@ -216,18 +236,25 @@ impl<'a> Model<'a> {
 
     /// Q-values for already featurized input ([`Nalgebra`] kernels); for parity tests and
     /// trainers. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
-    /// non-finite Q-values.
-    pub fn q_values(&self, features: &Features, scratch: &mut Scratch) -> [f32; N_ACTIONS] {
-        self.q_values_with::<Nalgebra>(features, scratch)
+    /// non-finite Q-values, and so does a `scratch` the model does not fit (all NaN).
+    pub fn q_values<const D: usize, const H: usize>(
+        &self,
+        features: &Features,
+        scratch: &mut Scratch<D, H>,
+    ) -> [f32; N_ACTIONS] {
+        self.q_values_with::<Nalgebra, D, H>(features, scratch)
     }
 
     /// [`Model::q_values`] on the kernel backend `K`.
-    pub fn q_values_with<K: Kernels>(
+    pub fn q_values_with<K: Kernels, const D: usize, const H: usize>(
         &self,
         features: &Features,
-        scratch: &mut Scratch,
+        scratch: &mut Scratch<D, H>,
     ) -> [f32; N_ACTIONS] {
-        forward::<K>(&self.weights(), &self.dims, features, &mut scratch.buffers)
+        if !self.fits_scratch::<D, H>() {
+            return [f32::NAN; N_ACTIONS];
+        }
+        forward::<K, D, H>(&self.weights(), &self.dims, features, &mut scratch.buffers)
     }
 }
 

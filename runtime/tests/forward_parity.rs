@@ -5,7 +5,9 @@ mod common;
 
 use common::{assert_close, model_bytes, random_features, rng};
 use dsrnet_runtime::kernels::{Blocked, Kernels, Nalgebra};
-use dsrnet_runtime::{reference, Architecture, Features, Model, Scratch, MAX_ENTITIES};
+use dsrnet_runtime::{
+    reference, Architecture, Features, Model, Scratch, MAX_D_MODEL, MAX_ENTITIES, MAX_HIDDEN,
+};
 use proptest::prelude::*;
 
 const TOL: f32 = 1e-5;
@@ -27,7 +29,7 @@ fn reference_presets_agree_for_every_entity_count() {
 /// Every no_std backend, and the default path, against the reference.
 fn check_backends(model: &Model<'_>, f: &Features, scratch: &mut Scratch, what: &str) {
     fn one<K: Kernels>(model: &Model<'_>, f: &Features, scratch: &mut Scratch) -> [f32; 9] {
-        model.q_values_with::<K>(f, scratch)
+        model.q_values_with::<K, MAX_D_MODEL, MAX_HIDDEN>(f, scratch)
     }
     let slow = reference::q_values(model, f);
     assert_close(&model.q_values(f, scratch), &slow, TOL, what);
@@ -71,8 +73,9 @@ fn faer_backend_agrees_with_reference_and_nalgebra() {
         let mut r = rng(seed);
         for n in 0..=MAX_ENTITIES {
             let f = random_features(&mut r, n);
-            let faer = model.q_values_with::<Faer>(&f, &mut scratch);
-            let nalgebra = model.q_values_with::<Nalgebra>(&f, &mut scratch);
+            let faer = model.q_values_with::<Faer, MAX_D_MODEL, MAX_HIDDEN>(&f, &mut scratch);
+            let nalgebra =
+                model.q_values_with::<Nalgebra, MAX_D_MODEL, MAX_HIDDEN>(&f, &mut scratch);
             let slow = reference::q_values(&model, &f);
             assert_close(&faer, &slow, TOL, &format!("faer {arch:?} n={n}"));
             assert_close(&faer, &nalgebra, TOL, &format!("faer/nalgebra n={n}"));

@@ -32,7 +32,7 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dsrnet_deploy_fixtures::{case, fallback_code, input_hash, write_decision_line, Case, N_CASES};
-use dsrnet_runtime::{LoadError, Model, Scratch, N_ACTIONS};
+use dsrnet_runtime::{LoadError, Model, StudentScratch, N_ACTIONS};
 
 /// Byte wrapper that gives the embedded `.dsr` file the alignment in-place loading needs
 /// (the format pads the tensor data to a multiple of 16 from the file start).
@@ -79,8 +79,9 @@ fn main() -> ! {
 fn run() -> Result<(), ()> {
     let mut out = hio::hstdout()?;
     // Statics (`.bss`), not stack: the working memory and the results are sized at link time.
-    let scratch: &'static mut Scratch =
-        cortex_m::singleton!(: Scratch = Scratch::new()).ok_or(())?;
+    // Sized for the reference student (d_model 16, MLP 32): ~3.5 KiB instead of ~23 KiB.
+    let scratch: &'static mut StudentScratch =
+        cortex_m::singleton!(: StudentScratch = StudentScratch::zeroed()).ok_or(())?;
     let outcomes: &'static mut [Outcome; N_CASES] =
         cortex_m::singleton!(: [Outcome; N_CASES] = [NO_OUTCOME; N_CASES]).ok_or(())?;
 
@@ -95,6 +96,19 @@ fn run() -> Result<(), ()> {
             return Err(());
         }
     };
+    // Checked once here: a model too large for the scratch would only ever hover.
+    if !model.fits(
+        StudentScratch::D_MODEL_CAPACITY,
+        StudentScratch::HIDDEN_CAPACITY,
+    ) {
+        let _ = writeln!(
+            out,
+            "load error: the model does not fit StudentScratch (d_model <= {}, MLP width <= {})",
+            StudentScratch::D_MODEL_CAPACITY,
+            StudentScratch::HIDDEN_CAPACITY
+        );
+        return Err(());
+    }
     writeln!(
         out,
         "model {} params {} in_place {}",
@@ -132,7 +146,7 @@ fn run() -> Result<(), ()> {
         out,
         "sizes_bytes model {} scratch {} case {} outcomes {}",
         size_of::<Model<'static>>(),
-        size_of::<Scratch>(),
+        size_of::<StudentScratch>(),
         size_of::<Case>(),
         size_of::<[Outcome; N_CASES]>()
     )
@@ -200,7 +214,7 @@ fn load() -> Result<Model<'static>, LoadError> {
 #[inline(never)]
 fn decide_all(
     model: &Model<'_>,
-    scratch: &mut Scratch,
+    scratch: &mut StudentScratch,
     outcomes: &mut [Outcome; N_CASES],
 ) -> Ticks {
     let mut ticks = Ticks {
