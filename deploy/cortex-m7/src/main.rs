@@ -89,7 +89,8 @@ fn run() -> Result<(), ()> {
     let loaded = load();
     let load_high_water = stack::high_water_bytes();
     let model = match loaded {
-        Ok(m) => m,
+        Ok(Some(m)) => m,
+        Ok(None) => return Err(()),
         Err(e) => {
             // The error says what was expected and what was found.
             let _ = writeln!(out, "load error: {e}");
@@ -204,9 +205,14 @@ struct Ticks {
 
 /// Validates the embedded file and maps its weights in place (no copy: they stay in flash).
 /// Not inlined, so its temporaries are measured as the load's stack, not the decisions'.
+///
+/// The model goes to a static (`.bss`) rather than `run`'s frame: the load's temporaries are
+/// popped with this frame, and the control loop's stack no longer carries the 1.5 KiB
+/// `Model` value (plus the `Result` it arrived in). `None` only if called twice.
 #[inline(never)]
-fn load() -> Result<Model<'static>, LoadError> {
-    Model::from_bytes(&MODEL.bytes)
+fn load() -> Result<Option<&'static Model<'static>>, LoadError> {
+    let model = Model::from_bytes(&MODEL.bytes)?;
+    Ok(cortex_m::singleton!(: Model<'static> = model).map(|m| &*m))
 }
 
 /// Decides on every case of the fixed set; the part whose stack use is reported. Returns the
