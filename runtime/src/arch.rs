@@ -25,8 +25,9 @@ pub const MAX_RANK: usize = 2;
 pub(crate) const N_FIXED_TENSORS: usize = 13;
 /// Largest number of tensors in a model file.
 pub const MAX_TENSORS: usize = N_FIXED_TENSORS + 2 * MAX_MLP_LAYERS + 2;
-/// Longest tensor name in a model file, bytes.
-pub const MAX_TENSOR_NAME_LEN: usize = 32;
+/// Longest tensor name in a model file, bytes (the longest the format uses, `ent.obstacle.w`,
+/// is 14; every `ModelSpec` copy made while loading carries `MAX_TENSORS` names this long).
+pub const MAX_TENSOR_NAME_LEN: usize = 16;
 
 /// A tensor shape, outermost dimension first (`[rows, cols]` for a weight matrix).
 pub type Shape = heapless::Vec<u32, MAX_RANK>;
