@@ -7,37 +7,12 @@
 
 use std::hint::black_box;
 
+use dsrnet_runtime::scenes::crowded;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use dsrnet_runtime::{
-    featurize, random_model_bytes, Architecture, Entity, EntityKind, Features, Model, Observation,
-    OwnState, Scratch,
+    featurize, random_model_bytes, Architecture, Features, Model, Observation, Scratch,
 };
-
-/// A deterministic scene: `n` entities within the 5 m sensing radius, alternating kinds.
-fn scene(n: usize) -> (OwnState, Vec<Entity>) {
-    let own = OwnState {
-        vel_mps: [1.5, 0.2, 0.0],
-        goal_rel_m: [25.0, -1.0, 0.5],
-        wall_clearance_m: [8.0, 32.0, 4.0, 8.0, 2.5, 3.5],
-        radius_m: 0.2,
-    };
-    let entities = (0..n)
-        .map(|i| {
-            let a = i as f32 * 0.9;
-            Entity {
-                kind: if i % 2 == 0 {
-                    EntityKind::Uav
-                } else {
-                    EntityKind::Obstacle
-                },
-                rel_pos_m: [3.5 * a.cos(), 3.5 * a.sin(), 0.3 * (i % 3) as f32 - 0.3],
-                rel_vel_mps: [-1.0 + 0.1 * i as f32, 0.5 * a.cos(), 0.0],
-                radius_m: if i % 2 == 0 { 0.2 } else { 0.5 },
-            }
-        })
-        .collect();
-    (own, entities)
-}
 
 fn presets() -> [(&'static str, Architecture); 2] {
     [
@@ -58,7 +33,7 @@ fn bench_decide(c: &mut Criterion) {
                 "decide/{name}/{n}: {flops} FLOPs per decision, {} parameters",
                 arch.param_count()
             );
-            let (own, entities) = scene(n);
+            let (own, entities) = crowded(n);
             let obs = Observation {
                 own,
                 entities: &entities,
@@ -75,7 +50,7 @@ fn bench_decide(c: &mut Criterion) {
 
 /// The parts of a 12-entity decision: featurizing alone and the forward pass alone.
 fn bench_parts(c: &mut Criterion) {
-    let (own, entities) = scene(12);
+    let (own, entities) = crowded(12);
     let obs = Observation {
         own,
         entities: &entities,

@@ -4,38 +4,13 @@
 
 use std::hint::black_box;
 
+use dsrnet_runtime::scenes::crowded;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use dsrnet_runtime::kernels::{Blocked, Faer, Kernels, Nalgebra};
 use dsrnet_runtime::{
-    random_model_bytes, Architecture, Entity, EntityKind, Model, Observation, OwnState, Scratch,
-    MAX_D_MODEL, MAX_HIDDEN,
+    random_model_bytes, Architecture, Model, Observation, Scratch, MAX_D_MODEL, MAX_HIDDEN,
 };
-
-/// A deterministic scene: `n` entities within the sensing radius, alternating kinds.
-fn scene(n: usize) -> (OwnState, Vec<Entity>) {
-    let own = OwnState {
-        vel_mps: [1.5, 0.2, 0.0],
-        goal_rel_m: [25.0, -1.0, 0.5],
-        wall_clearance_m: [8.0, 32.0, 4.0, 8.0, 2.5, 3.5],
-        radius_m: 0.2,
-    };
-    let entities = (0..n)
-        .map(|i| {
-            let a = i as f32 * 0.9;
-            Entity {
-                kind: if i % 2 == 0 {
-                    EntityKind::Uav
-                } else {
-                    EntityKind::Obstacle
-                },
-                rel_pos_m: [3.5 * a.cos(), 3.5 * a.sin(), 0.3 * (i % 3) as f32 - 0.3],
-                rel_vel_mps: [-1.0 + 0.1 * i as f32, 0.5 * a.cos(), 0.0],
-                radius_m: if i % 2 == 0 { 0.2 } else { 0.5 },
-            }
-        })
-        .collect();
-    (own, entities)
-}
 
 fn bench_backend<K: Kernels>(c: &mut Criterion, backend: &str) {
     let mut group = c.benchmark_group(format!("decide_{backend}"));
@@ -47,7 +22,7 @@ fn bench_backend<K: Kernels>(c: &mut Criterion, backend: &str) {
         let model = Model::from_bytes_owned(&bytes).expect("valid model");
         let mut scratch = Scratch::new();
         for n in [0, 4, 12] {
-            let (own, entities) = scene(n);
+            let (own, entities) = crowded(n);
             let obs = Observation {
                 own,
                 entities: &entities,

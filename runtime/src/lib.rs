@@ -71,6 +71,8 @@ pub mod kernels;
 mod model;
 pub mod observation;
 pub mod reference;
+#[cfg(feature = "alloc")]
+pub mod scenes;
 mod scratch;
 
 pub use action::{Action, ACTION_SET_VERSION, ALL_ACTIONS, N_ACTIONS};
