@@ -164,6 +164,14 @@ pub struct TrainConfig {
     pub batch_episodes: usize,
     /// Learner updates after each collected episode (default 1).
     pub updates_per_episode: usize,
+    /// Steps per sampled batch element: 0 (default, PyMARL) samples whole episodes; `k > 0`
+    /// samples a chunk of up to `k` consecutive steps from each of `batch_episodes` episodes,
+    /// which decorrelates a batch and makes an update cheap enough to do many per episode.
+    pub chunk_steps: usize,
+    /// Env steps per learner update: 0 (default) does `updates_per_episode` after every
+    /// episode; `k > 0` does one update per `k` env steps collected instead (counted from the
+    /// run's start, so a resumed run does the same updates).
+    pub env_steps_per_update: u64,
     /// Episodes in replay before the first update (default 32).
     pub learning_starts_episodes: usize,
     /// Env steps between greedy evaluations (default 10,000; 0 = never).
@@ -204,6 +212,8 @@ impl Default for TrainConfig {
             replay_capacity_episodes: 5000,
             batch_episodes: 32,
             updates_per_episode: 1,
+            chunk_steps: 0,
+            env_steps_per_update: 0,
             learning_starts_episodes: 32,
             eval_every_steps: 10_000,
             eval_episodes: 32,

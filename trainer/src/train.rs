@@ -293,6 +293,32 @@ fn progress_bar(state: &TrainState, show: bool) -> indicatif::ProgressBar {
     bar
 }
 
+/// Learner updates owed after an episode that took the run from `steps_before` to
+/// `steps_after` env steps. Per-step mode counts multiples of `env_steps_per_update`
+/// crossed, so it depends only on the counters (resume-safe) and never bursts.
+fn updates_after_episode(cfg: &TrainConfig, steps_before: u64, steps_after: u64) -> u64 {
+    match cfg.env_steps_per_update {
+        0 => cfg.updates_per_episode as u64,
+        k => steps_after / k - steps_before / k,
+    }
+}
+
+/// One update on a batch of whole episodes or of chunks, as the config says.
+fn update_once(state: &mut TrainState, cfg: &TrainConfig) -> anyhow::Result<UpdateStats> {
+    if cfg.chunk_steps == 0 {
+        let batch = state
+            .replay
+            .sample(cfg.batch_episodes, &mut state.replay_rng)
+            .context("replay smaller than a batch")?;
+        return Ok(state.learner.update(batch));
+    }
+    let chunks = state
+        .replay
+        .sample_chunks(cfg.batch_episodes, cfg.chunk_steps, &mut state.replay_rng)
+        .context("replay smaller than a batch")?;
+    Ok(state.learner.update(chunks.iter().collect()))
+}
+
 fn run_loop(
     state: &mut TrainState,
     out_dir: &Path,
@@ -334,12 +360,9 @@ fn run_loop(
         // Learn once replay holds enough episodes.
         let mut stats: Option<UpdateStats> = None;
         if state.replay.len() >= cfg.learning_starts_episodes {
-            for _ in 0..cfg.updates_per_episode {
-                let batch = state
-                    .replay
-                    .sample(cfg.batch_episodes, &mut state.replay_rng)
-                    .context("replay smaller than a batch")?;
-                stats = Some(state.learner.update(batch));
+            let steps_before = state.counters.env_steps - u64::from(summary.steps);
+            for _ in 0..updates_after_episode(&cfg, steps_before, state.counters.env_steps) {
+                stats = Some(update_once(state, &cfg)?);
                 state.counters.updates += 1;
             }
         }

@@ -166,6 +166,35 @@ impl Episode {
         f
     }
 
+    /// A copy of `steps` consecutive steps starting at step `start` (clipped to the episode's
+    /// end): frames `start ..= start + steps`, so the window's last frame is its bootstrap
+    /// frame and a terminal step keeps its flag. Used to sample short chunks instead of whole
+    /// episodes: the agent is feed-forward, so a chunk is as valid a sample as an episode.
+    pub fn window(&self, start: usize, steps: usize) -> Episode {
+        let start = start.min(self.n_steps());
+        let end = (start + steps).min(self.n_steps());
+        let n = self.n_agents;
+        let (f0, f1) = (start * n, (end + 1) * n);
+        let (r0, r1) = (self.ent_offsets[f0] as usize, self.ent_offsets[f1] as usize);
+        Episode {
+            n_agents: n,
+            d_global: self.d_global,
+            own: self.own[f0 * D_OWN..f1 * D_OWN].to_vec(),
+            ent_offsets: self.ent_offsets[f0..=f1]
+                .iter()
+                .map(|&o| o - r0 as u32)
+                .collect(),
+            ent_rows: self.ent_rows[r0 * D_ENT..r1 * D_ENT].to_vec(),
+            ent_kinds: self.ent_kinds[r0..r1].to_vec(),
+            global: self.global[f0 * self.d_global..f1 * self.d_global].to_vec(),
+            alive: self.alive[f0..f1].to_vec(),
+            actions: self.actions[start * n..end * n].to_vec(),
+            rewards: self.rewards[start..end].to_vec(),
+            agent_rewards: self.agent_rewards[start * n..end * n].to_vec(),
+            terminal: self.terminal[start..end].to_vec(),
+        }
+    }
+
     /// Checks the internal lengths agree (used after decoding a checkpoint).
     pub fn is_consistent(&self) -> bool {
         let frames = self.n_frames();
@@ -247,5 +276,33 @@ mod tests {
         assert_eq!(ep.ent_kinds.len(), 19);
         assert_eq!(ep.action(0, 0), 4);
         assert_eq!(ep.global_state(1, 1), &[1.0; 3]);
+    }
+
+    #[test]
+    fn windows_are_consistent_sub_episodes() {
+        let mut ep = Episode::new(2, 1);
+        for t in 0..5 {
+            let f = [feat(t as f32, t), feat(10.0 + t as f32, 5 - t)];
+            ep.push_frame(&f, &[t as f32, -(t as f32)], &[true, t < 3]);
+            if t < 4 {
+                ep.push_step(&[t as u8, 1], t as f32, &[0.5, 0.5], t == 3);
+            }
+        }
+        let w = ep.window(1, 2);
+        assert!(w.is_consistent());
+        assert_eq!((w.n_frames(), w.n_steps()), (3, 2));
+        for t in 0..3 {
+            for i in 0..2 {
+                assert_eq!(w.features(t, i), ep.features(t + 1, i));
+                assert_eq!(w.is_alive(t, i), ep.is_alive(t + 1, i));
+                assert_eq!(w.global_state(t, i), ep.global_state(t + 1, i));
+            }
+        }
+        assert_eq!(w.rewards, [1.0, 2.0]);
+        assert_eq!(w.action(1, 0), 2);
+        // Clipped at the end, and the terminal flag travels with its step.
+        let tail = ep.window(3, 8);
+        assert!(tail.is_consistent());
+        assert_eq!((tail.n_steps(), tail.terminal.as_slice()), (1, &[true][..]));
     }
 }

@@ -62,6 +62,27 @@ impl ReplayBuffer {
         Some(picked.iter().map(|i| &self.episodes[i]).collect())
     }
 
+    /// `batch` chunks of at most `chunk_steps` consecutive steps: distinct episodes drawn
+    /// uniformly (as [`ReplayBuffer::sample`]), each cut at a uniformly drawn start step.
+    /// `None` when fewer than `batch` episodes are stored.
+    pub fn sample_chunks<R: Rng>(
+        &self,
+        batch: usize,
+        chunk_steps: usize,
+        rng: &mut R,
+    ) -> Option<Vec<Episode>> {
+        let picked = self.sample(batch, rng)?;
+        Some(
+            picked
+                .into_iter()
+                .map(|ep| {
+                    let start = rng.random_range(0..ep.n_steps().max(1));
+                    ep.window(start, chunk_steps.max(1))
+                })
+                .collect(),
+        )
+    }
+
     /// Approximate bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.episodes.iter().map(Episode::heap_bytes).sum()
