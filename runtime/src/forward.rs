@@ -6,9 +6,10 @@
 
 use crate::action::N_ACTIONS;
 use crate::arch::{id, Architecture, MAX_MLP_LAYERS, MAX_TENSORS};
-use crate::featurize::{Features, MAX_ENTITIES};
+use crate::featurize::{Features, D_ENT, MAX_ENTITIES};
 use crate::format::validate::TensorRange;
 use crate::kernels::Kernels;
+use crate::observation::EntityKind;
 use crate::scratch::Buffers;
 
 /// Sizes of a validated architecture, as `usize`, precomputed once at load.
@@ -144,17 +145,31 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     let b_pooled = b.pooled.as_flattened_mut();
     let b_z = b.z.as_flattened_mut();
 
-    // 1. Tokens: the own token e_0, then one per entity with its kind's embedding.
+    // 1. Tokens: the own token e_0, then the entities grouped by kind (UAVs, then
+    //    obstacles; attention does not depend on token order), each group through its
+    //    kind's embedding as one small GEMM rather than one GEMV per entity.
     let (e0, ents) = b_tokens[..n_tok * d].split_at_mut(d);
     K::affine(w.own_w, w.own_b, &f.own, e0, true);
-    for ((row, x), kind) in ents
-        .chunks_exact_mut(d)
-        .zip(&f.entities[..n])
-        .zip(&f.kinds[..n])
-    {
-        let k = kind.index();
-        K::affine(w.ent_w[k], w.ent_b[k], x, row, true);
+    let uav = EntityKind::Uav.index();
+    let n_uav = f.kinds[..n].iter().filter(|k| k.index() == uav).count();
+    let mut grouped = [[0.0f32; D_ENT]; MAX_ENTITIES];
+    let mut next = [0, n_uav];
+    for (x, kind) in f.entities[..n].iter().zip(&f.kinds[..n]) {
+        let slot = &mut next[usize::from(kind.index() != uav)];
+        grouped[*slot] = *x;
+        *slot += 1;
     }
+    let (x_uav, x_obstacle) = grouped[..n].as_flattened().split_at(n_uav * D_ENT);
+    let (t_uav, t_obstacle) = ents.split_at_mut(n_uav * d);
+    let obstacle = EntityKind::Obstacle.index();
+    K::affine_rows(w.ent_w[uav], w.ent_b[uav], x_uav, t_uav, true);
+    K::affine_rows(
+        w.ent_w[obstacle],
+        w.ent_b[obstacle],
+        x_obstacle,
+        t_obstacle,
+        true,
+    );
     let tokens = &b_tokens[..n_tok * d];
     let e0 = &tokens[..d];
 

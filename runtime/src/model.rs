@@ -9,7 +9,7 @@ use crate::format::header;
 use crate::format::validate::{validate, TensorRange, Validated};
 use crate::format::{LoadError, ModelSpec};
 use crate::forward::{forward, Dims, Weights};
-use crate::kernels::{Kernels, Nalgebra};
+use crate::kernels::{Blocked, Kernels};
 use crate::observation::Observation;
 use crate::scratch::Scratch;
 
@@ -192,7 +192,7 @@ impl<'a> Model<'a> {
         self.fits(D, H)
     }
 
-    /// Featurizes `obs`, runs the network and picks the action ([`Nalgebra`] kernels).
+    /// Featurizes `obs`, runs the network and picks the action ([`Blocked`] kernels).
     ///
     /// Never fails, allocates or panics: unusable input (non-finite, out of range), a
     /// `scratch` too small for the model or a non-finite network output gives
@@ -202,7 +202,7 @@ impl<'a> Model<'a> {
         obs: &Observation<'_>,
         scratch: &mut Scratch<D, H>,
     ) -> Decision {
-        self.decide_with::<Nalgebra, D, H>(obs, scratch)
+        self.decide_with::<Blocked, D, H>(obs, scratch)
     }
 
     /// [`Model::decide`] on the kernel backend `K`.
@@ -234,7 +234,7 @@ impl<'a> Model<'a> {
         }
     }
 
-    /// Q-values for already featurized input ([`Nalgebra`] kernels); for parity tests and
+    /// Q-values for already featurized input ([`Blocked`] kernels); for parity tests and
     /// trainers. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
     /// non-finite Q-values, and so does a `scratch` the model does not fit (all NaN).
     pub fn q_values<const D: usize, const H: usize>(
@@ -242,7 +242,7 @@ impl<'a> Model<'a> {
         features: &Features,
         scratch: &mut Scratch<D, H>,
     ) -> [f32; N_ACTIONS] {
-        self.q_values_with::<Nalgebra, D, H>(features, scratch)
+        self.q_values_with::<Blocked, D, H>(features, scratch)
     }
 
     /// [`Model::q_values`] on the kernel backend `K`.

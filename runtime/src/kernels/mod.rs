@@ -29,15 +29,53 @@ pub trait Kernels {
     fn matvec(m: &[f32], x: &[f32], y: &mut [f32]);
     /// `y = Mᵀ x`; `M` is `x.len() × y.len()`.
     fn matvec_t(m: &[f32], x: &[f32], y: &mut [f32]);
+
+    /// [`Kernels::affine`] on several rows at once (a small GEMM, `Y = X Wᵀ + b`): `x` holds
+    /// `rows` inputs of `w.len() / b.len()` values, `y` the `rows` outputs of `b.len()`
+    /// values, both row-major. The default runs [`Kernels::affine`] row by row.
+    fn affine_rows(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
+        affine_rows_one_by_one::<Self>(w, b, x, y, relu);
+    }
+}
+
+/// [`Kernels::affine_rows`] as one [`Kernels::affine`] per row.
+pub(crate) fn affine_rows_one_by_one<K: Kernels + ?Sized>(
+    w: &[f32],
+    b: &[f32],
+    x: &[f32],
+    y: &mut [f32],
+    relu: bool,
+) {
+    let out = b.len();
+    if out == 0 {
+        return;
+    }
+    let cols = w.len() / out;
+    for (r, yr) in y.chunks_exact_mut(out).enumerate() {
+        K::affine(w, b, &x[r * cols..(r + 1) * cols], yr, relu);
+    }
 }
 
 /// `max(x, 0)` that keeps NaN (so an overflow is reported, not hidden by the activation).
+///
+/// Written as a select over fixed chunks so that it compiles to a vector compare-and-mask
+/// instead of a branch per value.
 #[inline]
 pub(crate) fn relu_in_place(y: &mut [f32]) {
-    for v in y {
-        if *v < 0.0 {
-            *v = 0.0;
+    #[inline(always)]
+    fn relu(v: f32) -> f32 {
+        if v < 0.0 {
+            0.0
+        } else {
+            v
         }
+    }
+    let (y4, tail) = y.as_chunks_mut::<4>();
+    for c in y4 {
+        *c = c.map(relu);
+    }
+    for v in tail {
+        *v = relu(*v);
     }
 }
 
@@ -92,6 +130,28 @@ mod tests {
                 .map(|(v, b)| if relu { (v + b).max(0.0) } else { v + b })
                 .collect();
             prop_assert!(close(&y, &want), "affine {rows}x{cols} relu {relu}");
+        }
+
+        // Several input rows through one affine layer, against one affine call per row.
+        for n_rows in [0usize, 1, 3, 4, 5, 8, 9, 13] {
+            let xs = values(n_rows * cols, seed.wrapping_add(4));
+            let mut ys = std::vec![7.0; n_rows * rows];
+            for relu in [false, true] {
+                K::affine_rows(&m, &b, &xs, &mut ys, relu);
+                for r in 0..n_rows {
+                    let x_r = &xs[r * cols..(r + 1) * cols];
+                    let want: std::vec::Vec<f32> = loops_matvec(&m, x_r, rows)
+                        .iter()
+                        .zip(&b)
+                        .map(|(v, b)| if relu { (v + b).max(0.0) } else { v + b })
+                        .collect();
+                    let got = &ys[r * rows..(r + 1) * rows];
+                    prop_assert!(
+                        close(got, &want),
+                        "affine_rows {n_rows}x{cols} -> {rows} row {r} relu {relu}"
+                    );
+                }
+            }
         }
 
         let xt = values(rows, seed.wrapping_add(3));

@@ -8,7 +8,7 @@
 //! g     = mean over alive i of p_i                     (m)   0 when nobody is alive
 //! w1_i  = |A [p_i ; g] + a|                            (e)   non-negative
 //! b1    = B g + b_B                                    (e)
-//! h     = elu(Σ_{alive i} q_i w1_i + b1)               (e)
+//! h     = elu(mean over alive i of q_i w1_i + b1)       (e)
 //! Q_tot = |C g + c| · h + V(g)                          V: m → m → 1, relu
 //! ```
 //!
@@ -239,15 +239,18 @@ impl Mixer {
                 &ag[gi * e..(gi + 1) * e],
             );
         }
-        // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B).
+        // 4. h = elu(mean_alive q_i |pre1_i| + B g + b_B). A mean, not DESIGN.md's sum: the
+        //    team reward is a mean over the swarm, and a sum would scale the pre-activation
+        //    with N, so a mixer trained at N = 4 would saturate its elu at N = 32.
         c.h = vec![0.0; n_g * e];
         self.b.forward_view(g, ViewMut::new(&mut c.h, n_g, e));
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
+                let qs = batch.q[s] / c.n_alive[gi] as f32;
                 let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
                 for (hk, &pk) in h.iter_mut().zip(pre) {
-                    *hk += batch.q[s] * pk.abs();
+                    *hk += qs * pk.abs();
                 }
             }
         }
@@ -297,7 +300,7 @@ impl Mixer {
         self.c.backward_params(g, dwc, &mut grads.c);
         self.c
             .backward_input(dwc, ViewMut::new(&mut dg, n_g, m), true);
-        // 4. h = elu(Σ q_i w1_i + b1)
+        // 4. h = elu(mean q_i w1_i + b1)
         elu_backward(&c.h, &mut dpre_h);
         let dpre_h_v = View::new(&dpre_h, n_g, e);
         self.b.backward_params(g, dpre_h_v, &mut grads.b);
@@ -308,14 +311,16 @@ impl Mixer {
         for s in 0..rows {
             if c.alive[s] {
                 let gi = s / n_a;
+                let inv = 1.0 / c.n_alive[gi] as f32;
                 let dh = &dpre_h[gi * e..(gi + 1) * e];
                 let pre = &c.pre1[s * e..(s + 1) * e];
                 let mut acc = 0.0;
+                let qs = c.q[s] * inv;
                 for ((d1, &dk), &pk) in dpre1[s * e..(s + 1) * e].iter_mut().zip(dh).zip(pre) {
                     acc += dk * pk.abs();
-                    *d1 = c.q[s] * dk * sign(pk);
+                    *d1 = qs * dk * sign(pk);
                 }
-                dq[s] = acc;
+                dq[s] = acc * inv;
             }
         }
         // 3. pre1_i = A_p p_i + A_g g + a
@@ -529,6 +534,26 @@ mod tests {
         more.states.extend(rand_vec(2 * D_STATE, 9.0, &mut rng));
         more.alive.extend([false, false]);
         assert!((mixer.q_tot(&more.batch())[0] - base).abs() < 1e-5);
+    }
+
+    #[test]
+    fn q_tot_is_the_same_for_a_swarm_and_its_duplicate() {
+        // Mean pooling makes the mixer scale-free in N: every agent present twice (same q,
+        // same state) is the same team, so Q_tot must not change. A sum would fail this.
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mut x = Inputs::random(1, 4, &mut rng);
+        x.alive = vec![true; 4];
+        let base = mixer.q_tot(&x.batch())[0];
+        let twice = Inputs {
+            n_agents: 8,
+            q: [x.q.clone(), x.q.clone()].concat(),
+            states: [x.states.clone(), x.states.clone()].concat(),
+            alive: vec![true; 8],
+            ..x
+        };
+        let doubled = mixer.q_tot(&twice.batch())[0];
+        assert!((doubled - base).abs() < 1e-5, "{doubled} vs {base}");
     }
 
     #[test]
