@@ -144,6 +144,9 @@ pub struct TrainConfig {
     pub mixer: MixerNetConfig,
     /// Discount γ (default 0.99).
     pub gamma: f32,
+    /// Steps of reward summed before bootstrapping (default 1, PyMARL's one-step target);
+    /// truncated at a chunk's or an episode's end and where an agent leaves.
+    pub n_step: usize,
     /// Optimizer (default `rms-prop`).
     pub optimizer: OptimizerKind,
     /// Learning rate (default 5e-4).
@@ -202,6 +205,7 @@ impl Default for TrainConfig {
             agent: AgentNetConfig::default(),
             mixer: MixerNetConfig::default(),
             gamma: 0.99,
+            n_step: 1,
             optimizer: OptimizerKind::default(),
             lr: 5e-4,
             grad_clip_norm: 10.0,
@@ -293,6 +297,9 @@ impl TrainConfig {
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return bad(format!("gamma {} is outside [0, 1]", self.gamma));
+        }
+        if self.n_step == 0 {
+            return bad("n_step must be at least 1".into());
         }
         if !(self.lr > 0.0 && self.lr.is_finite()) {
             return bad(format!("lr {} must be positive", self.lr));

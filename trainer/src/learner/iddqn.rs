@@ -7,12 +7,14 @@
 //!
 //! For every alive (episode b, step t, agent i):
 //! `y = r_i(t) + γ · [i alive at t+1] · Q_target_i(t+1, argmax_a Q_online_i(t+1, a))`
+//! (or its n-step form, see nstep.rs)
 //! (a UAV that arrived or crashed at step t has no next value; one still flying at the step
 //! limit is bootstrapped), `L = mean (Q_online_i(t, a_t) − y)²`.
 
 use dsrnet_runtime::N_ACTIONS;
 
 use super::batch::EpisodeBatch;
+use super::nstep::n_step_targets;
 use super::qmix::TdLoss;
 use crate::controller::argmax;
 use crate::nn::DsrNet;
@@ -21,7 +23,7 @@ use crate::nn::DsrNet;
 pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
-    gamma: f32,
+    (gamma, n_step): (f32, usize),
     agent_grads: &mut DsrNet,
 ) -> TdLoss {
     // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
@@ -29,28 +31,35 @@ pub(super) fn loss_and_grads(
     let (q, cache) = agent.forward(&batch.inputs);
     // 3. Target forward on the same rows (targets are constants: no backward through it).
     let q_target = target_agent.q_values(&batch.inputs);
-    // 4. Per-agent TD errors.
+    // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
+    //    agent never comes back once it has left).
     let mut errors: Vec<(usize, f32)> = Vec::new(); // (index into q of the taken action, δ)
     let (mut q_sum, mut y_sum) = (0.0f64, 0.0f64);
+    let (mut taken, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
     for (b, ep) in batch.episodes.iter().enumerate() {
-        for t in 0..ep.n_steps() {
-            for i in 0..ep.n_agents {
+        for i in 0..ep.n_agents {
+            taken.clear();
+            rewards.clear();
+            boot.clear();
+            cut.clear();
+            for t in 0..ep.n_steps() {
                 // Dead agents neither act nor learn.
                 let Some(r) = batch.row(b, t, i) else {
-                    continue;
+                    break;
                 };
-                let a = ep.action(t, i);
-                let boot = match batch.row(b, t + 1, i) {
-                    // Double Q: the online network picks, the target network evaluates.
-                    Some(rn) => {
-                        q_target[rn * N_ACTIONS + argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS])]
-                    }
-                    None => 0.0,
-                };
-                let y = ep.agent_reward(t, i) + gamma * boot;
-                let q_taken = q[r * N_ACTIONS + a];
-                errors.push((r * N_ACTIONS + a, q_taken - y));
-                q_sum += f64::from(q_taken);
+                let next = batch.row(b, t + 1, i);
+                // Double Q: the online network picks, the target network evaluates.
+                boot.push(next.map_or(0.0, |rn| {
+                    q_target[rn * N_ACTIONS + argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS])]
+                }));
+                cut.push(next.is_none());
+                rewards.push(ep.agent_reward(t, i));
+                taken.push(r * N_ACTIONS + ep.action(t, i));
+            }
+            let ys = n_step_targets(&rewards, &boot, &cut, gamma, n_step);
+            for (&at, y) in taken.iter().zip(ys) {
+                errors.push((at, q[at] - y));
+                q_sum += f64::from(q[at]);
                 y_sum += f64::from(y);
             }
         }

@@ -7,6 +7,7 @@
 
 mod batch;
 mod iddqn;
+mod nstep;
 mod qmix;
 
 pub use batch::EpisodeBatch;
@@ -67,6 +68,7 @@ pub struct Learner {
     /// Updates done.
     pub n_updates: u64,
     gamma: f32,
+    n_step: usize,
     grad_clip_norm: f32,
     target_update: TargetUpdate,
 }
@@ -91,6 +93,7 @@ impl Learner {
             optimizer: Optimizer::new(cfg.optimizer, cfg.lr, n_params),
             n_updates: 0,
             gamma: cfg.gamma,
+            n_step: cfg.n_step,
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
         })
@@ -114,7 +117,7 @@ impl Learner {
                     &batch,
                     (&self.agent, &self.target_agent),
                     (mixer, target_mixer),
-                    self.gamma,
+                    (self.gamma, self.n_step),
                     &mut agent_grads,
                     &mut mg,
                 );
@@ -124,7 +127,7 @@ impl Learner {
                 iddqn::loss_and_grads(
                     &batch,
                     (&self.agent, &self.target_agent),
-                    self.gamma,
+                    (self.gamma, self.n_step),
                     &mut agent_grads,
                 ),
                 None,

@@ -5,7 +5,7 @@
 //! Q_tot(t)   = Mixer( {q_i(t, a_i,t)}_{i ∈ A_t}, {u_i(t)}_{i ∈ A_t} )
 //! a*_i       = argmax_a Q_online_i(t+1, a)                     (double Q: online picks…)
 //! Q'_tot     = Mixer_target( {Q_target_i(t+1, a*_i)}_{i ∈ A_t+1}, {u_i(t+1)} )   (…target evaluates)
-//! y          = r(t) + γ (1 − terminal(t)) Q'_tot
+//! y          = r(t) + γ (1 − terminal(t)) Q'_tot    (or its n-step form, see nstep.rs)
 //! L          = Σ_(b,t) (Q_tot(t) − y)² / #transitions
 //! ```
 //! `y` is a constant (no gradient through the target networks or the argmax). Masking:
@@ -15,6 +15,7 @@
 use dsrnet_runtime::N_ACTIONS;
 
 use super::batch::EpisodeBatch;
+use super::nstep::n_step_targets;
 use crate::controller::argmax;
 use crate::nn::{DsrNet, Mixer, MixerBatch};
 
@@ -52,7 +53,7 @@ pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
     (mixer, target_mixer): (&Mixer, &Mixer),
-    gamma: f32,
+    (gamma, n_step): (f32, usize),
     agent_grads: &mut DsrNet,
     mixer_grads: &mut Mixer,
 ) -> TdLoss {
@@ -128,13 +129,29 @@ pub(super) fn loss_and_grads(
     });
 
     // 6. Targets and TD errors. A terminal step has no next value; test the flag rather than
-    //    multiply by (1 − terminal): a group with nobody alive may mix to NaN.
+    //    multiply by (1 − terminal): a group with nobody alive may mix to NaN. Groups are
+    //    laid out episode by episode, so each episode's steps form one n-step sequence.
+    let boot: Vec<f32> = (0..n_groups)
+        .map(|g| if terminal[g] { 0.0 } else { q_tot_next[g] })
+        .collect();
+    let mut targets = Vec::with_capacity(n_groups);
+    let mut g0 = 0;
+    for ep in &batch.episodes {
+        let g1 = g0 + ep.n_steps();
+        targets.extend(n_step_targets(
+            &rewards[g0..g1],
+            &boot[g0..g1],
+            &terminal[g0..g1],
+            gamma,
+            n_step,
+        ));
+        g0 = g1;
+    }
     let inv_g = 1.0 / n_groups.max(1) as f32;
     let mut d_q_tot = vec![0.0f32; n_groups];
     let (mut loss, mut q_sum, mut y_sum) = (0.0f64, 0.0f64, 0.0f64);
     for g in 0..n_groups {
-        let boot = if terminal[g] { 0.0 } else { q_tot_next[g] };
-        let y = rewards[g] + gamma * boot;
+        let y = targets[g];
         let delta = q_tot[g] - y;
         loss += f64::from(delta) * f64::from(delta);
         q_sum += f64::from(q_tot[g]);
@@ -165,12 +182,12 @@ pub fn qmix_td_loss(
     batch: &EpisodeBatch<'_>,
     nets: (&DsrNet, &DsrNet),
     mixers: (&Mixer, &Mixer),
-    gamma: f32,
+    gamma_n_step: (f32, usize),
 ) -> TdLoss {
     use crate::nn::ParametersExt;
     let mut ag = nets.0.zeros_like();
     let mut mg = mixers.0.zeros_like();
-    loss_and_grads(batch, nets, mixers, gamma, &mut ag, &mut mg)
+    loss_and_grads(batch, nets, mixers, gamma_n_step, &mut ag, &mut mg)
 }
 
 #[cfg(test)]
@@ -248,7 +265,8 @@ mod tests {
             episode(&mut rng, 3, 4, &[9, 9, 1]),
         ];
         let batch = EpisodeBatch::new(eps.iter().collect());
-        let gamma = 0.9;
+        // 3-step targets: the check covers the n-step sums across deaths and both ends.
+        let gamma = (0.9, 3);
         let mut ag = agent.zeros_like();
         let mut mg = mixer.zeros_like();
         let base = loss_and_grads(
@@ -322,13 +340,13 @@ mod tests {
             &EpisodeBatch::new(vec![&three]),
             (&agent, &agent),
             (&mixer, &mixer),
-            0.99,
+            (0.99, 4),
         );
         let l2 = qmix_td_loss(
             &EpisodeBatch::new(vec![&two]),
             (&agent, &agent),
             (&mixer, &mixer),
-            0.99,
+            (0.99, 4),
         );
         assert!(
             (l3.loss - l2.loss).abs() <= 1e-6 * l3.loss.abs().max(1.0),
