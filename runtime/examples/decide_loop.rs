@@ -42,6 +42,16 @@ fn main() {
         entities: &entities,
     };
     let acc = match backend {
+        // Featurizing alone (the model is unused): the featurizer's share of a decision.
+        "featurize" => {
+            let mut features = dsrnet_runtime::Features::default();
+            let mut acc = 0u32;
+            for _ in 0..iters {
+                let ok = dsrnet_runtime::featurize(black_box(&obs), &mut features).is_ok();
+                acc = acc.wrapping_add(u32::from(ok) + features.n_entities as u32);
+            }
+            acc
+        }
         "nalgebra" => run::<Nalgebra>(&model, &obs, iters),
         _ => run::<Blocked>(&model, &obs, iters),
     };

@@ -21,8 +21,6 @@ use super::{relu_in_place, Kernels};
 
 /// Accumulator lanes per row in `W x` (two SSE2 registers).
 const LANES: usize = 8;
-/// Rows per block of `W x` (their lane sums stay on the stack: 256 bytes).
-const ROW_BLOCK: usize = 16;
 /// Input width of the rows `affine_rows` runs as a GEMM: the entity features.
 const GEMM_COLS: usize = crate::featurize::D_ENT;
 
@@ -78,12 +76,28 @@ fn fold(a: [f32; LANES]) -> [f32; 4] {
     [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]]
 }
 
+/// Lane sums of one row: `W[r] · x` left in four lanes (eight-lane chunks, then at most
+/// one four-lane chunk; the last `cols % 4` columns are not included).
+#[inline(always)]
+fn row_lanes(row: &[f32], x8: &[[f32; LANES]], x4: Option<&[f32; 4]>) -> [f32; 4] {
+    let mut acc = [0.0f32; LANES];
+    let (r8, r_rest) = row.as_chunks::<LANES>();
+    for (a, xv) in r8.iter().zip(x8) {
+        mul_add(&mut acc, a, xv);
+    }
+    let mut sums = fold(acc);
+    if let (Some(xv), Some(a)) = (x4, r_rest.as_chunks::<4>().0.first()) {
+        mul_add(&mut sums, a, xv);
+    }
+    sums
+}
+
 /// `y[r] = W[r] · x (+ b[r])`, then relu if asked; `W` row-major `y.len() × x.len()`.
 ///
-/// Rows go in blocks of `ROW_BLOCK`, four rows at a time sharing each load of `x`. Each row
-/// leaves four lane sums in `partial` (storing them is what makes LLVM keep the SIMD lanes
-/// along the row rather than packing the same lane of several rows), then every four rows
-/// are summed with one transpose.
+/// Four rows at a time share each load of `x`, each with eight accumulator lanes; their
+/// lane sums go through [`core::hint::black_box`] (a store to the stack) before one 4×4
+/// transpose-and-add gives the four outputs. Without that barrier LLVM's SLP vectoriser
+/// packs the same lane of the four rows into one register, with shuffles on every step.
 #[inline(always)]
 fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool) {
     let cols = x.len();
@@ -93,76 +107,69 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             None => y.fill(0.0),
         }
     } else {
-        let (x8, x_tail) = x.as_chunks::<LANES>();
+        let (x8, x_rest) = x.as_chunks::<LANES>();
+        // After the eight-lane chunks: at most one four-lane chunk, then up to three columns.
+        let (x4, x_tail) = x_rest.as_chunks::<4>();
+        let x4 = x4.first();
         let head = cols - x_tail.len();
-        for (blk, (wb, yb)) in w
-            .chunks(ROW_BLOCK * cols)
-            .zip(y.chunks_mut(ROW_BLOCK))
-            .enumerate()
-        {
-            let mut partial = [[0.0f32; 4]; ROW_BLOCK];
-            let (p4, _) = partial.as_chunks_mut::<4>();
-            let mut quads = wb.chunks_exact(4 * cols);
-            for (quad, p) in (&mut quads).zip(p4.iter_mut()) {
-                let (r0, rest) = quad.split_at(cols);
-                let (r1, rest) = rest.split_at(cols);
-                let (r2, r3) = rest.split_at(cols);
-                let mut acc = [[0.0f32; LANES]; 4];
-                let rows = r0
-                    .as_chunks::<LANES>()
-                    .0
-                    .iter()
-                    .zip(r1.as_chunks::<LANES>().0)
-                    .zip(r2.as_chunks::<LANES>().0)
-                    .zip(r3.as_chunks::<LANES>().0);
-                for (xv, (((a, bw), c), d)) in x8.iter().zip(rows) {
-                    mul_add(&mut acc[0], a, xv);
-                    mul_add(&mut acc[1], bw, xv);
-                    mul_add(&mut acc[2], c, xv);
-                    mul_add(&mut acc[3], d, xv);
-                }
-                *p = acc.map(fold);
-            }
-            let done = wb.len() / cols - quads.remainder().len() / cols;
-            for (p, row) in partial[done..]
-                .iter_mut()
-                .zip(quads.remainder().chunks_exact(cols))
-            {
-                let mut acc = [0.0f32; LANES];
-                for (a, xv) in row.as_chunks::<LANES>().0.iter().zip(x8) {
-                    mul_add(&mut acc, a, xv);
-                }
-                *p = fold(acc);
-            }
-            let mut sums = [0.0f32; ROW_BLOCK];
-            for (s4, p4) in sums
-                .as_chunks_mut::<4>()
+        let tail = |row: &[f32]| -> f32 {
+            row[head..]
+                .iter()
+                .zip(x_tail)
+                .map(|(a, c)| a * c)
+                .sum::<f32>()
+        };
+        let mut quads = w.chunks_exact(4 * cols);
+        let mut y4 = y.chunks_exact_mut(4);
+        for (q, (quad, yq)) in (&mut quads).zip(&mut y4).enumerate() {
+            let (r0, rest) = quad.split_at(cols);
+            let (r1, rest) = rest.split_at(cols);
+            let (r2, r3) = rest.split_at(cols);
+            let mut acc = [[0.0f32; LANES]; 4];
+            let rows = r0
+                .as_chunks::<LANES>()
                 .0
-                .iter_mut()
-                .zip(partial.as_chunks::<4>().0)
-            {
-                *s4 = row_sums4(*p4);
+                .iter()
+                .zip(r1.as_chunks::<LANES>().0)
+                .zip(r2.as_chunks::<LANES>().0)
+                .zip(r3.as_chunks::<LANES>().0);
+            for (xv, (((a, bw), c), d)) in x8.iter().zip(rows) {
+                mul_add(&mut acc[0], a, xv);
+                mul_add(&mut acc[1], bw, xv);
+                mul_add(&mut acc[2], c, xv);
+                mul_add(&mut acc[3], d, xv);
             }
-            // Columns past the last multiple of eight, in a loop of their own: folded into
-            // the lane sums above they would stop LLVM from vectorising the rows.
-            if !x_tail.is_empty() {
-                for (s, row) in sums.iter_mut().zip(wb.chunks_exact(cols)) {
-                    *s += row[head..]
-                        .iter()
-                        .zip(x_tail)
-                        .map(|(a, c)| a * c)
-                        .sum::<f32>();
-                }
-            }
-            match b {
-                Some(b) => {
-                    let bb = &b[blk * ROW_BLOCK..blk * ROW_BLOCK + yb.len()];
-                    for ((yo, s), bi) in yb.iter_mut().zip(sums).zip(bb) {
-                        *yo = s + bi;
+            let mut lanes = acc.map(fold);
+            if let Some(xv) = x4 {
+                for (l, r) in lanes.iter_mut().zip([r0, r1, r2, r3]) {
+                    if let Some(a) = r[cols - x_rest.len()..].as_chunks::<4>().0.first() {
+                        mul_add(l, a, xv);
                     }
                 }
-                None => yb.copy_from_slice(&sums[..yb.len()]),
             }
+            let mut sums = row_sums4(core::hint::black_box(lanes));
+            if !x_tail.is_empty() {
+                for (s, r) in sums.iter_mut().zip([r0, r1, r2, r3]) {
+                    *s += tail(r);
+                }
+            }
+            if let Some(bq) = b.and_then(|b| b.get(4 * q..4 * q + 4)) {
+                for (s, bi) in sums.iter_mut().zip(bq) {
+                    *s += bi;
+                }
+            }
+            yq.copy_from_slice(&sums);
+        }
+        let y_rest = y4.into_remainder();
+        let done = b.map_or(0, |b| b.len() - y_rest.len());
+        for (r, (yo, row)) in y_rest
+            .iter_mut()
+            .zip(quads.remainder().chunks_exact(cols))
+            .enumerate()
+        {
+            let l = row_lanes(row, x8, x4);
+            let s = ((l[0] + l[2]) + (l[1] + l[3])) + tail(row);
+            *yo = s + b.map_or(0.0, |b| b[done + r]);
         }
     }
     if relu {
@@ -170,53 +177,63 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
     }
 }
 
-/// One chunk of at most `L` rows of `C` inputs through `y = W x + b`, `w` row-major
-/// `b.len() × C`.
+/// Outputs per slab of transposed weights in [`gemm`].
+const SLAB: usize = 16;
+
+/// `SLAB` outputs' weights, transposed: `[k][o]`. Aligned so its rows load as whole vectors.
+#[repr(align(16))]
+struct Slab([[f32; SLAB]; GEMM_COLS]);
+
+/// `y = X Wᵀ + b` for rows of `GEMM_COLS` inputs; `w` row-major `b.len() × GEMM_COLS`, `x` and
+/// `y` row-major.
 ///
-/// The rows sit in the SIMD lanes: the chunk is transposed onto the stack (`xt[k][l]`, zero
-/// past the last row), and a register tile of 4 outputs × `L` rows accumulates with each
-/// weight broadcast once per `L` rows and vertical multiply-adds only; `C` is a constant so
-/// the column loop unrolls completely. The tile goes through [`core::hint::black_box`]
-/// before its transposed store into `y`: without that barrier LLVM's SLP vectoriser follows
-/// the store order and packs four outputs of one row instead, which costs a broadcast per
-/// row and a gather of four weights per column (~1.5× the instructions).
+/// Column-broadcast (axpy) form: for each slab of 16 outputs the weights are transposed onto
+/// the stack once (160 values), then every row accumulates `Σ_k x[k] · Wᵀ[k]` into 16 output
+/// lanes, two rows at a time sharing each load of the slab. Only vertical multiply-adds and
+/// one broadcast per input value; no horizontal sums, no padding of the row count.
 #[inline(always)]
-fn gemm_chunk<const C: usize, const L: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
+fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let out = b.len();
-    let (x_rows, _) = x.as_chunks::<C>();
-    let n_rows = x_rows.len().min(L);
-    let mut xt = [[0.0f32; L]; C];
-    for (l, row) in x_rows.iter().enumerate().take(L) {
-        for (col, &v) in xt.iter_mut().zip(row) {
-            col[l] = v;
-        }
-    }
-    let (w_rows, _) = w.as_chunks::<C>();
-    let (w4, w_tail) = w_rows.as_chunks::<4>();
-    let (b4, b_tail) = b.as_chunks::<4>();
-    for (o, (wb, bb)) in w4.iter().zip(b4).enumerate() {
-        let mut acc: [[f32; L]; 4] = bb.map(|bi| [bi; L]);
-        for (k, xv) in xt.iter().enumerate() {
-            for (a, wr) in acc.iter_mut().zip(wb) {
-                scale_add(a, wr[k], xv);
+    let (x_rows, _) = x.as_chunks::<GEMM_COLS>();
+    let (w_rows, _) = w.as_chunks::<GEMM_COLS>();
+    for (s, (ws, bs)) in w_rows.chunks(SLAB).zip(b.chunks(SLAB)).enumerate() {
+        let (o0, width) = (s * SLAB, bs.len());
+        let mut slab = Slab([[0.0; SLAB]; GEMM_COLS]);
+        for (o, wr) in ws.iter().enumerate() {
+            for (col, &v) in slab.0.iter_mut().zip(wr) {
+                col[o] = v;
             }
         }
-        let tile = core::hint::black_box(acc);
-        for (l, yr) in y.chunks_exact_mut(out).enumerate().take(n_rows) {
-            for (i, v) in yr[4 * o..4 * o + 4].iter_mut().enumerate() {
-                *v = tile[i][l];
+        let mut bias = [0.0f32; SLAB];
+        bias[..width].copy_from_slice(bs);
+        // A full slab is a fixed-size copy (vector stores, not a `memcpy` call).
+        let store = |y_row: &mut [f32], acc: &[f32; SLAB]| match y_row.get_mut(o0..o0 + SLAB) {
+            Some(dst) if width == SLAB => dst.copy_from_slice(acc),
+            _ => {
+                for (d, a) in y_row[o0..o0 + width].iter_mut().zip(acc) {
+                    *d = *a;
+                }
+            }
+        };
+        let (pairs, single) = x_rows.as_chunks::<2>();
+        let mut y_rows = y.chunks_exact_mut(out);
+        for pair in pairs {
+            let (mut a0, mut a1) = (bias, bias);
+            for (k, wk) in slab.0.iter().enumerate() {
+                scale_add(&mut a0, pair[0][k], wk);
+                scale_add(&mut a1, pair[1][k], wk);
+            }
+            if let (Some(y0), Some(y1)) = (y_rows.next(), y_rows.next()) {
+                store(y0, &a0);
+                store(y1, &a1);
             }
         }
-    }
-    // Outputs past the last multiple of four, one at a time.
-    let first = out - b_tail.len();
-    for (i, (wr, &bi)) in w_tail.iter().zip(b_tail).enumerate() {
-        let mut acc = [bi; L];
-        for (xv, &a) in xt.iter().zip(wr) {
-            scale_add(&mut acc, a, xv);
-        }
-        for (l, yr) in y.chunks_exact_mut(out).enumerate().take(n_rows) {
-            yr[first + i] = acc[l];
+        for (xr, y_row) in single.iter().zip(y_rows) {
+            let mut a0 = bias;
+            for (&xk, wk) in xr.iter().zip(&slab.0) {
+                scale_add(&mut a0, xk, wk);
+            }
+            store(y_row, &a0);
         }
     }
 }
@@ -238,13 +255,7 @@ impl Kernels for Blocked {
             super::affine_rows_one_by_one::<Self>(w, b, x, y, relu);
             return;
         }
-        for (xc, yc) in x.chunks(8 * GEMM_COLS).zip(y.chunks_mut(8 * out)) {
-            if yc.len() > 4 * out {
-                gemm_chunk::<GEMM_COLS, 8>(w, b, xc, yc);
-            } else {
-                gemm_chunk::<GEMM_COLS, 4>(w, b, xc, yc);
-            }
-        }
+        gemm(w, b, x, y);
         if relu {
             relu_in_place(y);
         }

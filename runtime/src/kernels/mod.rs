@@ -1,12 +1,11 @@
 //! Dense kernels behind the forward pass: matrix–vector products on row-major weights.
 //!
 //! The forward pass ([`crate::Model::q_values_with`]) is generic over [`Kernels`] so one
-//! definition of the network runs on every backend: [`Nalgebra`] (nalgebra matrix views,
-//! no_std, the default), [`Blocked`] (plain Rust with multi-lane accumulators, no_std, no
-//! dependency; as fast as nalgebra on the reference shapes) and [`Faer`] (feature `faer`, for
-//! companion computers). Every kernel is
-//! property-tested against plain loops below, and the whole forward pass against
-//! [`crate::reference`](mod@crate::reference).
+//! definition of the network runs on every backend: [`Blocked`] (plain Rust shaped for
+//! vertical SIMD, no_std, no dependency; the default, used by [`crate::Model::decide`]),
+//! [`Nalgebra`] (nalgebra matrix views, no_std) and [`Faer`] (feature `faer`, for companion
+//! computers). Every kernel is property-tested against plain loops below, and the whole
+//! forward pass against [`crate::reference`](mod@crate::reference).
 
 mod blocked;
 #[cfg(feature = "faer")]
@@ -133,7 +132,7 @@ mod tests {
         }
 
         // Several input rows through one affine layer, against one affine call per row.
-        for n_rows in [0usize, 1, 3, 4, 5, 8, 9, 13] {
+        for n_rows in [0usize, 1, 2, 3, 4, 5, 8, 9, 13, 16] {
             let xs = values(n_rows * cols, seed.wrapping_add(4));
             let mut ys = std::vec![7.0; n_rows * rows];
             for relu in [false, true] {
@@ -184,6 +183,13 @@ mod tests {
         #[test]
         fn blocked_matches_loops(rows in 0usize..70, cols in 0usize..70, seed in any::<u32>()) {
             check::<Blocked>(rows, cols, seed)?;
+        }
+
+        /// The entity width, which `Blocked::affine_rows` runs as a slab GEMM (every output
+        /// count, so full and partial 16-output slabs, and odd and even row counts).
+        #[test]
+        fn blocked_entity_gemm_matches_loops(rows in 0usize..70, seed in any::<u32>()) {
+            check::<Blocked>(rows, crate::featurize::D_ENT, seed)?;
         }
 
         #[cfg(feature = "faer")]
