@@ -14,7 +14,7 @@
 //!   row-major layout; nothing is transposed per model.
 //!
 //! No intrinsics, no `unsafe`, no target features beyond the baseline: array-typed chunks
-//! (`as_chunks`) give LLVM fixed trip counts, so the inner loops unroll fully and bounds
+//! (`chunks_exact` viewed as arrays) give LLVM fixed trip counts, so the inner loops unroll fully and bounds
 //! checks disappear. Results differ from plain loops only by float reassociation.
 
 use super::{relu_in_place, Kernels};
@@ -76,17 +76,35 @@ fn fold(a: [f32; LANES]) -> [f32; 4] {
     [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]]
 }
 
+/// The whole `N`-value chunks of `s` as arrays (`<[f32]>::as_chunks`, which needs Rust 1.88,
+/// above the workspace's MSRV). The conversion cannot fail on `chunks_exact`, so the fallback
+/// is dead code the optimiser removes; the chunks left over are [`after_chunks`].
+#[inline(always)]
+fn chunks<const N: usize>(s: &[f32]) -> impl Iterator<Item = &[f32; N]> + Clone {
+    s.chunks_exact(N)
+        .map(|c| <&[f32; N]>::try_from(c).unwrap_or(&[0.0; N]))
+}
+
+/// What [`chunks`] leaves over: the last `s.len() % N` values.
+#[inline(always)]
+fn after_chunks<const N: usize>(s: &[f32]) -> &[f32] {
+    &s[s.len() - s.len() % N..]
+}
+
 /// Lane sums of one row: `W[r] · x` left in four lanes (eight-lane chunks, then at most
 /// one four-lane chunk; the last `cols % 4` columns are not included).
 #[inline(always)]
-fn row_lanes(row: &[f32], x8: &[[f32; LANES]], x4: Option<&[f32; 4]>) -> [f32; 4] {
+fn row_lanes<'x>(
+    row: &[f32],
+    x8: impl Iterator<Item = &'x [f32; LANES]>,
+    x4: Option<&[f32; 4]>,
+) -> [f32; 4] {
     let mut acc = [0.0f32; LANES];
-    let (r8, r_rest) = row.as_chunks::<LANES>();
-    for (a, xv) in r8.iter().zip(x8) {
+    for (a, xv) in chunks::<LANES>(row).zip(x8) {
         mul_add(&mut acc, a, xv);
     }
     let mut sums = fold(acc);
-    if let (Some(xv), Some(a)) = (x4, r_rest.as_chunks::<4>().0.first()) {
+    if let (Some(xv), Some(a)) = (x4, chunks::<4>(after_chunks::<LANES>(row)).next()) {
         mul_add(&mut sums, a, xv);
     }
     sums
@@ -107,10 +125,11 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             None => y.fill(0.0),
         }
     } else {
-        let (x8, x_rest) = x.as_chunks::<LANES>();
+        let x8 = chunks::<LANES>(x);
+        let x_rest = after_chunks::<LANES>(x);
         // After the eight-lane chunks: at most one four-lane chunk, then up to three columns.
-        let (x4, x_tail) = x_rest.as_chunks::<4>();
-        let x4 = x4.first();
+        let x4 = chunks::<4>(x_rest).next();
+        let x_tail = after_chunks::<4>(x_rest);
         let head = cols - x_tail.len();
         let tail = |row: &[f32]| -> f32 {
             row[head..]
@@ -126,14 +145,11 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             let (r1, rest) = rest.split_at(cols);
             let (r2, r3) = rest.split_at(cols);
             let mut acc = [[0.0f32; LANES]; 4];
-            let rows = r0
-                .as_chunks::<LANES>()
-                .0
-                .iter()
-                .zip(r1.as_chunks::<LANES>().0)
-                .zip(r2.as_chunks::<LANES>().0)
-                .zip(r3.as_chunks::<LANES>().0);
-            for (xv, (((a, bw), c), d)) in x8.iter().zip(rows) {
+            let rows = chunks::<LANES>(r0)
+                .zip(chunks::<LANES>(r1))
+                .zip(chunks::<LANES>(r2))
+                .zip(chunks::<LANES>(r3));
+            for (xv, (((a, bw), c), d)) in x8.clone().zip(rows) {
                 mul_add(&mut acc[0], a, xv);
                 mul_add(&mut acc[1], bw, xv);
                 mul_add(&mut acc[2], c, xv);
@@ -142,7 +158,7 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             let mut lanes = acc.map(fold);
             if let Some(xv) = x4 {
                 for (l, r) in lanes.iter_mut().zip([r0, r1, r2, r3]) {
-                    if let Some(a) = r[cols - x_rest.len()..].as_chunks::<4>().0.first() {
+                    if let Some(a) = chunks::<4>(&r[cols - x_rest.len()..]).next() {
                         mul_add(l, a, xv);
                     }
                 }
@@ -167,7 +183,7 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             .zip(quads.remainder().chunks_exact(cols))
             .enumerate()
         {
-            let l = row_lanes(row, x8, x4);
+            let l = row_lanes(row, x8.clone(), x4);
             let s = ((l[0] + l[2]) + (l[1] + l[3])) + tail(row);
             *yo = s + b.map_or(0.0, |b| b[done + r]);
         }
@@ -194,12 +210,10 @@ struct Slab([[f32; SLAB]; GEMM_COLS]);
 #[inline(always)]
 fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let out = b.len();
-    let (x_rows, _) = x.as_chunks::<GEMM_COLS>();
-    let (w_rows, _) = w.as_chunks::<GEMM_COLS>();
-    for (s, (ws, bs)) in w_rows.chunks(SLAB).zip(b.chunks(SLAB)).enumerate() {
+    for (s, (ws, bs)) in w.chunks(SLAB * GEMM_COLS).zip(b.chunks(SLAB)).enumerate() {
         let (o0, width) = (s * SLAB, bs.len());
         let mut slab = Slab([[0.0; SLAB]; GEMM_COLS]);
-        for (o, wr) in ws.iter().enumerate() {
+        for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
             for (col, &v) in slab.0.iter_mut().zip(wr) {
                 col[o] = v;
             }
@@ -215,20 +229,22 @@ fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
                 }
             }
         };
-        let (pairs, single) = x_rows.as_chunks::<2>();
+        let pairs = x.chunks_exact(2 * GEMM_COLS);
+        let single = chunks::<GEMM_COLS>(pairs.remainder());
         let mut y_rows = y.chunks_exact_mut(out);
         for pair in pairs {
+            let (x0, x1) = pair.split_at(GEMM_COLS);
             let (mut a0, mut a1) = (bias, bias);
-            for (k, wk) in slab.0.iter().enumerate() {
-                scale_add(&mut a0, pair[0][k], wk);
-                scale_add(&mut a1, pair[1][k], wk);
+            for ((wk, &x0k), &x1k) in slab.0.iter().zip(x0).zip(x1) {
+                scale_add(&mut a0, x0k, wk);
+                scale_add(&mut a1, x1k, wk);
             }
             if let (Some(y0), Some(y1)) = (y_rows.next(), y_rows.next()) {
                 store(y0, &a0);
                 store(y1, &a1);
             }
         }
-        for (xr, y_row) in single.iter().zip(y_rows) {
+        for (xr, y_row) in single.zip(y_rows) {
             let mut a0 = bias;
             for (&xk, wk) in xr.iter().zip(&slab.0) {
                 scale_add(&mut a0, xk, wk);

@@ -57,24 +57,12 @@ pub(crate) fn affine_rows_one_by_one<K: Kernels + ?Sized>(
 
 /// `max(x, 0)` that keeps NaN (so an overflow is reported, not hidden by the activation).
 ///
-/// Written as a select over fixed chunks so that it compiles to a vector compare-and-mask
-/// instead of a branch per value.
+/// Written as a select (an unconditional store) so that it compiles to a vector
+/// compare-and-mask instead of a branch per value.
 #[inline]
 pub(crate) fn relu_in_place(y: &mut [f32]) {
-    #[inline(always)]
-    fn relu(v: f32) -> f32 {
-        if v < 0.0 {
-            0.0
-        } else {
-            v
-        }
-    }
-    let (y4, tail) = y.as_chunks_mut::<4>();
-    for c in y4 {
-        *c = c.map(relu);
-    }
-    for v in tail {
-        *v = relu(*v);
+    for v in y {
+        *v = if *v < 0.0 { 0.0 } else { *v };
     }
 }
 
