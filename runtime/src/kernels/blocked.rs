@@ -116,8 +116,35 @@ fn row_lanes<'x>(
 /// lane sums go through [`core::hint::black_box`] (a store to the stack) before one 4×4
 /// transpose-and-add gives the four outputs. Without that barrier LLVM's SLP vectoriser
 /// packs the same lane of the four rows into one register, with shuffles on every step.
+///
+/// Inputs of 16, 32, 64 and 128 values (the reference widths) get their own copies of the
+/// loop with the width a constant, so LLVM unrolls the column loop (and for the student's
+/// widths keeps `x` in registers).
+///
+/// Bare-metal targets (`target_os = "none"`: microcontrollers, where flash is scarce and
+/// there are no vector registers to keep `x` in) get the one general copy. The copies differ
+/// only in what the compiler knows about the width, not in the order of the arithmetic, so
+/// every target computes bit-identical results.
 #[inline(always)]
 fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool) {
+    #[cfg(not(target_os = "none"))]
+    {
+        if let Ok(x16) = <&[f32; 16]>::try_from(x) {
+            return gemv_body(w, x16, b, y, relu);
+        } else if let Ok(x32) = <&[f32; 32]>::try_from(x) {
+            return gemv_body(w, x32, b, y, relu);
+        } else if let Ok(x64) = <&[f32; 64]>::try_from(x) {
+            return gemv_body(w, x64, b, y, relu);
+        } else if let Ok(x128) = <&[f32; 128]>::try_from(x) {
+            return gemv_body(w, x128, b, y, relu);
+        }
+    }
+    gemv_body(w, x, b, y, relu)
+}
+
+/// [`gemv_rows`] for any width.
+#[inline(always)]
+fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool) {
     let cols = x.len();
     if cols == 0 {
         match b {
@@ -207,6 +234,7 @@ struct Slab([[f32; SLAB]; GEMM_COLS]);
 /// the stack once (160 values), then every row accumulates `Σ_k x[k] · Wᵀ[k]` into 16 output
 /// lanes, two rows at a time sharing each load of the slab. Only vertical multiply-adds and
 /// one broadcast per input value; no horizontal sums, no padding of the row count.
+#[cfg_attr(target_os = "none", allow(dead_code))]
 #[inline(always)]
 fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let out = b.len();
@@ -254,6 +282,24 @@ fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// [`gemm`] in plain scalar loops: each output is `b[o] + x[0] w[o][0] + x[1] w[o][1] + ..`
+/// summed in column order, exactly the order of every lane of [`gemm`], so the two agree bit
+/// for bit (tested). Used where code size matters more than SIMD: bare-metal targets, whose
+/// flash the unrolled slab kernel would fill (~7 KiB on a Cortex-M7) for no gain.
+#[cfg_attr(not(any(test, target_os = "none")), allow(dead_code))]
+fn gemm_plain(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
+    let out = b.len();
+    for (xr, yr) in x.chunks_exact(GEMM_COLS).zip(y.chunks_exact_mut(out)) {
+        for ((yo, wr), &bo) in yr.iter_mut().zip(w.chunks_exact(GEMM_COLS)).zip(b) {
+            let mut acc = bo;
+            for (&wk, &xk) in wr.iter().zip(xr) {
+                acc += xk * wk;
+            }
+            *yo = acc;
+        }
+    }
+}
+
 impl Kernels for Blocked {
     #[inline]
     fn affine(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
@@ -271,7 +317,10 @@ impl Kernels for Blocked {
             super::affine_rows_one_by_one::<Self>(w, b, x, y, relu);
             return;
         }
+        #[cfg(not(target_os = "none"))]
         gemm(w, b, x, y);
+        #[cfg(target_os = "none")]
+        gemm_plain(w, b, x, y);
         if relu {
             relu_in_place(y);
         }
@@ -305,6 +354,36 @@ impl Kernels for Blocked {
             for (yo, a) in y.iter_mut().zip(row) {
                 *yo += xi * a;
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// The bare-metal entity GEMM and the SIMD one sum in the same order: bit-identical.
+        #[test]
+        fn plain_gemm_is_bit_identical(out in 1usize..70, rows in 0usize..17, seed in any::<u64>()) {
+            let mut state = seed | 1;
+            let mut next = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+            };
+            let w: std::vec::Vec<f32> = (0..out * GEMM_COLS).map(|_| next()).collect();
+            let b: std::vec::Vec<f32> = (0..out).map(|_| next()).collect();
+            let x: std::vec::Vec<f32> = (0..rows * GEMM_COLS).map(|_| next()).collect();
+            let (mut fast, mut plain) = (std::vec![0.0; rows * out], std::vec![1.0; rows * out]);
+            gemm(&w, &b, &x, &mut fast);
+            gemm_plain(&w, &b, &x, &mut plain);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<std::vec::Vec<_>>();
+            prop_assert_eq!(bits(&fast), bits(&plain));
         }
     }
 }
