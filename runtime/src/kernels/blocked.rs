@@ -220,64 +220,56 @@ fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
     }
 }
 
-/// Outputs per slab of transposed weights in [`gemm`].
-const SLAB: usize = 16;
-
-/// `SLAB` outputs' weights, transposed: `[k][o]`. Aligned so its rows load as whole vectors.
+/// `S` outputs' weights, transposed: `[k][o]`. Aligned so its rows load as whole vectors.
 #[repr(align(16))]
-struct Slab([[f32; SLAB]; GEMM_COLS]);
+struct Slab<const S: usize>([[f32; S]; GEMM_COLS]);
 
 /// `y = X Wᵀ + b` for rows of `GEMM_COLS` inputs; `w` row-major `b.len() × GEMM_COLS`, `x` and
 /// `y` row-major.
 ///
-/// Column-broadcast (axpy) form: for each slab of 16 outputs the weights are transposed onto
-/// the stack once (160 values), then every row accumulates `Σ_k x[k] · Wᵀ[k]` into 16 output
-/// lanes, two rows at a time sharing each load of the slab. Only vertical multiply-adds and
-/// one broadcast per input value; no horizontal sums, no padding of the row count.
+/// Column-broadcast (axpy) form: for each slab of outputs (32, or 16 for narrow layers) the
+/// weights are transposed onto the stack once, then every row accumulates
+/// `Σ_k x[k] · Wᵀ[k]` into the slab's output lanes (8 or 4 registers): one broadcast per
+/// input value and vertical multiply-adds only; no horizontal sums, no padding of the row
+/// count.
 #[cfg_attr(target_os = "none", allow(dead_code))]
 #[inline(always)]
 fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
+    if b.len() > 16 {
+        gemm_slabs::<32>(w, b, x, y);
+    } else {
+        gemm_slabs::<16>(w, b, x, y);
+    }
+}
+
+/// [`gemm`] with slabs of `S` outputs.
+#[inline(always)]
+fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let out = b.len();
-    for (s, (ws, bs)) in w.chunks(SLAB * GEMM_COLS).zip(b.chunks(SLAB)).enumerate() {
-        let (o0, width) = (s * SLAB, bs.len());
-        let mut slab = Slab([[0.0; SLAB]; GEMM_COLS]);
+    for (s, (ws, bs)) in w.chunks(S * GEMM_COLS).zip(b.chunks(S)).enumerate() {
+        let (o0, width) = (s * S, bs.len());
+        let mut slab = Slab([[0.0; S]; GEMM_COLS]);
         for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
             for (col, &v) in slab.0.iter_mut().zip(wr) {
                 col[o] = v;
             }
         }
-        let mut bias = [0.0f32; SLAB];
+        let mut bias = [0.0f32; S];
         bias[..width].copy_from_slice(bs);
-        // A full slab is a fixed-size copy (vector stores, not a `memcpy` call).
-        let store = |y_row: &mut [f32], acc: &[f32; SLAB]| match y_row.get_mut(o0..o0 + SLAB) {
-            Some(dst) if width == SLAB => dst.copy_from_slice(acc),
-            _ => {
-                for (d, a) in y_row[o0..o0 + width].iter_mut().zip(acc) {
-                    *d = *a;
+        for (xr, y_row) in chunks::<GEMM_COLS>(x).zip(y.chunks_exact_mut(out)) {
+            let mut acc = bias;
+            for (&xk, wk) in xr.iter().zip(&slab.0) {
+                scale_add(&mut acc, xk, wk);
+            }
+            // A full slab is a fixed-size copy (vector stores, not a `memcpy` call).
+            match y_row.get_mut(o0..o0 + S) {
+                Some(dst) if width == S => dst.copy_from_slice(&acc),
+                _ => {
+                    for (d, a) in y_row[o0..o0 + width].iter_mut().zip(&acc) {
+                        *d = *a;
+                    }
                 }
             }
-        };
-        let pairs = x.chunks_exact(2 * GEMM_COLS);
-        let single = chunks::<GEMM_COLS>(pairs.remainder());
-        let mut y_rows = y.chunks_exact_mut(out);
-        for pair in pairs {
-            let (x0, x1) = pair.split_at(GEMM_COLS);
-            let (mut a0, mut a1) = (bias, bias);
-            for ((wk, &x0k), &x1k) in slab.0.iter().zip(x0).zip(x1) {
-                scale_add(&mut a0, x0k, wk);
-                scale_add(&mut a1, x1k, wk);
-            }
-            if let (Some(y0), Some(y1)) = (y_rows.next(), y_rows.next()) {
-                store(y0, &a0);
-                store(y1, &a1);
-            }
-        }
-        for (xr, y_row) in single.zip(y_rows) {
-            let mut a0 = bias;
-            for (&xk, wk) in xr.iter().zip(&slab.0) {
-                scale_add(&mut a0, xk, wk);
-            }
-            store(y_row, &a0);
         }
     }
 }
