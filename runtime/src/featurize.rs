@@ -123,8 +123,21 @@ impl Features {
     }
 }
 
+/// `x.clamp(lo, hi)` spelled as two selects (what `f32::clamp` does, NaN passing through),
+/// which LLVM turns into packed compare-and-blend in the batched featurizer instead of a
+/// branch per lane.
+#[inline(always)]
+fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
 fn clip(x: f32) -> f32 {
-    x.clamp(-FEATURE_CLIP, FEATURE_CLIP)
+    clamp(x, -FEATURE_CLIP, FEATURE_CLIP)
 }
 
 fn norm3(v: [f32; 3]) -> f32 {
@@ -144,6 +157,16 @@ fn within(v: &[f32], limit: f32) -> bool {
 }
 
 fn check_entity(e: &Entity) -> Result<(), FallbackReason> {
+    // Fast path for the usual, valid entity: `|v| <= limit` is false for NaN and infinities,
+    // so passing it means passing every check below (which then names the first failure).
+    let in_range = |v: &[f32; 3], limit: f32| v.iter().fold(true, |ok, x| ok & (x.abs() <= limit));
+    if in_range(&e.rel_pos_m, MAX_ABS_POS_M)
+        & in_range(&e.rel_vel_mps, MAX_ABS_VEL_MPS)
+        & (e.radius_m >= 0.0)
+        & (e.radius_m <= MAX_RADIUS_M)
+    {
+        return Ok(());
+    }
     if !(all_finite(&e.rel_pos_m) && all_finite(&e.rel_vel_mps) && e.radius_m.is_finite()) {
         return Err(FallbackReason::NonFiniteEntity);
     }
@@ -197,7 +220,10 @@ impl<const K: usize> Nearest<K> {
     }
 }
 
-/// Feature row of one entity as seen from an observer of radius `own_radius_m`.
+/// Feature row of one entity as seen from an observer of radius `own_radius_m`: the
+/// definition, one entity at a time. [`entity_features_x4`] computes the same four at a time
+/// and is what [`featurize`] runs; a test holds the two bit-identical.
+#[cfg_attr(not(test), allow(dead_code))]
 fn entity_features(e: &Entity, frame: &GoalFrame, own_radius_m: f32) -> [f32; D_ENT] {
     let p = frame.to_local(e.rel_pos_m);
     let v = frame.to_local(e.rel_vel_mps);
@@ -228,6 +254,76 @@ fn entity_features(e: &Entity, frame: &GoalFrame, own_radius_m: f32) -> [f32; D_
         clip(closing / VEL_SCALE_MPS),
         clip(cpa_surface / POS_SCALE_M),
     ]
+}
+
+/// Entities featurized together by [`entity_features_x4`] (one SSE2 / NEON register).
+const BATCH: usize = 4;
+
+/// `f(i)` for each of the `BATCH` lanes.
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f32) -> [f32; BATCH] {
+    core::array::from_fn(f)
+}
+
+/// [`entity_features`] of four entities at once, bit for bit the same: every lane does the
+/// same operations in the same order (so divisions and the arithmetic compile to packed
+/// instructions; `sqrtf` stays per lane), only the values are laid out structure-of-arrays.
+fn entity_features_x4(
+    es: [&Entity; BATCH],
+    frame: &GoalFrame,
+    own_radius_m: f32,
+) -> [[f32; D_ENT]; BATCH] {
+    let (c, s) = (frame.cos_heading, frame.sin_heading);
+    let pos = |k: usize| lanes(|i| es[i].rel_pos_m[k]);
+    let vel = |k: usize| lanes(|i| es[i].rel_vel_mps[k]);
+    let r = lanes(|i| es[i].radius_m);
+    let (wx, wy, pz) = (pos(0), pos(1), pos(2));
+    let (ux, uy, vz) = (vel(0), vel(1), vel(2));
+    // `GoalFrame::to_local`, lane by lane.
+    let px = lanes(|i| c * wx[i] + s * wy[i]);
+    let py = lanes(|i| -s * wx[i] + c * wy[i]);
+    let vx = lanes(|i| c * ux[i] + s * uy[i]);
+    let vy = lanes(|i| -s * ux[i] + c * uy[i]);
+    let norm2 = |x: &[f32; BATCH], y: &[f32; BATCH], z: &[f32; BATCH]| {
+        lanes(|i| x[i] * x[i] + y[i] * y[i] + z[i] * z[i])
+    };
+    let sqrt = |v: [f32; BATCH]| v.map(libm::sqrtf);
+    let dist = sqrt(norm2(&px, &py, &pz));
+    let surface = lanes(|i| dist[i] - r[i] - own_radius_m);
+    let pv = lanes(|i| px[i] * vx[i] + py[i] * vy[i] + pz[i] * vz[i]);
+    let closing = lanes(|i| {
+        if dist[i] > 1e-6 {
+            -pv[i] / dist[i]
+        } else {
+            0.0
+        }
+    });
+    let v2 = norm2(&vx, &vy, &vz);
+    let t_cpa = lanes(|i| {
+        if v2[i] > 1e-9 {
+            clamp(-pv[i] / v2[i], 0.0, CPA_HORIZON_S)
+        } else {
+            0.0
+        }
+    });
+    let cx = lanes(|i| px[i] + vx[i] * t_cpa[i]);
+    let cy = lanes(|i| py[i] + vy[i] * t_cpa[i]);
+    let cz = lanes(|i| pz[i] + vz[i] * t_cpa[i]);
+    let cpa = sqrt(norm2(&cx, &cy, &cz));
+    let cpa_surface = lanes(|i| cpa[i] - r[i] - own_radius_m);
+    let columns: [[f32; BATCH]; D_ENT] = [
+        lanes(|i| clip(px[i] / POS_SCALE_M)),
+        lanes(|i| clip(py[i] / POS_SCALE_M)),
+        lanes(|i| clip(pz[i] / POS_SCALE_M)),
+        lanes(|i| clip(vx[i] / VEL_SCALE_MPS)),
+        lanes(|i| clip(vy[i] / VEL_SCALE_MPS)),
+        lanes(|i| clip(vz[i] / VEL_SCALE_MPS)),
+        lanes(|i| clip(surface[i] / POS_SCALE_M)),
+        lanes(|i| clip(r[i])),
+        lanes(|i| clip(closing[i] / VEL_SCALE_MPS)),
+        lanes(|i| clip(cpa_surface[i] / POS_SCALE_M)),
+    ];
+    core::array::from_fn(|i| core::array::from_fn(|k| columns[k][i]))
 }
 
 /// Featurizes `obs` into `out`; on `Err` the contents of `out` are unspecified.
@@ -273,15 +369,20 @@ pub fn featurize(obs: &Observation<'_>, out: &mut Features) -> Result<(), Fallba
         }
     }
 
-    let mut n = 0;
-    let chosen = uavs.idx[..uavs.len]
-        .iter()
-        .chain(obstacles.idx[..obstacles.len].iter());
-    for &i in chosen {
-        let e = &obs.entities[i];
-        out.entities[n] = entity_features(e, &frame, own.radius_m);
-        out.kinds[n] = e.kind;
-        n += 1;
+    // The chosen entities, UAVs then obstacles, featurized four at a time (the last batch
+    // padded with repeats of its last entity, whose rows are dropped).
+    let mut chosen = [0usize; MAX_ENTITIES];
+    let n = uavs.len + obstacles.len;
+    chosen[..uavs.len].copy_from_slice(&uavs.idx[..uavs.len]);
+    chosen[uavs.len..n].copy_from_slice(&obstacles.idx[..obstacles.len]);
+    for (b, idx) in chosen[..n].chunks(BATCH).enumerate() {
+        let es: [&Entity; BATCH] =
+            core::array::from_fn(|l| &obs.entities[idx[l.min(idx.len() - 1)]]);
+        let rows = entity_features_x4(es, &frame, own.radius_m);
+        for (l, (row, e)) in rows.iter().zip(es).take(idx.len()).enumerate() {
+            out.entities[b * BATCH + l] = *row;
+            out.kinds[b * BATCH + l] = e.kind;
+        }
     }
     for row in out.entities[n..].iter_mut() {
         *row = [0.0; D_ENT];
@@ -362,6 +463,37 @@ mod tests {
         let r = f.entities[0];
         assert!(r[8] > 0.0, "closing speed positive: {r:?}");
         assert!(r[9] < 0.0, "predicted overlap at closest approach: {r:?}");
+    }
+
+    #[test]
+    fn batched_entity_features_are_bit_identical_to_one_at_a_time() {
+        // Spread over signs, magnitudes, the near-zero branches and the clip.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |scale: f32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * scale
+        };
+        for round in 0..2_000 {
+            let scale = [1e-4, 0.3, 3.0, 60.0][round % 4];
+            let es: [Entity; BATCH] = core::array::from_fn(|i| Entity {
+                kind: EntityKind::Uav,
+                rel_pos_m: [next(scale), next(scale), next(scale)],
+                rel_vel_mps: if i == 3 {
+                    [0.0; 3]
+                } else {
+                    [next(2.0), next(2.0), next(1.0)]
+                },
+                radius_m: next(0.5).abs(),
+            });
+            let frame = GoalFrame::from_goal([next(40.0), next(40.0), next(3.0)]);
+            let batch = entity_features_x4(core::array::from_fn(|i| &es[i]), &frame, 0.2);
+            for (e, row) in es.iter().zip(&batch) {
+                let one = entity_features(e, &frame, 0.2);
+                assert_eq!(one.map(f32::to_bits), row.map(f32::to_bits), "{e:?}");
+            }
+        }
     }
 
     #[test]
