@@ -23,6 +23,11 @@ pub fn make_env(cfg: &TrainConfig) -> Result<Env, SimError> {
     )
 }
 
+/// First seed of the validation worlds that in-training greedy evaluation uses: below every
+/// training seed and far above the benchmark's evaluation seeds `0..N_episodes`, so choosing
+/// the best snapshot on them never looks at the worlds the final numbers are measured on.
+pub const FIRST_VALIDATION_SEED: u64 = 900_000;
+
 /// Seed of training episode number `episode` of run `run_seed`: always ≥ 1,000,000 so
 /// training never sees an evaluation world, and spread per run seed so different seeds see
 /// different worlds.

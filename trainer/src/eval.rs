@@ -1,24 +1,27 @@
-//! Periodic greedy evaluation on the evaluation seeds `0..E`, with the sim's metrics.
+//! Periodic greedy evaluation on the validation seeds
+//! `FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + E`, with the sim's metrics. The benchmark's
+//! own evaluation seeds (`0..N`) are left for `dsrnet eval` on the finished model.
 
 use dsrnet_sim::{Metrics, SimError};
 
 use crate::config::TrainConfig;
 use crate::controller::GreedyController;
-use crate::env::scenario_config;
+use crate::env::{scenario_config, FIRST_VALIDATION_SEED};
 use crate::nn::DsrNet;
 
-/// Greedy metrics of `net` on `cfg`'s scenario and swarm size over `episodes` seeds.
+/// Greedy metrics of `net` on `cfg`'s scenario and swarm size over `episodes` validation seeds.
 pub fn evaluate_greedy(
     net: &DsrNet,
     cfg: &TrainConfig,
     episodes: u64,
 ) -> Result<Metrics, SimError> {
     let scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
-    dsrnet_sim::evaluate(
+    dsrnet_sim::evaluate_seeds(
         &mut GreedyController::new(net),
         &scenario,
         cfg.n_uavs,
-        episodes,
+        FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + episodes,
+        |_| {},
     )
 }
 

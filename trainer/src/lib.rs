@@ -7,6 +7,7 @@
 //! [`eval`], [`logger`], [`checkpoint`], [`export`] and the [`cli`].
 #![deny(missing_docs)]
 
+pub mod best;
 pub mod checkpoint;
 pub mod cli;
 pub mod config;

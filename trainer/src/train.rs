@@ -1,13 +1,15 @@
 //! The training loop: collect an episode, store it, update, evaluate, checkpoint, repeat.
 //!
 //! A run lives in one directory: `config.toml`, `metrics.jsonl`, `train.csv`, `eval.csv`,
-//! `checkpoint.bin` (latest; rewritten atomically) and `model.dsr` (exported at the end).
+//! `checkpoint.bin` (latest; rewritten atomically), `model.dsr` (exported at the end) and
+//! `best.dsr` + `best.json` (the snapshot with the best validation success so far).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use rand_chacha::ChaCha8Rng;
 
+use crate::best::BestSnapshot;
 use crate::checkpoint::{Checkpoint, Counters, NetWeights, StoredReplay};
 use crate::config::TrainConfig;
 use crate::env::{make_env, training_episode_seed};
@@ -331,6 +333,11 @@ fn run_loop(
     let bar = progress_bar(state, progress);
     let mut last_eval = None;
     let mut last_loss = f32::NAN;
+    // A fresh run (or transfer) starts its own record; a resumed one continues the stored one.
+    let mut best = match state.counters.env_steps {
+        0 => None,
+        _ => BestSnapshot::load(out_dir)?,
+    };
     loop {
         let c = state.counters;
         // Evaluate first, so a run's curve starts at the untrained network (step 0) and a
@@ -338,6 +345,18 @@ fn run_loop(
         if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
             let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
             last_eval = Some(m.success.value);
+            if BestSnapshot::is_beaten_by(best.as_ref(), m.success.value) {
+                let snap = BestSnapshot {
+                    env_steps: c.env_steps,
+                    updates: c.updates,
+                    success: m.success.value,
+                    success_lo: m.success.low,
+                    success_hi: m.success.high,
+                    episodes: cfg.eval_episodes,
+                };
+                snap.save(out_dir, &state.learner.agent)?;
+                best = Some(snap);
+            }
             log.record(
                 RecordKind::Eval,
                 (c.env_steps, c.episodes, c.updates),

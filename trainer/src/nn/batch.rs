@@ -117,6 +117,16 @@ impl AgentBatch {
         self.n_agents += 1;
     }
 
+    /// Replaces the contents with a copy of `other`, reusing the allocations.
+    pub fn copy_from(&mut self, other: &AgentBatch) {
+        self.clear(other.k_pad);
+        self.n_agents = other.n_agents;
+        self.own.extend_from_slice(&other.own);
+        self.entities.extend_from_slice(&other.entities);
+        self.kinds.extend_from_slice(&other.kinds);
+        self.mask.extend_from_slice(&other.mask);
+    }
+
     /// Number of agents B.
     pub fn n_agents(&self) -> usize {
         self.n_agents
