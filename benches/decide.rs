@@ -1,5 +1,5 @@
 //! `Model::decide` latency for the reference teacher and student (seeded random weights),
-//! with 0, 4 and 12 entities of mixed kinds, single thread, nalgebra backend.
+//! with 0, 4 and 12 entities of mixed kinds, single thread, default (`Blocked`) kernels.
 //!
 //! Throughput is reported in elements = FLOPs (multiply and add counted separately, from
 //! `Architecture::flops_per_forward`), so criterion's `Gelem/s` reads as GFLOP/s of the

@@ -248,12 +248,21 @@ fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let out = b.len();
     for (s, (ws, bs)) in w.chunks(S * GEMM_COLS).zip(b.chunks(S)).enumerate() {
         let (o0, width) = (s * S, bs.len());
-        let mut slab = Slab([[0.0; S]; GEMM_COLS]);
-        for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
-            for (col, &v) in slab.0.iter_mut().zip(wr) {
-                col[o] = v;
+        // A full slab is gathered straight into place (no zeroing first); outputs past the
+        // end of a partial one are zero and never stored.
+        let slab = if ws.len() == S * GEMM_COLS {
+            Slab(core::array::from_fn(|k| {
+                core::array::from_fn(|o| ws[o * GEMM_COLS + k])
+            }))
+        } else {
+            let mut slab = Slab([[0.0; S]; GEMM_COLS]);
+            for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
+                for (col, &v) in slab.0.iter_mut().zip(wr) {
+                    col[o] = v;
+                }
             }
-        }
+            slab
+        };
         let mut bias = [0.0f32; S];
         bias[..width].copy_from_slice(bs);
         for (xr, y_row) in chunks::<GEMM_COLS>(x).zip(y.chunks_exact_mut(out)) {
