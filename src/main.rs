@@ -5,6 +5,7 @@ use clap::Parser;
 
 mod cli;
 mod figures;
+mod pipeline;
 mod policy;
 
 fn main() -> ExitCode {

@@ -21,6 +21,9 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Evaluate controllers on pathway-v1: the benchmark metrics table per swarm size.
     Eval(eval::EvalArgs),
+    /// The method end to end from one config: teacher, transfer study, distillation,
+    /// benchmark evaluation, and a report folder.
+    Pipeline(crate::pipeline::PipelineArgs),
     /// Training, export and inspection (`train`, `export`, `inspect`).
     #[command(flatten)]
     Trainer(dsrnet_trainer::cli::TrainerCommand),
@@ -31,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Pipeline(args) => crate::pipeline::run(&args),
         Command::Trainer(cmd) => dsrnet_trainer::cli::run(cmd),
     }
 }

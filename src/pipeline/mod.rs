@@ -1,0 +1,246 @@
+//! `dsrnet pipeline`: the method end to end from one config. Train the teacher, run the
+//! transfer study (curriculum teacher → 8 → 16 → 32 against from-scratch runs, over seeds),
+//! distill the teacher into the student, evaluate teacher, student and baselines through the
+//! runtime, and write a report folder:
+//!
+//! ```text
+//! <out>/pipeline.toml        the config that ran
+//! <out>/runs/…               every training run (eval.csv, train.csv, best.dsr, …)
+//! <out>/distill/…            the distillation run and its report
+//! <out>/models/{teacher,student}.dsr
+//! <out>/curves_n<N>.svg      transfer vs scratch learning curves per swarm size
+//! <out>/eval/…               benchmark table (CSV) and Figure-8 plots
+//! <out>/report.md            everything above in one page
+//! ```
+//!
+//! Restartable: finished runs are skipped and interrupted ones resumed (see [`runs`]).
+
+mod config;
+pub mod curves;
+mod report;
+mod runs;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use dsrnet_trainer::best::BEST_MODEL_FILE;
+use dsrnet_trainer::config::TrainConfig;
+use dsrnet_trainer::distill::{distill, DistillOptions};
+
+pub use config::{PipelineConfig, QUICK_TOML};
+use runs::{run_all, run_training, RunSpec, Task};
+
+use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs, ScenarioArg};
+
+/// Arguments of `dsrnet pipeline`.
+#[derive(clap::Args, Debug)]
+pub struct PipelineArgs {
+    /// Pipeline config (budgets, seeds, the teacher's and the distillation's configs).
+    #[arg(
+        long,
+        default_value = "configs/pipeline.toml",
+        conflicts_with = "quick"
+    )]
+    pub config: PathBuf,
+    /// Use the built-in tiny budgets instead (configs/pipeline-quick.toml): minutes on a
+    /// laptop, checks that every stage runs, not that the policy is good.
+    #[arg(long)]
+    pub quick: bool,
+    /// Report folder; run again with the same folder to continue an interrupted pipeline.
+    #[arg(long, default_value = "reports/pipeline")]
+    pub out: PathBuf,
+    /// Training runs at once (overrides the config's `jobs`).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// The run directories of one pipeline, by role.
+pub struct Plan {
+    /// The teacher's run.
+    pub teacher: RunSpec,
+    /// Per transfer size: (size, the size it transfers from, transfer runs, scratch runs),
+    /// one run per seed.
+    pub study: Vec<(usize, usize, Vec<RunSpec>, Vec<RunSpec>)>,
+}
+
+/// The training runs `cfg` asks for, laid out under `out/runs`.
+pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
+    let runs = out.join("runs");
+    // Pipeline checkpoints leave the replay out: they stay small (tens of MB instead of
+    // GBs at 32 UAVs), and an interrupted run resumes with a refilled replay.
+    let base = TrainConfig {
+        checkpoint_replay: false,
+        ..cfg.teacher.clone()
+    };
+    let teacher = RunSpec {
+        name: format!("teacher n{}", base.n_uavs),
+        dir: runs.join(format!("teacher_n{}", base.n_uavs)),
+        from: None,
+        cfg: base.clone(),
+    };
+    let t = &cfg.transfer;
+    let mut study = Vec::new();
+    let mut prev_n = base.n_uavs;
+    for (k, &n) in t.sizes.iter().enumerate() {
+        let stage = |seed: u64, kind: &str| TrainConfig {
+            exp_name: format!("{kind}{n}"),
+            n_uavs: n,
+            total_env_steps: t.steps[k],
+            seed,
+            eval_every_steps: t.eval_every_steps[k],
+            eval_episodes: t.eval_episodes.unwrap_or(base.eval_episodes),
+            checkpoint_every_steps: t.steps[k],
+            // Both arms explore over the same share of their budget.
+            epsilon_anneal_steps: base.epsilon_anneal_steps.min(t.steps[k] / 4),
+            ..base.clone()
+        };
+        let mut transfer = Vec::new();
+        let mut scratch = Vec::new();
+        for s in 0..t.seeds_per_size[k] as u64 {
+            // Seed s continues seed s's chain; the first step starts from the one teacher.
+            let from = if k == 0 {
+                teacher.dir.clone()
+            } else {
+                runs.join(format!("transfer_n{prev_n}_seed{s}"))
+            };
+            transfer.push(RunSpec {
+                name: format!("transfer {prev_n}->{n} seed{s}"),
+                dir: runs.join(format!("transfer_n{n}_seed{s}")),
+                from: Some(from.join(dsrnet_trainer::train::CHECKPOINT_FILE)),
+                cfg: stage(s, "transfer"),
+            });
+            scratch.push(RunSpec {
+                name: format!("scratch n{n} seed{s}"),
+                dir: runs.join(format!("scratch_n{n}_seed{s}")),
+                from: None,
+                cfg: stage(s, "scratch"),
+            });
+        }
+        study.push((n, prev_n, transfer, scratch));
+        prev_n = n;
+    }
+    Plan { teacher, study }
+}
+
+/// Runs `dsrnet pipeline`.
+pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
+    let mut cfg = if args.quick {
+        PipelineConfig::from_toml_str(QUICK_TOML)?
+    } else {
+        PipelineConfig::from_toml_file(&args.config)?
+    };
+    if let Some(j) = args.jobs {
+        cfg.jobs = j;
+    }
+    cfg.validate()?;
+    let out = &args.out;
+    std::fs::create_dir_all(out.join("models"))
+        .with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join("pipeline.toml"), cfg.to_toml_string()?)?;
+    let t0 = Instant::now();
+    let plan = plan(&cfg, out);
+
+    // The task graph: teacher first; transfer chains before scratch runs (they are the
+    // longest paths); the distillation as soon as the teacher is done.
+    let teacher_model = out.join("models/teacher.dsr");
+    let student_model = out.join("models/student.dsr");
+    let distill_dir = out.join("distill");
+    let mut tasks: Vec<Task<'_>> = vec![Task {
+        name: plan.teacher.name.clone(),
+        deps: vec![],
+        run: Box::new(|| {
+            let t = run_training(&plan.teacher)?;
+            // The shipped teacher is the best validation snapshot.
+            copy(&plan.teacher.dir.join(BEST_MODEL_FILE), &teacher_model)?;
+            Ok(t)
+        }),
+    }];
+    tasks.push(Task {
+        name: "distill".into(),
+        deps: vec![0],
+        run: Box::new(|| {
+            if student_model.exists() {
+                return Ok(None);
+            }
+            let t = Instant::now();
+            let bytes = dsrnet_trainer::distill::run::read_teacher(&teacher_model)?;
+            let summary = distill(
+                &cfg.distill,
+                &bytes,
+                &DistillOptions {
+                    out_dir: distill_dir.clone(),
+                    progress: false,
+                    compare_losses: true,
+                    teacher_name: "models/teacher.dsr".into(),
+                },
+            )?;
+            copy(&summary.student_path, &student_model)?;
+            Ok(Some(t.elapsed().as_secs_f64()))
+        }),
+    });
+    let mut index_of_transfer = std::collections::HashMap::new();
+    for (_, _, transfer, _) in &plan.study {
+        for spec in transfer {
+            let deps = match index_of_transfer.get(&spec.from.as_ref().and_then(|p| p.parent())) {
+                Some(&i) => vec![i],
+                None => vec![0],
+            };
+            index_of_transfer.insert(Some(spec.dir.as_path()), tasks.len());
+            tasks.push(Task {
+                name: spec.name.clone(),
+                deps,
+                run: Box::new(move || run_training(spec)),
+            });
+        }
+    }
+    for (_, _, _, scratch) in &plan.study {
+        for spec in scratch {
+            tasks.push(Task {
+                name: spec.name.clone(),
+                deps: vec![],
+                run: Box::new(move || run_training(spec)),
+            });
+        }
+    }
+    eprintln!(
+        "pipeline: {} tasks on {} threads, report in {}",
+        tasks.len(),
+        cfg.jobs,
+        out.display()
+    );
+    let times = run_all(&tasks, cfg.jobs)?;
+    let names: Vec<String> = tasks.iter().map(|t| t.name.clone()).collect();
+    drop(tasks);
+
+    // The benchmark evaluation, every learned policy through the runtime.
+    let eval_args = EvalArgs {
+        controllers: vec![ControllerArg::Orca, ControllerArg::Straight],
+        models: vec![teacher_model.clone(), student_model.clone()],
+        uavs: cfg.eval.uavs.clone(),
+        episodes: cfg.eval.episodes,
+        out: out.join("eval"),
+        render: true,
+        scenario: ScenarioArg::PathwayV1,
+    };
+    let controllers = controllers_for(&eval_args)?;
+    let results = run_controllers(&eval_args, &controllers)?;
+
+    let report = report::write(&report::Input {
+        cfg: &cfg,
+        out,
+        plan: &plan,
+        task_times: names.iter().cloned().zip(times).collect(),
+        results: &results,
+        wall_s: t0.elapsed().as_secs_f64(),
+        quick: args.quick,
+    })?;
+    println!("wrote {}", report.display());
+    Ok(())
+}
+
+fn copy(from: &Path, to: &Path) -> anyhow::Result<()> {
+    std::fs::copy(from, to)
+        .map(|_| ())
+        .with_context(|| format!("copying {} to {}", from.display(), to.display()))
+}
