@@ -223,7 +223,7 @@ impl<const K: usize> Nearest<K> {
 /// Feature row of one entity as seen from an observer of radius `own_radius_m`: the
 /// definition, one entity at a time. [`entity_features_x4`] computes the same four at a time
 /// and is what [`featurize`] runs; a test holds the two bit-identical.
-#[cfg_attr(not(test), allow(dead_code))]
+#[cfg_attr(not(any(test, target_os = "none")), allow(dead_code))]
 fn entity_features(e: &Entity, frame: &GoalFrame, own_radius_m: f32) -> [f32; D_ENT] {
     let p = frame.to_local(e.rel_pos_m);
     let v = frame.to_local(e.rel_vel_mps);
@@ -265,6 +265,7 @@ fn lanes(f: impl Fn(usize) -> f32) -> [f32; BATCH] {
     core::array::from_fn(f)
 }
 
+#[cfg_attr(target_os = "none", allow(dead_code))]
 /// [`entity_features`] of four entities at once, bit for bit the same: every lane does the
 /// same operations in the same order (so divisions and the arithmetic compile to packed
 /// instructions; `sqrtf` stays per lane), only the values are laid out structure-of-arrays.
@@ -375,6 +376,15 @@ pub fn featurize(obs: &Observation<'_>, out: &mut Features) -> Result<(), Fallba
     let n = uavs.len + obstacles.len;
     chosen[..uavs.len].copy_from_slice(&uavs.idx[..uavs.len]);
     chosen[uavs.len..n].copy_from_slice(&obstacles.idx[..obstacles.len]);
+    // Bare-metal targets (a scalar FPU: batching gains nothing there and costs stack
+    // traffic) run the one-at-a-time definition; the results are the same bit for bit.
+    #[cfg(target_os = "none")]
+    for (k, &i) in chosen[..n].iter().enumerate() {
+        let e = &obs.entities[i];
+        out.entities[k] = entity_features(e, &frame, own.radius_m);
+        out.kinds[k] = e.kind;
+    }
+    #[cfg(not(target_os = "none"))]
     for (b, idx) in chosen[..n].chunks(BATCH).enumerate() {
         let es: [&Entity; BATCH] =
             core::array::from_fn(|l| &obs.entities[idx[l.min(idx.len() - 1)]]);

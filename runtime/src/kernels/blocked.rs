@@ -28,14 +28,27 @@ const GEMM_COLS: usize = crate::featurize::D_ENT;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Blocked;
 
-/// `acc += a ⊙ x`, lane by lane. Kept as its own loop per accumulator so that LLVM's SLP
-/// vectoriser packs the lanes of one accumulator (vertical adds) rather than the same lane
-/// of several accumulators (which needs shuffles on every step).
+/// `acc[k] += a[k] * x[k]` for the listed lanes, written out: a loop over the lanes is not
+/// unrolled at `opt-level = "s"` (the firmware's), which then keeps the accumulators in
+/// memory and costs a load and a store per multiply-add on a Cortex-M7.
+macro_rules! mul_add_lanes {
+    ($acc:ident, $a:ident, $x:ident; $($k:literal)*) => {
+        $( $acc[$k] += $a[$k] * $x[$k]; )*
+    };
+}
+
+/// `acc += a ⊙ x` over eight lanes. One call per accumulator so that LLVM's SLP vectoriser
+/// packs the lanes of one accumulator (vertical adds) rather than the same lane of several
+/// accumulators (which needs shuffles on every step).
 #[inline(always)]
-fn mul_add<const L: usize>(acc: &mut [f32; L], a: &[f32; L], x: &[f32; L]) {
-    for k in 0..L {
-        acc[k] += a[k] * x[k];
-    }
+fn mul_add(acc: &mut [f32; LANES], a: &[f32; LANES], x: &[f32; LANES]) {
+    mul_add_lanes!(acc, a, x; 0 1 2 3 4 5 6 7);
+}
+
+/// [`mul_add`] over four lanes.
+#[inline(always)]
+fn mul_add4(acc: &mut [f32; 4], a: &[f32; 4], x: &[f32; 4]) {
+    mul_add_lanes!(acc, a, x; 0 1 2 3);
 }
 
 /// `acc += s · x`, lane by lane (a broadcast scalar).
@@ -105,7 +118,7 @@ fn row_lanes<'x>(
     }
     let mut sums = fold(acc);
     if let (Some(xv), Some(a)) = (x4, chunks::<4>(after_chunks::<LANES>(row)).next()) {
-        mul_add(&mut sums, a, xv);
+        mul_add4(&mut sums, a, xv);
     }
     sums
 }
@@ -130,21 +143,32 @@ fn gemv_rows(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
     #[cfg(not(target_os = "none"))]
     {
         if let Ok(x16) = <&[f32; 16]>::try_from(x) {
-            return gemv_body(w, x16, b, y, relu);
+            return gemv_body::<true>(w, x16, b, y, relu);
         } else if let Ok(x32) = <&[f32; 32]>::try_from(x) {
-            return gemv_body(w, x32, b, y, relu);
+            return gemv_body::<true>(w, x32, b, y, relu);
         } else if let Ok(x64) = <&[f32; 64]>::try_from(x) {
-            return gemv_body(w, x64, b, y, relu);
+            return gemv_body::<true>(w, x64, b, y, relu);
         } else if let Ok(x128) = <&[f32; 128]>::try_from(x) {
-            return gemv_body(w, x128, b, y, relu);
+            return gemv_body::<true>(w, x128, b, y, relu);
         }
     }
-    gemv_body(w, x, b, y, relu)
+    gemv_body::<{ !cfg!(target_os = "none") }>(w, x, b, y, relu)
 }
 
-/// [`gemv_rows`] for any width.
+/// [`gemv_rows`] for any width; four rows at a time when `QUADS`, else one at a time.
+///
+/// A row's result is the same either way, bit for bit (tested): its eight lanes, their fold
+/// to four, the `(l0 + l2) + (l1 + l3)` sum and the tail and bias additions happen in the
+/// same order. Bare-metal targets run rows one at a time: on a scalar FPU four rows of eight
+/// accumulators would not fit the 32 registers and spill on every step.
 #[inline(always)]
-fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool) {
+fn gemv_body<const QUADS: bool>(
+    w: &[f32],
+    x: &[f32],
+    b: Option<&[f32]>,
+    y: &mut [f32],
+    relu: bool,
+) {
     let cols = x.len();
     if cols == 0 {
         match b {
@@ -165,9 +189,14 @@ fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
                 .map(|(a, c)| a * c)
                 .sum::<f32>()
         };
-        let mut quads = w.chunks_exact(4 * cols);
-        let mut y4 = y.chunks_exact_mut(4);
-        for (q, (quad, yq)) in (&mut quads).zip(&mut y4).enumerate() {
+        let quad_rows = if QUADS { y.len() / 4 * 4 } else { 0 };
+        let (y_quads, y_rest) = y.split_at_mut(quad_rows);
+        let (w_quads, w_rest) = w.split_at(quad_rows * cols);
+        for (q, (quad, yq)) in w_quads
+            .chunks_exact(4 * cols)
+            .zip(y_quads.chunks_exact_mut(4))
+            .enumerate()
+        {
             let (r0, rest) = quad.split_at(cols);
             let (r1, rest) = rest.split_at(cols);
             let (r2, r3) = rest.split_at(cols);
@@ -186,7 +215,7 @@ fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             if let Some(xv) = x4 {
                 for (l, r) in lanes.iter_mut().zip([r0, r1, r2, r3]) {
                     if let Some(a) = chunks::<4>(&r[cols - x_rest.len()..]).next() {
-                        mul_add(l, a, xv);
+                        mul_add4(l, a, xv);
                     }
                 }
             }
@@ -203,16 +232,17 @@ fn gemv_body(w: &[f32], x: &[f32], b: Option<&[f32]>, y: &mut [f32], relu: bool)
             }
             yq.copy_from_slice(&sums);
         }
-        let y_rest = y4.into_remainder();
-        let done = b.map_or(0, |b| b.len() - y_rest.len());
-        for (r, (yo, row)) in y_rest
-            .iter_mut()
-            .zip(quads.remainder().chunks_exact(cols))
-            .enumerate()
-        {
+        let b_rest = b.map(|b| &b[quad_rows..]);
+        for (r, (yo, row)) in y_rest.iter_mut().zip(w_rest.chunks_exact(cols)).enumerate() {
             let l = row_lanes(row, x8.clone(), x4);
-            let s = ((l[0] + l[2]) + (l[1] + l[3])) + tail(row);
-            *yo = s + b.map_or(0.0, |b| b[done + r]);
+            let mut s = (l[0] + l[2]) + (l[1] + l[3]);
+            if !x_tail.is_empty() {
+                s += tail(row);
+            }
+            if let Some(bi) = b_rest.and_then(|b| b.get(r)) {
+                s += bi;
+            }
+            *yo = s;
         }
     }
     if relu {
@@ -366,6 +396,32 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Rows one at a time (bare metal) and four at a time (the rest) agree bit for bit.
+        #[test]
+        fn gemv_rows_one_or_four_at_a_time_are_bit_identical(
+            rows in 0usize..40,
+            cols in 0usize..70,
+            bias in any::<bool>(),
+            seed in any::<u64>(),
+        ) {
+            let mut state = seed | 1;
+            let mut next = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+            };
+            let w: std::vec::Vec<f32> = (0..rows * cols).map(|_| next()).collect();
+            let x: std::vec::Vec<f32> = (0..cols).map(|_| next()).collect();
+            let b: std::vec::Vec<f32> = (0..rows).map(|_| next()).collect();
+            let b = bias.then_some(&b[..]);
+            let (mut quads, mut ones) = (std::vec![0.0; rows], std::vec![1.0; rows]);
+            gemv_body::<true>(&w, &x, b, &mut quads, false);
+            gemv_body::<false>(&w, &x, b, &mut ones, false);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<std::vec::Vec<_>>();
+            prop_assert_eq!(bits(&quads), bits(&ones));
+        }
 
         /// The bare-metal entity GEMM and the SIMD one sum in the same order: bit-identical.
         #[test]
