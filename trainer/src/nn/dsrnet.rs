@@ -21,7 +21,7 @@ use super::embedding::{EmbeddingCache, KindEmbedding};
 use super::kernels::{axpy, View, ViewMut};
 use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
-use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
+use super::params::{visit_prefixed, visit_prefixed_mut, Parameters, ParametersExt};
 
 /// Sizes of a DSRNet agent.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -112,21 +112,115 @@ pub struct DsrNet {
     mlp: Mlp,
 }
 
+/// How a batch is cut up for [`DsrNet`]'s forward and backward.
+///
+/// Rows (agents) are split into `n_shards` contiguous shards, each run on its own thread when
+/// the machine has the cores; within a shard the encoder (embeddings and attention) runs
+/// `chunk_agents` agents at a time so its per-token buffers stay in cache.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Plan {
+    /// Agents per encoder chunk.
+    pub chunk_agents: usize,
+    /// Shards of a large batch.
+    pub n_shards: usize,
+    /// A batch runs as one shard unless every shard would get at least this many agents.
+    pub min_shard_agents: usize,
+}
+
+impl Plan {
+    /// The plan every public entry point uses.
+    ///
+    /// * 128 agents per chunk: the encoder's chunk buffers (tokens, attention intermediates
+    ///   and, in backward, their gradients, about 8 KB per agent at d = 64 with 12 entities)
+    ///   stay within a 2 MiB L2 instead of streaming hundreds of MB per pass through memory.
+    /// * 2 shards, fixed rather than the machine's core count: the shard layout fixes the
+    ///   order in which parameter gradients are summed, so a run is bit-identical on any
+    ///   machine and under any timing. The shards run on two threads when
+    ///   `std::thread::available_parallelism()` is at least 2, one after the other
+    ///   otherwise (same results either way).
+    /// * 1,024 agents per shard at least: below that a thread start costs more than it saves.
+    pub const DEFAULT: Plan = Plan {
+        chunk_agents: 128,
+        n_shards: 2,
+        min_shard_agents: 1024,
+    };
+
+    /// The row ranges of the shards of an `n`-agent batch (one empty shard when `n` is 0).
+    fn shards(&self, n: usize) -> Vec<std::ops::Range<usize>> {
+        let k = if n >= self.n_shards * self.min_shard_agents {
+            self.n_shards.max(1)
+        } else {
+            1
+        };
+        let per = n.div_ceil(k);
+        (0..k)
+            .map(|i| (i * per).min(n)..((i + 1) * per).min(n))
+            .collect()
+    }
+}
+
+/// Whether shards may run on threads (the machine has more than one core).
+fn threads_available() -> bool {
+    static MULTI: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *MULTI.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1))
+}
+
+/// Runs `f` on every item: the first on this thread, the others on scoped threads when
+/// cores allow. Items are independent, so the results do not depend on the schedule.
+fn run_shards<T: Send>(items: Vec<T>, f: impl Fn(T) + Sync) {
+    if items.len() <= 1 || !threads_available() {
+        items.into_iter().for_each(&f);
+        return;
+    }
+    std::thread::scope(|s| {
+        let mut items = items.into_iter();
+        let first = items.next();
+        let f = &f;
+        for item in items {
+            s.spawn(move || f(item));
+        }
+        if let Some(item) = first {
+            f(item);
+        }
+    });
+}
+
+/// The encoder's buffers for one chunk of agents: tokens and what attention saved.
+#[derive(Clone, Debug, Default)]
+struct Encoder {
+    /// Tokens T, (chunk, k_pad + 1, d): own token first, absent rows zero.
+    tokens: Vec<f32>,
+    token_mask: Vec<bool>,
+    emb: EmbeddingCache,
+    attn: AttentionCache,
+}
+
+/// What forward keeps of one shard: z and the MLP activations. Tokens are not kept; backward
+/// recomputes them chunk by chunk from the input copy (cheaper than the memory traffic).
+#[derive(Clone, Debug, Default)]
+struct ShardCache {
+    /// z = [e_0 ; c], (shard, 2d).
+    z: Vec<f32>,
+    mlp: MlpCache,
+    enc: Encoder,
+}
+
 /// Everything the batched forward computed, for backward; reuse it across calls
 /// ([`DsrNet::forward_with`]) to keep the big buffers allocated.
 #[derive(Clone, Debug, Default)]
 pub struct DsrCache {
     batch: usize,
-    k_pad: usize,
-    own_in: Vec<f32>,
-    /// Tokens T, (B, k_pad + 1, d): own token first, absent rows zero.
-    tokens: Vec<f32>,
-    token_mask: Vec<bool>,
-    emb: EmbeddingCache,
-    attn: AttentionCache,
-    /// z = [e_0 ; c], (B, 2d).
-    z: Vec<f32>,
-    mlp: MlpCache,
+    /// The plan's chunk size, for backward.
+    chunk_agents: usize,
+    /// Copy of the forward's input (backward recomputes the encoder from it).
+    input: AgentBatch,
+    /// Q, (B, A).
+    q: Vec<f32>,
+    /// α, (B, H, k_pad + 1).
+    alpha: Vec<f32>,
+    /// Row ranges of the shards, and what each kept.
+    ranges: Vec<std::ops::Range<usize>>,
+    shards: Vec<ShardCache>,
 }
 
 impl DsrCache {
@@ -137,7 +231,7 @@ impl DsrCache {
 
     /// Q of the last forward, (B, A) row-major.
     pub fn q(&self) -> &[f32] {
-        self.mlp.output()
+        &self.q
     }
 
     /// Number of agents of the last forward.
@@ -147,7 +241,7 @@ impl DsrCache {
 
     /// Attention weights of the last forward, (B, H, k_pad + 1).
     pub fn attention(&self) -> &[f32] {
-        self.attn.alpha()
+        &self.alpha
     }
 }
 
@@ -219,62 +313,134 @@ impl DsrNet {
         (cache.q().to_vec(), cache)
     }
 
-    /// Q-values only (target network, acting).
+    /// Q-values only (target network, acting): no input copy for backward.
     pub fn q_values(&self, batch: &AgentBatch) -> Vec<f32> {
-        self.forward(batch).0
+        let mut cache = DsrCache::new();
+        self.forward_plan(batch, &mut cache, false, Plan::DEFAULT);
+        cache.q
     }
 
     /// Forward into a reused cache; returns Q (B, A) row-major.
     pub fn forward_with<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
-        let d = self.cfg.d_model;
-        let (n, k) = (batch.n_agents(), batch.k_pad());
-        let n_tok = k + 1;
-        cache.batch = n;
-        cache.k_pad = k;
-        cache.own_in.clear();
-        cache.own_in.extend_from_slice(&batch.own);
-        cache.tokens.resize(n * n_tok * d, 0.0);
+        self.forward_plan(batch, cache, true, Plan::DEFAULT);
+        &cache.q
+    }
 
+    /// Forward under an explicit [`Plan`]; `keep_input` copies the input for backward.
+    pub(crate) fn forward_plan(
+        &self,
+        batch: &AgentBatch,
+        cache: &mut DsrCache,
+        keep_input: bool,
+        plan: Plan,
+    ) {
+        let n = batch.n_agents();
+        let per_agent_alpha = self.cfg.n_heads * batch.n_tokens();
+        cache.batch = n;
+        cache.chunk_agents = plan.chunk_agents;
+        if keep_input {
+            cache.input.copy_from(batch);
+        } else {
+            cache.input.clear(0);
+        }
+        cache.q.resize(n * N_ACTIONS, 0.0);
+        cache.alpha.resize(n * per_agent_alpha, 0.0);
+        cache.ranges = plan.shards(n);
+        cache
+            .shards
+            .resize_with(cache.ranges.len(), ShardCache::default);
+        // One work item per shard: its rows, its kept state and its slices of Q and α.
+        let mut items = Vec::with_capacity(cache.ranges.len());
+        let (mut q_rest, mut a_rest) = (&mut cache.q[..], &mut cache.alpha[..]);
+        for (range, shard) in cache.ranges.iter().zip(cache.shards.iter_mut()) {
+            let (q, qr) = std::mem::take(&mut q_rest).split_at_mut(range.len() * N_ACTIONS);
+            let (a, ar) = std::mem::take(&mut a_rest).split_at_mut(range.len() * per_agent_alpha);
+            (q_rest, a_rest) = (qr, ar);
+            items.push((range.clone(), shard, q, a));
+        }
+        run_shards(items, |(range, shard, q, alpha)| {
+            self.forward_shard(batch, range, shard, q, alpha, plan.chunk_agents);
+        });
+    }
+
+    /// Forward of rows `range` of `batch`: encoder chunk by chunk into z, then the MLP.
+    fn forward_shard(
+        &self,
+        batch: &AgentBatch,
+        range: std::ops::Range<usize>,
+        shard: &mut ShardCache,
+        q: &mut [f32],
+        alpha: &mut [f32],
+        chunk_agents: usize,
+    ) {
+        let d = self.cfg.d_model;
+        let n = range.len();
+        let per_agent_alpha = self.cfg.n_heads * batch.n_tokens();
+        shard.z.resize(n * 2 * d, 0.0);
+        let chunk = chunk_agents.max(1);
+        for c0 in (0..n).step_by(chunk) {
+            let nb = chunk.min(n - c0);
+            let z = &mut shard.z[c0 * 2 * d..(c0 + nb) * 2 * d];
+            self.encode_chunk(batch, range.start + c0, nb, &mut shard.enc, z);
+            alpha[c0 * per_agent_alpha..(c0 + nb) * per_agent_alpha]
+                .copy_from_slice(shard.enc.attn.alpha());
+        }
+        self.mlp
+            .forward_view(View::new(&shard.z, n, 2 * d), &mut shard.mlp);
+        q.copy_from_slice(shard.mlp.output());
+    }
+
+    /// Embeddings and attention of agents `b0 .. b0 + nb`, writing z = [e_0 ; c] (nb, 2d).
+    fn encode_chunk(
+        &self,
+        batch: &AgentBatch,
+        b0: usize,
+        nb: usize,
+        enc: &mut Encoder,
+        z: &mut [f32],
+    ) {
+        let d = self.cfg.d_model;
+        let k = batch.k_pad();
+        let n_tok = k + 1;
+        enc.tokens.resize(nb * n_tok * d, 0.0);
         // 1. Own tokens straight into token slot 0 of every agent (row stride n_tok·d).
-        let own_in = View::new(&batch.own, n, D_OWN);
+        let own_in = View::new(&batch.own[b0 * D_OWN..(b0 + nb) * D_OWN], nb, D_OWN);
         self.own
-            .forward_view_relu(own_in, ViewMut::strided(&mut cache.tokens, n, d, n_tok * d));
-        // 2. Entity tokens: one GEMM per kind over all agents, scattered into slots 1..=k.
-        let ents = View::new(&batch.entities, n * k, D_ENT);
+            .forward_view_relu(own_in, ViewMut::strided(&mut enc.tokens, nb, d, n_tok * d));
+        // 2. Entity tokens: one GEMM per kind over the chunk, scattered into slots 1..=k.
+        let (e0, e1) = (b0 * k, (b0 + nb) * k);
+        let ents = View::new(&batch.entities[e0 * D_ENT..e1 * D_ENT], nb * k, D_ENT);
+        let mask = &batch.mask[e0..e1];
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
         self.ent.forward_scatter(
             ents,
-            &batch.kinds,
-            &batch.mask,
-            &mut cache.tokens,
+            &batch.kinds[e0..e1],
+            mask,
+            &mut enc.tokens,
             slot,
-            &mut cache.emb,
+            &mut enc.emb,
         );
-        cache.token_mask.clear();
-        for b in 0..n {
-            cache.token_mask.push(true);
+        // Absent rows must be zero: the buffer is reused across chunks.
+        enc.token_mask.clear();
+        for b in 0..nb {
+            enc.token_mask.push(true);
             for j in 0..k {
-                let present = batch.mask[b * k + j];
-                cache.token_mask.push(present);
+                let present = mask[b * k + j];
+                enc.token_mask.push(present);
                 if !present {
                     let o = (b * n_tok + 1 + j) * d;
-                    cache.tokens[o..o + d].fill(0.0);
+                    enc.tokens[o..o + d].fill(0.0);
                 }
             }
         }
         // 3. z = [e_0 ; c], attention writing straight into the right half.
-        cache.z.resize(n * 2 * d, 0.0);
-        for b in 0..n {
-            cache.z[b * 2 * d..b * 2 * d + d]
-                .copy_from_slice(&cache.tokens[b * n_tok * d..b * n_tok * d + d]);
+        for b in 0..nb {
+            z[b * 2 * d..b * 2 * d + d]
+                .copy_from_slice(&enc.tokens[b * n_tok * d..b * n_tok * d + d]);
         }
-        let c = ViewMut::new(&mut cache.z, n, 2 * d).into_cols(d, d);
+        let c = ViewMut::new(z, nb, 2 * d).into_cols(d, d);
         self.attn
-            .forward_into(&cache.tokens, n_tok, &cache.token_mask, c, &mut cache.attn);
-        // 4. MLP to Q.
-        self.mlp
-            .forward_view(View::new(&cache.z, n, 2 * d), &mut cache.mlp);
-        cache.mlp.output()
+            .forward_into(&enc.tokens, n_tok, &enc.token_mask, c, &mut enc.attn);
     }
 
     /// Adds dL/dθ into `grads` (same shape as `self`, e.g. from `zeros_like`) given
@@ -285,6 +451,9 @@ impl DsrNet {
 
     /// [`DsrNet::backward`] with reused buffers: keep one [`DsrScratch`] per learner so the
     /// large per-step buffers are not allocated (and page-faulted in) again every update.
+    ///
+    /// Shard 0 adds straight into `grads`; every other shard sums into its own buffer, added
+    /// to `grads` in shard order afterwards, so the result does not depend on the schedule.
     pub fn backward_with(
         &self,
         cache: &DsrCache,
@@ -292,68 +461,165 @@ impl DsrNet {
         grads: &mut DsrNet,
         scratch: &mut DsrScratch,
     ) {
-        let d = self.cfg.d_model;
-        let (n, k) = (cache.batch, cache.k_pad);
-        let n_tok = k + 1;
+        let n = cache.batch;
         assert_eq!(dq.len(), n * N_ACTIONS, "dq shape");
-        let DsrScratch {
-            dz,
-            dtokens,
-            d_own,
-            attn,
-            mlp,
-            emb,
-        } = scratch;
+        assert_eq!(
+            cache.input.n_agents(),
+            n,
+            "backward needs a cache from forward / forward_with"
+        );
+        let n_shards = cache.ranges.len();
+        scratch.shards.resize_with(n_shards, ShardScratch::default);
+        let mut items = Vec::with_capacity(n_shards);
+        let mut first = Some(&mut *grads);
+        for (i, ((range, shard), bufs)) in cache
+            .ranges
+            .iter()
+            .zip(&cache.shards)
+            .zip(scratch.shards.iter_mut())
+            .enumerate()
+        {
+            let g: &mut DsrNet = if i == 0 {
+                first.take().expect("shard 0 comes first")
+            } else {
+                let g = bufs.grads.get_or_insert_with(|| self.zeros_like());
+                g.fill(0.0);
+                g
+            };
+            let dq_s = &dq[range.start * N_ACTIONS..range.end * N_ACTIONS];
+            items.push((range.clone(), shard, &mut bufs.bufs, dq_s, g));
+        }
+        run_shards(items, |(range, shard, bufs, dq_s, g)| {
+            self.backward_shard(
+                &cache.input,
+                range,
+                shard,
+                dq_s,
+                g,
+                bufs,
+                cache.chunk_agents,
+            );
+        });
+        for s in &scratch.shards[1..n_shards] {
+            let g = s.grads.as_ref().expect("filled above");
+            grads
+                .add_scaled(1.0, g)
+                .expect("shard gradients have the model's layout");
+        }
+    }
+
+    /// Backward of one shard: the MLP over the shard, then the encoder chunk by chunk
+    /// (recomputed from the input, then differentiated while its buffers are hot).
+    // The shard's inputs, what forward kept, its slice of dQ, the gradient, the scratch and
+    // the chunk size; bundling them would only rename them.
+    #[allow(clippy::too_many_arguments)]
+    fn backward_shard(
+        &self,
+        input: &AgentBatch,
+        range: std::ops::Range<usize>,
+        shard: &ShardCache,
+        dq: &[f32],
+        grads: &mut DsrNet,
+        bufs: &mut ShardBufs,
+        chunk_agents: usize,
+    ) {
+        let d = self.cfg.d_model;
+        let n = range.len();
         // 4. MLP
-        let dz = sized(dz, n * 2 * d, false);
-        let z = View::new(&cache.z, n, 2 * d);
+        let dz = sized(&mut bufs.dz, n * 2 * d, false);
+        let z = View::new(&shard.z, n, 2 * d);
         self.mlp.backward_view(
             z,
-            &cache.mlp,
+            &shard.mlp,
             dq,
             &mut grads.mlp,
             Some(ViewMut::new(&mut *dz, n, 2 * d)),
-            mlp,
+            &mut bufs.mlp,
         );
+        let chunk = chunk_agents.max(1);
+        for c0 in (0..n).step_by(chunk) {
+            let nb = chunk.min(n - c0);
+            let dz_c = &dz[c0 * 2 * d..(c0 + nb) * 2 * d];
+            self.backward_chunk(input, range.start + c0, nb, dz_c, grads, &mut bufs.chunk);
+        }
+    }
+
+    /// Encoder backward of agents `b0 .. b0 + nb` given dL/dz (nb, 2d).
+    fn backward_chunk(
+        &self,
+        input: &AgentBatch,
+        b0: usize,
+        nb: usize,
+        dz: &[f32],
+        grads: &mut DsrNet,
+        s: &mut ChunkScratch,
+    ) {
+        let d = self.cfg.d_model;
+        let k = input.k_pad();
+        let n_tok = k + 1;
+        // Recompute the chunk's tokens and attention intermediates (bit-identical to forward).
+        s.z.resize(nb * 2 * d, 0.0);
+        self.encode_chunk(input, b0, nb, &mut s.enc, &mut s.z);
+        let enc = &s.enc;
         // 3. attention, then the direct e_0 path of z
-        let dtokens = sized(dtokens, n * n_tok * d, true);
-        let dc = View::new(dz, n, 2 * d).cols_range(d, d);
+        let dtokens = sized(&mut s.dtokens, nb * n_tok * d, true);
+        let dc = View::new(dz, nb, 2 * d).cols_range(d, d);
         self.attn.backward_into(
-            &cache.attn,
-            &cache.tokens,
-            &cache.token_mask,
+            &enc.attn,
+            &enc.tokens,
+            &enc.token_mask,
             dc,
             &mut grads.attn,
             dtokens,
-            attn,
+            &mut s.attn,
         );
-        let d_own = sized(d_own, n * d, false);
-        for b in 0..n {
+        let d_own = sized(&mut s.d_own, nb * d, false);
+        for b in 0..nb {
             let t0 = b * n_tok * d;
             let row = &mut d_own[b * d..(b + 1) * d];
             row.copy_from_slice(&dtokens[t0..t0 + d]);
             axpy(row, 1.0, &dz[b * 2 * d..b * 2 * d + d]);
-            relu_backward(&cache.tokens[t0..t0 + d], row);
+            relu_backward(&enc.tokens[t0..t0 + d], row);
         }
         // 1. own embedding
-        let own_in = View::new(&cache.own_in, n, D_OWN);
+        let own_in = View::new(&input.own[b0 * D_OWN..(b0 + nb) * D_OWN], nb, D_OWN);
         self.own
-            .backward_params(own_in, View::new(d_own, n, d), &mut grads.own);
+            .backward_params(own_in, View::new(d_own, nb, d), &mut grads.own);
         // 2. entity embeddings
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
         self.ent
-            .backward_gather(&cache.emb, dtokens, slot, &mut grads.ent, None, emb);
+            .backward_gather(&enc.emb, dtokens, slot, &mut grads.ent, None, &mut s.emb);
     }
 }
 
-/// Reusable backward buffers of [`DsrNet::backward_with`].
+/// Reusable backward buffers of [`DsrNet::backward_with`], one set per shard.
 #[derive(Clone, Debug, Default)]
 pub struct DsrScratch {
+    shards: Vec<ShardScratch>,
+}
+
+/// One shard's backward buffers; `grads` sums the parameter gradient of shards after the first.
+#[derive(Clone, Debug, Default)]
+struct ShardScratch {
+    grads: Option<DsrNet>,
+    bufs: ShardBufs,
+}
+
+#[derive(Clone, Debug, Default)]
+struct ShardBufs {
     dz: Vec<f32>,
+    mlp: MlpScratch,
+    chunk: ChunkScratch,
+}
+
+/// The encoder's recomputed forward and its gradient buffers for one chunk.
+#[derive(Clone, Debug, Default)]
+struct ChunkScratch {
+    enc: Encoder,
+    z: Vec<f32>,
     dtokens: Vec<f32>,
     d_own: Vec<f32>,
     attn: AttentionScratch,
-    mlp: MlpScratch,
     emb: Vec<f32>,
 }
 
@@ -495,6 +761,53 @@ mod tests {
         for (a, b) in qf.iter().zip(&qg) {
             assert!((a - b).abs() < 1e-5);
         }
+    }
+
+    /// The gradient of `Σ c ⊙ Q` under `plan`.
+    fn grads_under(
+        net: &DsrNet,
+        batch: &AgentBatch,
+        c: &[f32],
+        plan: Plan,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let mut cache = DsrCache::new();
+        net.forward_plan(batch, &mut cache, true, plan);
+        let mut g = net.zeros_like();
+        net.backward_with(&cache, c, &mut g, &mut DsrScratch::default());
+        (cache.q().to_vec(), g.flatten())
+    }
+
+    #[test]
+    fn shards_and_chunks_give_the_one_piece_result_deterministically() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+        let feats: Vec<_> = (0..23).map(|i| random_features(i % 6, &mut rng)).collect();
+        let batch = AgentBatch::from_features(&feats);
+        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let whole = Plan {
+            chunk_agents: usize::MAX,
+            n_shards: 1,
+            min_shard_agents: 1,
+        };
+        // 3 shards of 8, 8, 7 agents in chunks of 3 (with a ragged last chunk).
+        let cut = Plan {
+            chunk_agents: 3,
+            n_shards: 3,
+            min_shard_agents: 2,
+        };
+        assert_eq!(cut.shards(23), vec![0..8, 8..16, 16..23]);
+        let (q1, g1) = grads_under(&net, &batch, &c, whole);
+        let (q2, g2) = grads_under(&net, &batch, &c, cut);
+        for (a, b) in q1.iter().zip(&q2) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        let scale = g1.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!((a - b).abs() <= 1e-5 * scale.max(1.0), "{a} vs {b}");
+        }
+        // Same plan, same bits, however the threads were scheduled.
+        let (q3, g3) = grads_under(&net, &batch, &c, cut);
+        assert_eq!((q2, g2), (q3, g3));
     }
 
     // Checks dL/dθ for every DSRNet tensor (own, both kind tables, attention, MLP, head) of
