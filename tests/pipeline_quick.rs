@@ -77,6 +77,19 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
         assert!(d.q.iter().all(|q| q.is_finite()));
     }
 
+    // Each model has a card that names its size and carries its benchmark rows.
+    for name in ["teacher", "student"] {
+        let card = read(&out.join("models").join(format!("{name}.MODEL_CARD.md")));
+        assert!(
+            card.contains("## How it was made") && card.contains("parameters"),
+            "{card}"
+        );
+        assert!(
+            card.contains(&format!("{name} ")) && card.contains("orca"),
+            "{card}"
+        );
+    }
+
     // The benchmark CSV has every policy at every size; the report has every section.
     let csv = read(&out.join("eval/metrics.csv"));
     for policy in ["teacher", "student", "orca", "straight"] {
@@ -104,10 +117,13 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
     }
     assert!(out.join("distill/report.md").is_file());
 
-    // Again on the same folder: nothing is retrained.
+    // Again on the same folder: nothing is retrained, and the report keeps the recorded
+    // wall times of the first invocation.
     let second = pipeline(&out);
     assert!(second.status.success());
+    let log = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(log.matches(": already done").count(), 8, "{log}");
     let report = read(&out.join("report.md"));
     let tasks = report.split("## Tasks").nth(1).unwrap();
-    assert_eq!(tasks.matches("| reused |").count(), 8, "{tasks}");
+    assert_eq!(tasks.matches(" s |").count(), 8, "{tasks}");
 }

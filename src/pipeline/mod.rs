@@ -15,6 +15,7 @@
 //!
 //! Restartable: finished runs are skipped and interrupted ones resumed (see [`runs`]).
 
+mod card;
 mod config;
 pub mod curves;
 mod report;
@@ -212,6 +213,8 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let times = run_all(&tasks, cfg.jobs)?;
     let names: Vec<String> = tasks.iter().map(|t| t.name.clone()).collect();
     drop(tasks);
+    // Wall times survive restarts: a task reused now keeps the time it took when it ran.
+    let task_times = remember_times(out, names.into_iter().zip(times).collect())?;
 
     // The benchmark evaluation, every learned policy through the runtime.
     let eval_args = EvalArgs {
@@ -226,17 +229,138 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let controllers = controllers_for(&eval_args)?;
     let results = run_controllers(&eval_args, &controllers)?;
 
+    write_cards(&cfg, &plan, out, &task_times, &results)?;
     let report = report::write(&report::Input {
         cfg: &cfg,
         out,
         plan: &plan,
-        task_times: names.iter().cloned().zip(times).collect(),
+        task_times,
         results: &results,
         wall_s: t0.elapsed().as_secs_f64(),
         quick: args.quick,
     })?;
     println!("wrote {}", report.display());
     Ok(())
+}
+
+/// Merges this invocation's task times into `out/task_times.json` (a reused task keeps its
+/// recorded time) and returns them in task order.
+fn remember_times(
+    out: &Path,
+    now: Vec<(String, Option<f64>)>,
+) -> anyhow::Result<Vec<(String, Option<f64>)>> {
+    let path = out.join("task_times.json");
+    let mut known: std::collections::BTreeMap<String, f64> = match std::fs::read(&path) {
+        Ok(b) => serde_json::from_slice(&b)
+            .with_context(|| format!("{} is not a task-time record", path.display()))?,
+        Err(_) => Default::default(),
+    };
+    for (name, t) in &now {
+        if let Some(t) = t {
+            known.insert(name.clone(), *t);
+        }
+    }
+    std::fs::write(&path, serde_json::to_vec_pretty(&known)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(now
+        .into_iter()
+        .map(|(name, t)| {
+            let t = t.or_else(|| known.get(&name).copied());
+            (name, t)
+        })
+        .collect())
+}
+
+/// The teacher's and the student's MODEL_CARD files next to them in `out/models`.
+fn write_cards(
+    cfg: &PipelineConfig,
+    plan: &Plan,
+    out: &Path,
+    task_times: &[(String, Option<f64>)],
+    results: &[(String, dsrnet_sim::Metrics)],
+) -> anyhow::Result<()> {
+    let time_of = |name: &str| {
+        task_times
+            .iter()
+            .find(|(n, _)| n == name)
+            .and_then(|(_, t)| *t)
+            .map_or("not recorded".into(), |t| {
+                format!("{:.0} s ({:.1} min)", t, t / 60.0)
+            })
+    };
+    let machine = card::machine();
+    let t = &plan.teacher.cfg;
+    let best = dsrnet_trainer::best::BestSnapshot::load(&plan.teacher.dir)?;
+    let teacher_prov = format!(
+        "`cargo run --release -- pipeline --config configs/pipeline.toml` (its `[teacher]` \
+         table is `configs/teacher-4.toml`): {:?} with the N-invariant mixer, {} UAVs, seed \
+         {}, {} env steps, agent d_model {} / {} heads / MLP {:?}. This file is the \
+         best greedy validation snapshot (validation seeds 900,000..{}, never the benchmark's \
+         0..N){}. Wall time {} on {machine}, single-threaded, sharing the machine with the \
+         pipeline's other runs ({} jobs).",
+        t.learner,
+        t.n_uavs,
+        t.seed,
+        t.total_env_steps,
+        t.agent.d_model,
+        t.agent.n_heads,
+        t.agent.mlp_hidden,
+        900_000 + u64::from(t.eval_episodes),
+        best.map_or(String::new(), |b| format!(
+            ": validation success {:.3} [{:.3}, {:.3}] at {} env steps ({} updates)",
+            b.success, b.success_lo, b.success_hi, b.env_steps, b.updates
+        )),
+        time_of(&plan.teacher.name),
+        cfg.jobs
+    );
+    let d = &cfg.distill;
+    let student_prov = format!(
+        "Distilled from `teacher.dsr` by the same pipeline (`[distill]` table, as \
+         `dsrnet distill --teacher teacher.dsr --config configs/distill.toml`): {:?} loss, \
+         τ = {}, {} DAgger rounds of {} env steps per swarm size at N ∈ {:?} (the teacher \
+         flies with probability {}^round), {} epochs per round, Adam lr {}, batch {}, seed {}. \
+         Student d_model {} / {} heads / MLP {:?}. Wall time {} on {machine}. Details: the \
+         pipeline's `distill/report.md`.",
+        d.loss,
+        d.tau,
+        d.rounds,
+        d.steps_per_round,
+        d.uavs,
+        d.beta_decay,
+        d.epochs_per_round,
+        d.lr,
+        d.batch_size,
+        d.seed,
+        d.student.d_model,
+        d.student.n_heads,
+        d.student.mlp_hidden,
+        time_of("distill")
+    );
+    let models = out.join("models");
+    card::write_card(
+        &models,
+        &card::Card {
+            name: "teacher",
+            role: "The QMIX teacher: the large policy the transfer study and the student start \
+                   from. Runs on a companion computer; too large for a flight controller.",
+            provenance: teacher_prov,
+            results,
+            episodes: cfg.eval.episodes,
+            uavs: &cfg.eval.uavs,
+        },
+    )?;
+    card::write_card(
+        &models,
+        &card::Card {
+            name: "student",
+            role: "The distilled student: the policy to deploy (fits a Cortex-M7 in 64 KiB \
+                   flash / 16 KiB RAM, see docs/DEPLOY.md) and the demo's default.",
+            provenance: student_prov,
+            results,
+            episodes: cfg.eval.episodes,
+            uavs: &cfg.eval.uavs,
+        },
+    )
 }
 
 fn copy(from: &Path, to: &Path) -> anyhow::Result<()> {
