@@ -2,6 +2,8 @@
 //! criterion's wall-clock numbers are unreliable:
 //! `perf stat -e task-clock target/release/examples/decide_loop teacher 12 blocked 200000`
 //! (CPU time / iterations = time per decision; the setup is a few milliseconds).
+//! Backends: `blocked` (the default of `Model::decide`), `nalgebra`; `featurize` and
+//! `forward` time the two halves of a decision alone.
 
 use std::hint::black_box;
 
@@ -51,6 +53,17 @@ fn main() {
                 acc = acc.wrapping_add(u32::from(ok) + features.n_entities as u32);
             }
             acc
+        }
+        // The forward pass alone, on the scene's features.
+        "forward" => {
+            let mut features = dsrnet_runtime::Features::default();
+            dsrnet_runtime::featurize(&obs, &mut features).expect("valid scene");
+            let mut scratch = Scratch::new();
+            let mut acc = 0.0f32;
+            for _ in 0..iters {
+                acc += model.q_values(black_box(&features), &mut scratch)[0];
+            }
+            acc as u32
         }
         "nalgebra" => run::<Nalgebra>(&model, &obs, iters),
         _ => run::<Blocked>(&model, &obs, iters),
