@@ -22,7 +22,7 @@
 use rand::Rng;
 
 use super::kernels::{
-    add_col_sums, axpy, dot, exp_fast, gemm_ab, gemm_abt, gemm_atb, View, ViewMut,
+    add_col_sums, axpy, dispatch, dots, exp_fast, gemm_ab, gemm_abt, gemm_atb, lanes, View, ViewMut,
 };
 use super::linear::{uniform_fan_in, Linear};
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
@@ -239,45 +239,15 @@ impl AttentionPool {
                 k_w.rows_range(h * d_h, d_h),
             );
         }
-        // 3. Scores, softmax and pooling per row and head.
-        let scale = 1.0 / (d_h as f32).sqrt();
-        for b in 0..batch {
-            let toks = &tokens[b * n_tok * d..(b + 1) * n_tok * d];
-            let m = &mask[b * n_tok..(b + 1) * n_tok];
-            for h in 0..n_heads {
-                let bh = b * n_heads + h;
-                let r = &cache.r[bh * d..(bh + 1) * d];
-                let a = &mut cache.alpha[bh * n_tok..(bh + 1) * n_tok];
-                let mut max_s = f32::NEG_INFINITY;
-                for j in 0..n_tok {
-                    if m[j] {
-                        let s = dot(&toks[j * d..(j + 1) * d], r) * scale;
-                        a[j] = s;
-                        max_s = max_s.max(s);
-                    } else {
-                        a[j] = 0.0;
-                    }
-                }
-                let p = &mut cache.p[bh * d..(bh + 1) * d];
-                p.fill(0.0);
-                if max_s == f32::NEG_INFINITY {
-                    continue; // nothing present: pool to zero
-                }
-                let mut sum = 0.0;
-                for (aj, &mj) in a.iter_mut().zip(m) {
-                    let e = exp_fast(*aj - max_s);
-                    *aj = if mj { e } else { 0.0 };
-                    sum += *aj;
-                }
-                let inv = 1.0 / sum;
-                for j in 0..n_tok {
-                    if m[j] {
-                        a[j] *= inv;
-                        axpy(p, a[j], &toks[j * d..(j + 1) * d]);
-                    }
-                }
-            }
-        }
+        // 3. Scores, softmax and pooling per row, all heads at once.
+        dispatch(PoolForward {
+            tokens,
+            mask,
+            r: &cache.r,
+            alpha: &mut cache.alpha,
+            p: &mut cache.p,
+            shape: RowShape { n_tok, d, n_heads },
+        });
         // 4. o_h = W_{v,h} p_h + b_{v,h}: one GEMM per head, (batch, d)·(d, d_h).
         for h in 0..n_heads {
             let dst = ViewMut::new(&mut cache.o, batch, d).into_cols(h * d_h, d_h);
@@ -330,46 +300,20 @@ impl AttentionPool {
             let dst = ViewMut::new(&mut *dp, batch, n_heads * d).into_cols(h * d, d);
             gemm_ab(dst, false, do_h, self.v.weight().rows_range(h * d_h, d_h));
         }
-        // 3. pooling and softmax, per row and head
-        let scale = 1.0 / (d_h as f32).sqrt();
+        // 3. pooling and softmax, per row, all heads at once
         let dr = sized(&mut scratch.dr, batch * n_heads * d, true);
-        let da = sized(&mut scratch.da, n_tok, false);
-        for b in 0..batch {
-            let toks = &tokens[b * n_tok * d..(b + 1) * n_tok * d];
-            let dtoks = &mut dtokens[b * n_tok * d..(b + 1) * n_tok * d];
-            let m = &mask[b * n_tok..(b + 1) * n_tok];
-            for h in 0..n_heads {
-                let bh = b * n_heads + h;
-                let a = &cache.alpha[bh * n_tok..(bh + 1) * n_tok];
-                let dp_h = &dp[bh * d..(bh + 1) * d];
-                let r = &cache.r[bh * d..(bh + 1) * d];
-                let mut a_da = 0.0;
-                for j in 0..n_tok {
-                    if m[j] {
-                        da[j] = dot(dp_h, &toks[j * d..(j + 1) * d]);
-                        a_da += a[j] * da[j];
-                    }
-                }
-                let dr_h = &mut dr[bh * d..(bh + 1) * d];
-                for j in 0..n_tok {
-                    if m[j] {
-                        let ds = a[j] * (da[j] - a_da) * scale;
-                        let dt = &mut dtoks[j * d..(j + 1) * d];
-                        let t = &toks[j * d..(j + 1) * d];
-                        // dt_j += α_j dp_h + ds r_h and dr_h += ds t_j in one pass.
-                        for (((dtc, drc), (&dpc, &rc)), &tc) in dt
-                            .iter_mut()
-                            .zip(dr_h.iter_mut())
-                            .zip(dp_h.iter().zip(r))
-                            .zip(t)
-                        {
-                            *dtc += a[j] * dpc + ds * rc;
-                            *drc += ds * tc;
-                        }
-                    }
-                }
-            }
-        }
+        let da = sized(&mut scratch.da, n_heads * n_tok, false);
+        dispatch(PoolBackward {
+            tokens,
+            mask,
+            alpha: &cache.alpha,
+            r: &cache.r,
+            dp,
+            dtokens,
+            dr,
+            da,
+            shape: RowShape { n_tok, d, n_heads },
+        });
         // 2. r_h = W_{k,h}ᵀ q_h
         let dq = sized(&mut scratch.dq, batch * d, false);
         let q = View::new(&cache.q, batch, d);
@@ -388,6 +332,234 @@ impl AttentionPool {
         self.q.backward_params(tok0, dq, &mut grads.q);
         self.q
             .backward_input(dq, ViewMut::strided(dtokens, batch, d, n_tok * d), true);
+    }
+}
+
+/// Sizes of one row's token set: `n_tok` tokens of size `d`, `n_heads` heads.
+#[derive(Clone, Copy)]
+struct RowShape {
+    n_tok: usize,
+    d: usize,
+    n_heads: usize,
+}
+
+/// Step 3 of the forward over a whole batch: α (batch, H, n_tok) and p (batch, H, d) from
+/// the tokens and r (batch, H, d). A struct so [`dispatch`] can compile it for wide SIMD.
+struct PoolForward<'a> {
+    tokens: &'a [f32],
+    mask: &'a [bool],
+    r: &'a [f32],
+    alpha: &'a mut [f32],
+    p: &'a mut [f32],
+    shape: RowShape,
+}
+
+impl pulp::WithSimd for PoolForward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let RowShape { n_tok, d, n_heads } = self.shape;
+        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
+        let rows = self.mask.len() / n_tok.max(1);
+        for b in 0..rows {
+            pool_row(
+                &self.tokens[b * td..(b + 1) * td],
+                &self.mask[b * n_tok..(b + 1) * n_tok],
+                &self.r[b * hd..(b + 1) * hd],
+                &mut self.alpha[b * ht..(b + 1) * ht],
+                &mut self.p[b * hd..(b + 1) * hd],
+                self.shape,
+            );
+        }
+    }
+}
+
+/// `put(h, t · rows_h)` for every head row of `rows` (H, d), up to eight heads per [`dots`].
+#[inline(always)]
+fn head_dots(t: &[f32], rows: &[f32], mut put: impl FnMut(usize, f32)) {
+    let d = t.len();
+    let mut buf = [0.0f32; 8];
+    for (g, group) in rows.chunks(8 * d).enumerate() {
+        let out = &mut buf[..group.len() / d];
+        dots(t, group, out);
+        for (i, &v) in out.iter().enumerate() {
+            put(g * 8 + i, v);
+        }
+    }
+}
+
+/// One row: `s_hj = t_j · r_h / √d_h` (present j), `α_h = softmax_j(s_h)`, `p_h = Σ_j α_hj t_j`.
+/// `a`: (H, n_tok), zero for absent tokens; `p`: (H, d), zero when nothing is present.
+#[inline(always)]
+fn pool_row(toks: &[f32], m: &[bool], r: &[f32], a: &mut [f32], p: &mut [f32], shape: RowShape) {
+    let RowShape { n_tok, d, n_heads } = shape;
+    let scale = 1.0 / ((d / n_heads) as f32).sqrt();
+    // Scores, token-major: each token row is read once for all heads.
+    for j in 0..n_tok {
+        if m[j] {
+            head_dots(&toks[j * d..(j + 1) * d], r, |h, v| {
+                a[h * n_tok + j] = v * scale
+            });
+        }
+    }
+    p.fill(0.0);
+    if !m.iter().any(|&x| x) {
+        a.fill(0.0);
+        return; // nothing present: pool to zero
+    }
+    for a_h in a.chunks_exact_mut(n_tok) {
+        let mut max_s = f32::NEG_INFINITY;
+        for (&v, &mj) in a_h.iter().zip(m) {
+            if mj {
+                max_s = max_s.max(v);
+            }
+        }
+        let mut sum = 0.0;
+        for (aj, &mj) in a_h.iter_mut().zip(m) {
+            let e = exp_fast(*aj - max_s);
+            *aj = if mj { e } else { 0.0 };
+            sum += *aj;
+        }
+        let inv = 1.0 / sum;
+        for aj in a_h.iter_mut() {
+            *aj *= inv;
+        }
+    }
+    // p_h = Σ_j α_hj t_j, summed over j in order with the accumulator in registers.
+    for (h, p_h) in p.chunks_exact_mut(d).enumerate() {
+        let a_h = &a[h * n_tok..(h + 1) * n_tok];
+        let n8 = d - d % 8;
+        for c in (0..n8).step_by(8) {
+            let mut acc = [0.0f32; 8];
+            for j in 0..n_tok {
+                if m[j] {
+                    let t = lanes(&toks[j * d + c..j * d + c + 8]);
+                    for l in 0..8 {
+                        acc[l] += a_h[j] * t[l];
+                    }
+                }
+            }
+            p_h[c..c + 8].copy_from_slice(&acc);
+        }
+        for c in n8..d {
+            for j in 0..n_tok {
+                if m[j] {
+                    p_h[c] += a_h[j] * toks[j * d + c];
+                }
+            }
+        }
+    }
+}
+
+/// Step 3 of the backward over a whole batch: adds into dT and dr given dp.
+struct PoolBackward<'a> {
+    tokens: &'a [f32],
+    mask: &'a [bool],
+    alpha: &'a [f32],
+    r: &'a [f32],
+    dp: &'a [f32],
+    dtokens: &'a mut [f32],
+    dr: &'a mut [f32],
+    /// Scratch dα, (H, n_tok).
+    da: &'a mut [f32],
+    shape: RowShape,
+}
+
+impl pulp::WithSimd for PoolBackward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let RowShape { n_tok, d, n_heads } = self.shape;
+        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
+        let scale = 1.0 / ((d / n_heads) as f32).sqrt();
+        let rows = self.mask.len() / n_tok.max(1);
+        let da = self.da;
+        for b in 0..rows {
+            let toks = &self.tokens[b * td..(b + 1) * td];
+            let dtoks = &mut self.dtokens[b * td..(b + 1) * td];
+            let m = &self.mask[b * n_tok..(b + 1) * n_tok];
+            let a = &self.alpha[b * ht..(b + 1) * ht];
+            let dp = &self.dp[b * hd..(b + 1) * hd];
+            let r = &self.r[b * hd..(b + 1) * hd];
+            let dr = &mut self.dr[b * hd..(b + 1) * hd];
+            // dα_hj = dp_h · t_j, token-major like the forward scores.
+            for j in 0..n_tok {
+                if m[j] {
+                    head_dots(&toks[j * d..(j + 1) * d], dp, |h, v| da[h * n_tok + j] = v);
+                }
+            }
+            // ds_hj = α_hj (dα_hj − Σ_k α_hk dα_hk) / √d_h, in place of dα.
+            for h in 0..n_heads {
+                let (a_h, da_h) = (
+                    &a[h * n_tok..(h + 1) * n_tok],
+                    &mut da[h * n_tok..(h + 1) * n_tok],
+                );
+                let mut a_da = 0.0;
+                for j in 0..n_tok {
+                    if m[j] {
+                        a_da += a_h[j] * da_h[j];
+                    }
+                }
+                for j in 0..n_tok {
+                    da_h[j] = if m[j] {
+                        a_h[j] * (da_h[j] - a_da) * scale
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            // dt_j += Σ_h α_hj dp_h + ds_hj r_h (summed over h in order) and
+            // dr_h += Σ_j ds_hj t_j (over j in order), each with its accumulator in registers.
+            let n8 = d - d % 8;
+            for j in 0..n_tok {
+                if !m[j] {
+                    continue;
+                }
+                let dt = &mut dtoks[j * d..(j + 1) * d];
+                for c in (0..n8).step_by(8) {
+                    let mut acc = *lanes(&dt[c..c + 8]);
+                    for h in 0..n_heads {
+                        let (aj, ds) = (a[h * n_tok + j], da[h * n_tok + j]);
+                        let dp8 = lanes(&dp[h * d + c..h * d + c + 8]);
+                        let r8 = lanes(&r[h * d + c..h * d + c + 8]);
+                        for l in 0..8 {
+                            acc[l] += aj * dp8[l] + ds * r8[l];
+                        }
+                    }
+                    dt[c..c + 8].copy_from_slice(&acc);
+                }
+                for c in n8..d {
+                    for h in 0..n_heads {
+                        let (aj, ds) = (a[h * n_tok + j], da[h * n_tok + j]);
+                        dt[c] += aj * dp[h * d + c] + ds * r[h * d + c];
+                    }
+                }
+            }
+            for (h, dr_h) in dr.chunks_exact_mut(d).enumerate() {
+                let ds_h = &da[h * n_tok..(h + 1) * n_tok];
+                for c in (0..n8).step_by(8) {
+                    let mut acc = *lanes(&dr_h[c..c + 8]);
+                    for j in 0..n_tok {
+                        if m[j] {
+                            let t = lanes(&toks[j * d + c..j * d + c + 8]);
+                            for l in 0..8 {
+                                acc[l] += ds_h[j] * t[l];
+                            }
+                        }
+                    }
+                    dr_h[c..c + 8].copy_from_slice(&acc);
+                }
+                for c in n8..d {
+                    for j in 0..n_tok {
+                        if m[j] {
+                            dr_h[c] += ds_h[j] * toks[j * d + c];
+                        }
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -411,6 +583,7 @@ impl Parameters for AttentionPool {
 mod tests {
     use super::*;
     use crate::nn::gradcheck::{check_input_grad, check_param_grads, rand_vec};
+    use crate::nn::kernels::dot;
     use crate::nn::params::ParametersExt;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

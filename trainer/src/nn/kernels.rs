@@ -266,7 +266,7 @@ pub fn add_col_sums(acc: &mut [f32], v: View<'_>) {
 }
 
 /// Dot product with eight independent accumulators, so it vectorises without fast-math.
-#[inline]
+#[inline(always)]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     let mut acc = [0.0f32; 8];
@@ -284,8 +284,68 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     s
 }
 
+/// Runs `op` compiled for the widest instruction set the CPU offers (AVX2 + FMA through
+/// pulp's runtime dispatch, the SSE2 baseline otherwise). Only code inlined into the op's
+/// `#[inline(always)]` body gets the wider vectors, so the helpers it calls are
+/// `#[inline(always)]` too. Every reduction here fixes its own summation order and the
+/// compiler may not reorder float arithmetic, so all paths give the same bits.
+#[inline(always)]
+pub fn dispatch<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    pulp::Arch::new().dispatch(op)
+}
+
+/// `out[h] = x · rows[h]` for the `out.len()` rows of `rows` (each `x.len()` long), with the
+/// summation order of [`dot`]; four rows at a time, so one pass over `x` feeds four
+/// independent accumulator sets.
+#[inline(always)]
+pub fn dots(x: &[f32], rows: &[f32], out: &mut [f32]) {
+    let d = x.len();
+    assert_eq!(rows.len(), out.len() * d, "dots shapes");
+    let n8 = d - d % 8;
+    let mut h = 0;
+    while h + 4 <= out.len() {
+        let r = &rows[h * d..(h + 4) * d];
+        let (r0, r1, r2, r3) = (&r[..d], &r[d..2 * d], &r[2 * d..3 * d], &r[3 * d..]);
+        let mut acc = [[0.0f32; 8]; 4];
+        for i in (0..n8).step_by(8) {
+            let xs = lanes(&x[i..i + 8]);
+            // One row after the other (not lane-interleaved), so each becomes one vector op.
+            mul_add_lanes(&mut acc[0], xs, lanes(&r0[i..i + 8]));
+            mul_add_lanes(&mut acc[1], xs, lanes(&r1[i..i + 8]));
+            mul_add_lanes(&mut acc[2], xs, lanes(&r2[i..i + 8]));
+            mul_add_lanes(&mut acc[3], xs, lanes(&r3[i..i + 8]));
+        }
+        for (q, (row, acc)) in [r0, r1, r2, r3].iter().zip(&acc).enumerate() {
+            let mut s =
+                ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+            for (a, b) in x[n8..].iter().zip(&row[n8..]) {
+                s += a * b;
+            }
+            out[h + q] = s;
+        }
+        h += 4;
+    }
+    for (q, o) in out.iter_mut().enumerate().skip(h) {
+        *o = dot(x, &rows[q * d..(q + 1) * d]);
+    }
+}
+
+/// An 8-value block of a slice (panics unless `v` has exactly 8 values).
+#[inline(always)]
+pub fn lanes(v: &[f32]) -> &[f32; 8] {
+    v.try_into().expect("an 8-value block")
+}
+
+/// `acc[l] += x[l] · y[l]` on one 8-lane block.
+#[inline(always)]
+pub fn mul_add_lanes(acc: &mut [f32; 8], x: &[f32; 8], y: &[f32; 8]) {
+    for l in 0..8 {
+        acc[l] += x[l] * y[l];
+    }
+}
+
 /// `y += alpha · x`.
-#[inline]
+#[inline(always)]
 pub fn axpy(y: &mut [f32], alpha: f32, x: &[f32]) {
     assert_eq!(y.len(), x.len());
     for (yi, xi) in y.iter_mut().zip(x) {
@@ -296,7 +356,7 @@ pub fn axpy(y: &mut [f32], alpha: f32, x: &[f32]) {
 /// `eˣ` for `x ≤ 88`, relative error below 2e-7 (Cephes `expf` polynomial after
 /// `x = n ln 2 + r`). Plain arithmetic, so loops over it vectorise; the libm call it replaces
 /// dominated the attention softmax.
-#[inline]
+#[inline(always)]
 pub fn exp_fast(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
@@ -350,6 +410,18 @@ mod tests {
         let mut ata = [0.0f32; 9];
         gemm_atb(ViewMut::new(&mut ata, 3, 3), false, a, a);
         assert_eq!(ata, [17.0, 22.0, 27.0, 22.0, 29.0, 36.0, 27.0, 36.0, 45.0]);
+    }
+
+    #[test]
+    fn dots_equal_dot_row_by_row() {
+        // 6 rows (a group of four and a tail of two) of length 19 (two 8-blocks and a tail).
+        let x: Vec<f32> = (0..19).map(|i| (i as f32 * 0.37).sin()).collect();
+        let rows: Vec<f32> = (0..6 * 19).map(|i| (i as f32 * 0.11).cos()).collect();
+        let mut out = [0.0f32; 6];
+        dots(&x, &rows, &mut out);
+        for (h, o) in out.iter().enumerate() {
+            assert_eq!(*o, dot(&x, &rows[h * 19..(h + 1) * 19]), "row {h}");
+        }
     }
 
     #[test]
