@@ -22,7 +22,8 @@
 use rand::Rng;
 
 use super::kernels::{
-    add_col_sums, axpy, dispatch, dots, exp_fast, gemm_ab, gemm_abt, gemm_atb, lanes, View, ViewMut,
+    add_col_sums, add_pair_combination, axpy, combine_rows, dispatch, dots, exp_fast, gemm_ab,
+    gemm_abt, gemm_atb, View, ViewMut,
 };
 use super::linear::{uniform_fan_in, Linear};
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
@@ -415,40 +416,23 @@ fn pool_row(toks: &[f32], m: &[bool], r: &[f32], a: &mut [f32], p: &mut [f32], s
                 max_s = max_s.max(v);
             }
         }
-        let mut sum = 0.0;
+        // Branch-free over all tokens so the exponentials vectorise; the sum stays in order.
         for (aj, &mj) in a_h.iter_mut().zip(m) {
             let e = exp_fast(*aj - max_s);
             *aj = if mj { e } else { 0.0 };
-            sum += *aj;
+        }
+        let mut sum = 0.0;
+        for &aj in a_h.iter() {
+            sum += aj;
         }
         let inv = 1.0 / sum;
         for aj in a_h.iter_mut() {
             *aj *= inv;
         }
     }
-    // p_h = Σ_j α_hj t_j, summed over j in order with the accumulator in registers.
+    // p_h = Σ_j α_hj t_j, summed over j in order.
     for (h, p_h) in p.chunks_exact_mut(d).enumerate() {
-        let a_h = &a[h * n_tok..(h + 1) * n_tok];
-        let n8 = d - d % 8;
-        for c in (0..n8).step_by(8) {
-            let mut acc = [0.0f32; 8];
-            for j in 0..n_tok {
-                if m[j] {
-                    let t = lanes(&toks[j * d + c..j * d + c + 8]);
-                    for l in 0..8 {
-                        acc[l] += a_h[j] * t[l];
-                    }
-                }
-            }
-            p_h[c..c + 8].copy_from_slice(&acc);
-        }
-        for c in n8..d {
-            for j in 0..n_tok {
-                if m[j] {
-                    p_h[c] += a_h[j] * toks[j * d + c];
-                }
-            }
-        }
+        combine_rows(p_h, false, &a[h * n_tok..(h + 1) * n_tok], toks, m);
     }
 }
 
@@ -476,6 +460,8 @@ impl pulp::WithSimd for PoolBackward<'_> {
         let scale = 1.0 / ((d / n_heads) as f32).sqrt();
         let rows = self.mask.len() / n_tok.max(1);
         let da = self.da;
+        // Column j of α and ds, gathered per token.
+        let (mut wa, mut wd) = (vec![0.0f32; n_heads], vec![0.0f32; n_heads]);
         for b in 0..rows {
             let toks = &self.tokens[b * td..(b + 1) * td];
             let dtoks = &mut self.dtokens[b * td..(b + 1) * td];
@@ -510,54 +496,17 @@ impl pulp::WithSimd for PoolBackward<'_> {
                     };
                 }
             }
-            // dt_j += Σ_h α_hj dp_h + ds_hj r_h (summed over h in order) and
-            // dr_h += Σ_j ds_hj t_j (over j in order), each with its accumulator in registers.
-            let n8 = d - d % 8;
+            // dt_j += Σ_h α_hj dp_h + ds_hj r_h (over h in order), dr_h += Σ_j ds_hj t_j (over j).
             for j in 0..n_tok {
-                if !m[j] {
-                    continue;
-                }
-                let dt = &mut dtoks[j * d..(j + 1) * d];
-                for c in (0..n8).step_by(8) {
-                    let mut acc = *lanes(&dt[c..c + 8]);
+                if m[j] {
                     for h in 0..n_heads {
-                        let (aj, ds) = (a[h * n_tok + j], da[h * n_tok + j]);
-                        let dp8 = lanes(&dp[h * d + c..h * d + c + 8]);
-                        let r8 = lanes(&r[h * d + c..h * d + c + 8]);
-                        for l in 0..8 {
-                            acc[l] += aj * dp8[l] + ds * r8[l];
-                        }
+                        (wa[h], wd[h]) = (a[h * n_tok + j], da[h * n_tok + j]);
                     }
-                    dt[c..c + 8].copy_from_slice(&acc);
-                }
-                for c in n8..d {
-                    for h in 0..n_heads {
-                        let (aj, ds) = (a[h * n_tok + j], da[h * n_tok + j]);
-                        dt[c] += aj * dp[h * d + c] + ds * r[h * d + c];
-                    }
+                    add_pair_combination(&mut dtoks[j * d..(j + 1) * d], &wa, dp, &wd, r);
                 }
             }
             for (h, dr_h) in dr.chunks_exact_mut(d).enumerate() {
-                let ds_h = &da[h * n_tok..(h + 1) * n_tok];
-                for c in (0..n8).step_by(8) {
-                    let mut acc = *lanes(&dr_h[c..c + 8]);
-                    for j in 0..n_tok {
-                        if m[j] {
-                            let t = lanes(&toks[j * d + c..j * d + c + 8]);
-                            for l in 0..8 {
-                                acc[l] += ds_h[j] * t[l];
-                            }
-                        }
-                    }
-                    dr_h[c..c + 8].copy_from_slice(&acc);
-                }
-                for c in n8..d {
-                    for j in 0..n_tok {
-                        if m[j] {
-                            dr_h[c] += ds_h[j] * toks[j * d + c];
-                        }
-                    }
-                }
+                combine_rows(dr_h, true, &da[h * n_tok..(h + 1) * n_tok], toks, m);
             }
         }
     }

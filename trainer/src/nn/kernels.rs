@@ -265,6 +265,15 @@ pub fn add_col_sums(acc: &mut [f32], v: View<'_>) {
     }
 }
 
+/// `Σ_l v[l]` as the halving tree a vector register reduces in (high half onto low half,
+/// twice, then the last pair), so it compiles to three adds, not lane shuffles in the loop.
+#[inline(always)]
+fn reduce_lanes(v: &[f32; 8]) -> f32 {
+    let h4 = [v[0] + v[4], v[1] + v[5], v[2] + v[6], v[3] + v[7]];
+    let h2 = [h4[0] + h4[2], h4[1] + h4[3]];
+    h2[0] + h2[1]
+}
+
 /// Dot product with eight independent accumulators, so it vectorises without fast-math.
 #[inline(always)]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
@@ -277,7 +286,8 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
             acc[l] += x[l] * y[l];
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    // The barrier keeps the SLP vectoriser from splitting the accumulator into lane pairs.
+    let mut s = reduce_lanes(&core::hint::black_box(acc));
     for (x, y) in a_rest.iter().zip(b_rest) {
         s += x * y;
     }
@@ -294,9 +304,11 @@ pub fn dispatch<Op: pulp::WithSimd>(op: Op) -> Op::Output {
     pulp::Arch::new().dispatch(op)
 }
 
-/// `out[h] = x · rows[h]` for the `out.len()` rows of `rows` (each `x.len()` long), with the
-/// summation order of [`dot`]; four rows at a time, so one pass over `x` feeds four
-/// independent accumulator sets.
+/// `out[h] = x · rows[h]` for the `out.len()` rows of `rows` (each `x.len()` long), each
+/// bit-identical to [`dot`]. Four rows at a time share each load of `x`; their lane sums
+/// pass through [`core::hint::black_box`] before the reduction, because without that barrier
+/// LLVM's SLP vectoriser packs the same lane of the four rows into one register and the loop
+/// turns into shuffles (the runtime's blocked GEMV met the same problem).
 #[inline(always)]
 pub fn dots(x: &[f32], rows: &[f32], out: &mut [f32]) {
     let d = x.len();
@@ -305,20 +317,20 @@ pub fn dots(x: &[f32], rows: &[f32], out: &mut [f32]) {
     let mut h = 0;
     while h + 4 <= out.len() {
         let r = &rows[h * d..(h + 4) * d];
-        let (r0, r1, r2, r3) = (&r[..d], &r[d..2 * d], &r[2 * d..3 * d], &r[3 * d..]);
         let mut acc = [[0.0f32; 8]; 4];
         for i in (0..n8).step_by(8) {
             let xs = lanes(&x[i..i + 8]);
-            // One row after the other (not lane-interleaved), so each becomes one vector op.
-            mul_add_lanes(&mut acc[0], xs, lanes(&r0[i..i + 8]));
-            mul_add_lanes(&mut acc[1], xs, lanes(&r1[i..i + 8]));
-            mul_add_lanes(&mut acc[2], xs, lanes(&r2[i..i + 8]));
-            mul_add_lanes(&mut acc[3], xs, lanes(&r3[i..i + 8]));
+            for (q, acc) in acc.iter_mut().enumerate() {
+                let rq = lanes(&r[q * d + i..q * d + i + 8]);
+                for l in 0..8 {
+                    acc[l] += xs[l] * rq[l];
+                }
+            }
         }
-        for (q, (row, acc)) in [r0, r1, r2, r3].iter().zip(&acc).enumerate() {
-            let mut s =
-                ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-            for (a, b) in x[n8..].iter().zip(&row[n8..]) {
+        let acc = core::hint::black_box(acc);
+        for (q, acc) in acc.iter().enumerate() {
+            let mut s = reduce_lanes(acc);
+            for (a, b) in x[n8..].iter().zip(&r[q * d + n8..(q + 1) * d]) {
                 s += a * b;
             }
             out[h + q] = s;
@@ -336,11 +348,106 @@ pub fn lanes(v: &[f32]) -> &[f32; 8] {
     v.try_into().expect("an 8-value block")
 }
 
-/// `acc[l] += x[l] · y[l]` on one 8-lane block.
+/// `out (+)= Σ_j w[j] · rows[j]` over the rows with `keep[j]`, summed over j in order
+/// (starting from `out` when `add`, from zero otherwise); `rows`: (w.len(), out.len()).
+/// 64-value blocks give eight independent vector accumulators, so the sum over j is not one
+/// long chain of dependent adds.
 #[inline(always)]
-pub fn mul_add_lanes(acc: &mut [f32; 8], x: &[f32; 8], y: &[f32; 8]) {
-    for l in 0..8 {
-        acc[l] += x[l] * y[l];
+pub fn combine_rows(out: &mut [f32], add: bool, w: &[f32], rows: &[f32], keep: &[bool]) {
+    let d = out.len();
+    assert_eq!(
+        (rows.len(), keep.len()),
+        (w.len() * d, w.len()),
+        "combine_rows shapes"
+    );
+    let mut c = 0;
+    while c + 64 <= d {
+        let mut acc = [0.0f32; 64];
+        if add {
+            acc.copy_from_slice(&out[c..c + 64]);
+        }
+        for (j, (&wj, &kj)) in w.iter().zip(keep).enumerate() {
+            if kj {
+                let r: &[f32; 64] = rows[j * d + c..j * d + c + 64]
+                    .try_into()
+                    .expect("64 values");
+                for l in 0..64 {
+                    acc[l] += wj * r[l];
+                }
+            }
+        }
+        out[c..c + 64].copy_from_slice(&acc);
+        c += 64;
+    }
+    while c + 8 <= d {
+        let mut acc = [0.0f32; 8];
+        if add {
+            acc = *lanes(&out[c..c + 8]);
+        }
+        for (j, (&wj, &kj)) in w.iter().zip(keep).enumerate() {
+            if kj {
+                let r = lanes(&rows[j * d + c..j * d + c + 8]);
+                for l in 0..8 {
+                    acc[l] += wj * r[l];
+                }
+            }
+        }
+        out[c..c + 8].copy_from_slice(&acc);
+        c += 8;
+    }
+    for (i, o) in out.iter_mut().enumerate().skip(c) {
+        let mut acc = if add { *o } else { 0.0 };
+        for (j, (&wj, &kj)) in w.iter().zip(keep).enumerate() {
+            if kj {
+                acc += wj * rows[j * d + i];
+            }
+        }
+        *o = acc;
+    }
+}
+
+/// `out[c] += Σ_i (a[i] · xs[i][c] + b[i] · ys[i][c])`, summed over i in order;
+/// `xs`, `ys`: (a.len(), out.len()). Blocked like [`combine_rows`].
+#[inline(always)]
+pub fn add_pair_combination(out: &mut [f32], a: &[f32], xs: &[f32], b: &[f32], ys: &[f32]) {
+    let d = out.len();
+    let n = a.len();
+    assert_eq!(
+        (b.len(), xs.len(), ys.len()),
+        (n, n * d, n * d),
+        "pair shapes"
+    );
+    let mut c = 0;
+    while c + 64 <= d {
+        let mut acc: [f32; 64] = out[c..c + 64].try_into().expect("64 values");
+        for i in 0..n {
+            let x: &[f32; 64] = xs[i * d + c..i * d + c + 64].try_into().expect("64 values");
+            let y: &[f32; 64] = ys[i * d + c..i * d + c + 64].try_into().expect("64 values");
+            for l in 0..64 {
+                acc[l] += a[i] * x[l] + b[i] * y[l];
+            }
+        }
+        out[c..c + 64].copy_from_slice(&acc);
+        c += 64;
+    }
+    while c + 8 <= d {
+        let mut acc = *lanes(&out[c..c + 8]);
+        for i in 0..n {
+            let (x, y) = (
+                lanes(&xs[i * d + c..i * d + c + 8]),
+                lanes(&ys[i * d + c..i * d + c + 8]),
+            );
+            for l in 0..8 {
+                acc[l] += a[i] * x[l] + b[i] * y[l];
+            }
+        }
+        out[c..c + 8].copy_from_slice(&acc);
+        c += 8;
+    }
+    for (k, o) in out.iter_mut().enumerate().skip(c) {
+        for i in 0..n {
+            *o += a[i] * xs[i * d + k] + b[i] * ys[i * d + k];
+        }
     }
 }
 
@@ -371,7 +478,13 @@ pub fn exp_fast(x: f32) -> f32 {
         * r
         + 0.5;
     let e = p * r * r + r + 1.0;
-    e * f32::from_bits(((n as i32 + 127) as u32) << 23)
+    // 2ⁿ from the bits of `x·log2e + ROUND` (exponent 2²³, mantissa 2²² + n), in wrapping
+    // integer arithmetic: the saturating `n as i32` it replaces kept the loop scalar.
+    let biased = (x * LOG2E + ROUND)
+        .to_bits()
+        .wrapping_sub(0x4B40_0000)
+        .wrapping_add(127);
+    e * f32::from_bits(biased << 23)
 }
 
 #[cfg(test)]
@@ -410,6 +523,38 @@ mod tests {
         let mut ata = [0.0f32; 9];
         gemm_atb(ViewMut::new(&mut ata, 3, 3), false, a, a);
         assert_eq!(ata, [17.0, 22.0, 27.0, 22.0, 29.0, 36.0, 27.0, 36.0, 45.0]);
+    }
+
+    #[test]
+    fn blocked_combinations_match_plain_loops() {
+        // Row length 75 = one 64-block, one 8-block and a 3-value tail.
+        let (n, d) = (5, 75);
+        let rows: Vec<f32> = (0..n * d).map(|i| (i as f32 * 0.13).sin()).collect();
+        let ys: Vec<f32> = (0..n * d).map(|i| (i as f32 * 0.07).cos()).collect();
+        let w = [0.5, -1.25, 2.0, 0.75, -0.1];
+        let keep = [true, false, true, true, false];
+        let start: Vec<f32> = (0..d).map(|i| i as f32 * 0.01).collect();
+        for add in [false, true] {
+            let mut out = start.clone();
+            combine_rows(&mut out, add, &w, &rows, &keep);
+            for (c, &o) in out.iter().enumerate() {
+                let mut want = if add { start[c] } else { 0.0 };
+                for j in (0..n).filter(|&j| keep[j]) {
+                    want += w[j] * rows[j * d + c];
+                }
+                assert_eq!(o, want, "add {add}, column {c}");
+            }
+        }
+        let b = [1.0, 0.25, -0.5, 3.0, 0.0];
+        let mut out = start.clone();
+        add_pair_combination(&mut out, &w, &rows, &b, &ys);
+        for (c, &o) in out.iter().enumerate() {
+            let mut want = start[c];
+            for i in 0..n {
+                want += w[i] * rows[i * d + c] + b[i] * ys[i * d + c];
+            }
+            assert_eq!(o, want, "column {c}");
+        }
     }
 
     #[test]
