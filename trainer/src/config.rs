@@ -112,6 +112,9 @@ pub struct MixerNetConfig {
     /// Width of the per-agent hypernetwork feature `p_i = φ(u_i)` and its mean `g`
     /// (default 32).
     pub d_mix: usize,
+    /// `sum` (default, DESIGN.md) or `mean` over agents in the mixing layer.
+    #[serde(default)]
+    pub pooling: crate::nn::MixerPooling,
 }
 
 impl Default for MixerNetConfig {
@@ -119,6 +122,7 @@ impl Default for MixerNetConfig {
         MixerNetConfig {
             d_embed: 32,
             d_mix: 32,
+            pooling: crate::nn::MixerPooling::Sum,
         }
     }
 }

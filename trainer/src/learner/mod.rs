@@ -49,6 +49,7 @@ pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
         d_state: dsrnet_sim::GLOBAL_STATE_DIM,
         d_embed: cfg.mixer.d_embed,
         d_mix: cfg.mixer.d_mix,
+        pooling: cfg.mixer.pooling,
     }
 }
 

@@ -253,6 +253,7 @@ mod tests {
             d_state: 10,
             d_embed: 4,
             d_mix: 4,
+            pooling: Default::default(),
         };
         let agent = DsrNet::init(&acfg, &mut rng).unwrap();
         let target_agent = DsrNet::init(&acfg, &mut rng).unwrap();
@@ -316,6 +317,7 @@ mod tests {
             d_state: 10,
             d_embed: 4,
             d_mix: 4,
+            pooling: Default::default(),
         };
         let agent = DsrNet::init(&acfg, &mut rng).unwrap();
         let mixer = Mixer::init(&mcfg, &mut rng).unwrap();

@@ -62,6 +62,7 @@ fn qmix_chain_gradients_match_finite_differences() {
             d_state: D_STATE,
             d_embed: 5,
             d_mix: 4,
+            pooling: Default::default(),
         },
         &mut rng,
     )

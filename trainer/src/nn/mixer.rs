@@ -8,7 +8,7 @@
 //! g     = mean over alive i of p_i                     (m)   0 when nobody is alive
 //! w1_i  = |A [p_i ; g] + a|                            (e)   non-negative
 //! b1    = B g + b_B                                    (e)
-//! h     = elu(mean over alive i of q_i w1_i + b1)       (e)
+//! h     = elu(Σ_{alive i} q_i w1_i + b1)               (e)   (or the mean: MixerPooling)
 //! Q_tot = |C g + c| · h + V(g)                          V: m → m → 1, relu
 //! ```
 //!
@@ -26,6 +26,18 @@ use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
 use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
 
+/// How the mixing layer pools the agents' weighted Q-values.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MixerPooling {
+    /// `Σ_i q_i w1_i` (DESIGN.md; default): the form the shipped teacher learned with.
+    #[default]
+    Sum,
+    /// `mean_i q_i w1_i`: the pre-activation's scale does not grow with N. In the one
+    /// seed measured (docs/TRAINING.md) it learned slower at N = 4.
+    Mean,
+}
+
 /// Sizes of the mixer.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct MixerConfig {
@@ -35,6 +47,8 @@ pub struct MixerConfig {
     pub d_embed: usize,
     /// Per-agent hypernetwork feature size m = size of p_i and g (default 32).
     pub d_mix: usize,
+    /// Sum or mean over agents in the mixing layer (default sum).
+    pub pooling: MixerPooling,
 }
 
 impl MixerConfig {
@@ -44,6 +58,7 @@ impl MixerConfig {
             d_state,
             d_embed: 32,
             d_mix: 32,
+            pooling: MixerPooling::Sum,
         }
     }
 
@@ -169,6 +184,14 @@ impl Mixer {
         &self.cfg
     }
 
+    /// Weight of one alive agent in the pooled mixing sum: 1 (sum) or 1 / alive (mean).
+    fn pool_scale(&self, n_alive: usize) -> f32 {
+        match self.cfg.pooling {
+            MixerPooling::Sum => 1.0,
+            MixerPooling::Mean => 1.0 / n_alive.max(1) as f32,
+        }
+    }
+
     /// Q_tot (G) only.
     pub fn q_tot(&self, batch: &MixerBatch<'_>) -> Vec<f32> {
         self.forward(batch).0
@@ -239,15 +262,13 @@ impl Mixer {
                 &ag[gi * e..(gi + 1) * e],
             );
         }
-        // 4. h = elu(mean_alive q_i |pre1_i| + B g + b_B). A mean, not DESIGN.md's sum: the
-        //    team reward is a mean over the swarm, and a sum would scale the pre-activation
-        //    with N, so a mixer trained at N = 4 would saturate its elu at N = 32.
+        // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B), or the mean over alive agents.
         c.h = vec![0.0; n_g * e];
         self.b.forward_view(g, ViewMut::new(&mut c.h, n_g, e));
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
-                let qs = batch.q[s] / c.n_alive[gi] as f32;
+                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi]);
                 let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
                 for (hk, &pk) in h.iter_mut().zip(pre) {
                     *hk += qs * pk.abs();
@@ -300,7 +321,7 @@ impl Mixer {
         self.c.backward_params(g, dwc, &mut grads.c);
         self.c
             .backward_input(dwc, ViewMut::new(&mut dg, n_g, m), true);
-        // 4. h = elu(mean q_i w1_i + b1)
+        // 4. h = elu(Σ or mean of q_i w1_i + b1)
         elu_backward(&c.h, &mut dpre_h);
         let dpre_h_v = View::new(&dpre_h, n_g, e);
         self.b.backward_params(g, dpre_h_v, &mut grads.b);
@@ -311,7 +332,7 @@ impl Mixer {
         for s in 0..rows {
             if c.alive[s] {
                 let gi = s / n_a;
-                let inv = 1.0 / c.n_alive[gi] as f32;
+                let inv = self.pool_scale(c.n_alive[gi]);
                 let dh = &dpre_h[gi * e..(gi + 1) * e];
                 let pre = &c.pre1[s * e..(s + 1) * e];
                 let mut acc = 0.0;
@@ -415,6 +436,7 @@ mod tests {
             d_state: D_STATE,
             d_embed: 6,
             d_mix: 4,
+            pooling: MixerPooling::Sum,
         }
     }
 
@@ -459,8 +481,14 @@ mod tests {
     // L = Σ_g c_g Q_tot_g, with dead agents and one group where nobody is alive.
     #[test]
     fn mixer_gradients_match_finite_differences() {
+        for pooling in [MixerPooling::Sum, MixerPooling::Mean] {
+            mixer_gradients_match_finite_differences_with(pooling);
+        }
+    }
+
+    fn mixer_gradients_match_finite_differences_with(pooling: MixerPooling) {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
-        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mixer = Mixer::init(&MixerConfig { pooling, ..small_cfg() }, &mut rng).unwrap();
         let mut x = Inputs::random(4, 3, &mut rng);
         x.alive[3..6].fill(false); // group 1: nobody alive
         x.alive[6] = true;
@@ -537,11 +565,15 @@ mod tests {
     }
 
     #[test]
-    fn q_tot_is_the_same_for_a_swarm_and_its_duplicate() {
+    fn mean_pooled_q_tot_is_the_same_for_a_swarm_and_its_duplicate() {
         // Mean pooling makes the mixer scale-free in N: every agent present twice (same q,
         // same state) is the same team, so Q_tot must not change. A sum would fail this.
         let mut rng = ChaCha8Rng::seed_from_u64(12);
-        let mixer = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let cfg = MixerConfig {
+            pooling: MixerPooling::Mean,
+            ..small_cfg()
+        };
+        let mixer = Mixer::init(&cfg, &mut rng).unwrap();
         let mut x = Inputs::random(1, 4, &mut rng);
         x.alive = vec![true; 4];
         let base = mixer.q_tot(&x.batch())[0];

@@ -28,6 +28,6 @@ pub use dsrnet::{ConfigError, DsrCache, DsrNet, DsrNetConfig, DsrScratch};
 pub use embedding::{EmbeddingCache, KindEmbedding, KIND_NAMES};
 pub use export::ImportError;
 pub use linear::{Linear, LinearCache};
-pub use mixer::{Mixer, MixerBatch, MixerCache, MixerConfig};
+pub use mixer::{Mixer, MixerBatch, MixerCache, MixerConfig, MixerPooling};
 pub use mlp::{Mlp, MlpCache, MlpScratch};
 pub use params::{ParamError, Parameters, ParametersExt};
