@@ -11,6 +11,8 @@
 //! All tokens of all agents are embedded with one GEMM per kind, q/r/o/c and the MLP are
 //! GEMMs over the batch, and only the scores, softmax and pooling run per agent.
 
+use std::cell::RefCell;
+
 use dsrnet_runtime::{D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
 
@@ -223,10 +225,47 @@ pub struct DsrCache {
     shards: Vec<ShardCache>,
 }
 
+/// Caches with at least this many Q values (10,000 agents) are worth recycling.
+const RECYCLE_MIN_Q: usize = 10_000 * N_ACTIONS;
+/// Spare caches kept per thread: the online and the target forward of one update.
+const RECYCLE_MAX: usize = 2;
+
+thread_local! {
+    // Buffers of large dropped caches and used backward scratch, reused by the next
+    // `forward` / `q_values` / `backward` on the same thread. The learner calls those with a
+    // fresh cache every update; without this every update would allocate, page-fault and
+    // zero ~150 MB again (about a tenth of the update's CPU time). The price: up to two
+    // caches' and one scratch's worth of memory stays allocated per thread.
+    static SPARE_CACHES: RefCell<Vec<DsrCache>> = const { RefCell::new(Vec::new()) };
+    static SPARE_SCRATCH: RefCell<Option<DsrScratch>> = const { RefCell::new(None) };
+}
+
+impl Drop for DsrCache {
+    fn drop(&mut self) {
+        if self.q.capacity() < RECYCLE_MIN_Q {
+            return;
+        }
+        // `try_with`: during thread exit the pool itself may already be gone. A cache that is
+        // not pooled drops its buffers right here (taking it first would recurse).
+        let _ = SPARE_CACHES.try_with(|pool| {
+            if let Ok(mut pool) = pool.try_borrow_mut() {
+                if pool.len() < RECYCLE_MAX {
+                    pool.push(std::mem::take(self));
+                }
+            }
+        });
+    }
+}
+
 impl DsrCache {
-    /// An empty cache.
+    /// An empty cache (with the buffers of a recently dropped large cache of this thread,
+    /// if there is one, so they are not allocated again).
     pub fn new() -> Self {
-        Self::default()
+        SPARE_CACHES
+            .try_with(|pool| pool.try_borrow_mut().ok().and_then(|mut p| p.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default()
     }
 
     /// Q of the last forward, (B, A) row-major.
@@ -317,7 +356,7 @@ impl DsrNet {
     pub fn q_values(&self, batch: &AgentBatch) -> Vec<f32> {
         let mut cache = DsrCache::new();
         self.forward_plan(batch, &mut cache, false, Plan::DEFAULT);
-        cache.q
+        std::mem::take(&mut cache.q)
     }
 
     /// Forward into a reused cache; returns Q (B, A) row-major.
@@ -446,7 +485,18 @@ impl DsrNet {
     /// Adds dL/dθ into `grads` (same shape as `self`, e.g. from `zeros_like`) given
     /// `dq` = dL/dQ (B, A) row-major.
     pub fn backward(&self, cache: &DsrCache, dq: &[f32], grads: &mut DsrNet) {
-        self.backward_with(cache, dq, grads, &mut DsrScratch::default());
+        // The previous call's buffers on this thread, if any (see SPARE_SCRATCH).
+        let mut scratch = SPARE_SCRATCH
+            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.take()))
+            .ok()
+            .flatten()
+            .unwrap_or_default();
+        self.backward_with(cache, dq, grads, &mut scratch);
+        let _ = SPARE_SCRATCH.try_with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                *s = Some(scratch);
+            }
+        });
     }
 
     /// [`DsrNet::backward`] with reused buffers: keep one [`DsrScratch`] per learner so the
@@ -775,6 +825,23 @@ mod tests {
         let mut g = net.zeros_like();
         net.backward_with(&cache, c, &mut g, &mut DsrScratch::default());
         (cache.q().to_vec(), g.flatten())
+    }
+
+    #[test]
+    fn dropped_large_caches_are_recycled_and_a_full_pool_frees_them() {
+        let big = || {
+            let mut c = DsrCache::default();
+            c.q = Vec::with_capacity(RECYCLE_MIN_Q);
+            c
+        };
+        // More drops than the pool holds: the extra one is freed, not pooled (nor recursed on).
+        drop((big(), big(), big(), DsrCache::default()));
+        let (a, b, c) = (DsrCache::new(), DsrCache::new(), DsrCache::new());
+        let recycled = [&a, &b, &c]
+            .iter()
+            .filter(|x| x.q.capacity() >= RECYCLE_MIN_Q)
+            .count();
+        assert_eq!(recycled, RECYCLE_MAX);
     }
 
     #[test]
