@@ -212,11 +212,64 @@ impl AttentionPool {
         cache: &mut AttentionCache,
     ) {
         let (d, n_heads) = (self.d(), self.n_heads);
-        let d_h = d / n_heads;
         let batch = mask.len() / n_tok;
         assert_eq!(mask.len(), batch * n_tok, "mask shape");
         assert_eq!(tokens.len(), batch * n_tok * d, "token shape");
         assert_eq!((out.rows(), out.cols()), (batch, d), "output shape");
+        // 1.–2. q and r.
+        self.project_query(tokens, n_tok, batch, cache);
+        // 3. Scores, softmax and pooling per row, all heads at once.
+        dispatch(PoolForward {
+            tokens,
+            mask,
+            r: &cache.r,
+            alpha: &mut cache.alpha,
+            p: &mut cache.p,
+            shape: RowShape { n_tok, d, n_heads },
+        });
+        // 4. o.
+        self.project_values(batch, cache);
+        // 5. c = W_o o + b_o.
+        self.o.forward_view(View::new(&cache.o, batch, d), out.rb());
+    }
+
+    /// What [`AttentionPool::forward_into`] saves for backward, rebuilt from the tokens and
+    /// that forward's α (batch, H, n_tok): q, r, p and o, bit-identical to the forward's,
+    /// without recomputing the scores, the softmax or the output layer.
+    pub(crate) fn restore_into(
+        &self,
+        tokens: &[f32],
+        n_tok: usize,
+        mask: &[bool],
+        alpha: &[f32],
+        cache: &mut AttentionCache,
+    ) {
+        let (d, n_heads) = (self.d(), self.n_heads);
+        let batch = mask.len() / n_tok;
+        assert_eq!(alpha.len(), batch * n_heads * n_tok, "alpha shape");
+        self.project_query(tokens, n_tok, batch, cache);
+        cache.alpha.clear();
+        cache.alpha.extend_from_slice(alpha);
+        dispatch(Pool {
+            tokens,
+            mask,
+            alpha: &cache.alpha,
+            p: &mut cache.p,
+            shape: RowShape { n_tok, d, n_heads },
+        });
+        self.project_values(batch, cache);
+    }
+
+    /// Steps 1 and 2 of the forward: q and r of every row, into `cache`.
+    fn project_query(
+        &self,
+        tokens: &[f32],
+        n_tok: usize,
+        batch: usize,
+        cache: &mut AttentionCache,
+    ) {
+        let (d, n_heads) = (self.d(), self.n_heads);
+        let d_h = d / n_heads;
         cache.batch = batch;
         cache.n_tok = n_tok;
         cache.q.resize(batch * d, 0.0);
@@ -224,7 +277,6 @@ impl AttentionPool {
         cache.alpha.resize(batch * n_heads * n_tok, 0.0);
         cache.p.resize(batch * n_heads * d, 0.0);
         cache.o.resize(batch * d, 0.0);
-
         // 1. q for every row in one GEMM, from the own tokens (row stride n_tok·d).
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q
@@ -240,15 +292,12 @@ impl AttentionPool {
                 k_w.rows_range(h * d_h, d_h),
             );
         }
-        // 3. Scores, softmax and pooling per row, all heads at once.
-        dispatch(PoolForward {
-            tokens,
-            mask,
-            r: &cache.r,
-            alpha: &mut cache.alpha,
-            p: &mut cache.p,
-            shape: RowShape { n_tok, d, n_heads },
-        });
+    }
+
+    /// Step 4 of the forward: o from p, into `cache`.
+    fn project_values(&self, batch: usize, cache: &mut AttentionCache) {
+        let (d, n_heads) = (self.d(), self.n_heads);
+        let d_h = d / n_heads;
         // 4. o_h = W_{v,h} p_h + b_{v,h}: one GEMM per head, (batch, d)·(d, d_h).
         for h in 0..n_heads {
             let dst = ViewMut::new(&mut cache.o, batch, d).into_cols(h * d_h, d_h);
@@ -258,8 +307,6 @@ impl AttentionPool {
         for row in cache.o.chunks_exact_mut(d) {
             axpy(row, 1.0, self.v.bias());
         }
-        // 5. c = W_o o + b_o.
-        self.o.forward_view(View::new(&cache.o, batch, d), out.rb());
     }
 
     /// Backward of [`AttentionPool::forward_into`]: adds the parameter gradients into `grads`
@@ -436,6 +483,36 @@ fn pool_row(toks: &[f32], m: &[bool], r: &[f32], a: &mut [f32], p: &mut [f32], s
     }
 }
 
+/// The pooling half of step 3 from a known α: p (batch, H, d).
+struct Pool<'a> {
+    tokens: &'a [f32],
+    mask: &'a [bool],
+    alpha: &'a [f32],
+    p: &'a mut [f32],
+    shape: RowShape,
+}
+
+impl pulp::WithSimd for Pool<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let RowShape { n_tok, d, n_heads } = self.shape;
+        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
+        let rows = self.mask.len() / n_tok.max(1);
+        for b in 0..rows {
+            let (toks, m) = (
+                &self.tokens[b * td..(b + 1) * td],
+                &self.mask[b * n_tok..(b + 1) * n_tok],
+            );
+            let a = &self.alpha[b * ht..(b + 1) * ht];
+            for (h, p_h) in self.p[b * hd..(b + 1) * hd].chunks_exact_mut(d).enumerate() {
+                combine_rows(p_h, false, &a[h * n_tok..(h + 1) * n_tok], toks, m);
+            }
+        }
+    }
+}
+
 /// Step 3 of the backward over a whole batch: adds into dT and dr given dp.
 struct PoolBackward<'a> {
     tokens: &'a [f32],
@@ -596,6 +673,18 @@ mod tests {
         for (a, b) in fast.iter().zip(&slow) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn restoring_from_alpha_rebuilds_the_forward_cache_bit_for_bit() {
+        let (att, tokens, mask, n_tok) = setup();
+        let (_, fwd) = att.forward(&tokens, n_tok, &mask);
+        let mut back = AttentionCache::default();
+        att.restore_into(&tokens, n_tok, &mask, fwd.alpha(), &mut back);
+        assert_eq!(
+            (&fwd.q, &fwd.r, &fwd.alpha, &fwd.p, &fwd.o),
+            (&back.q, &back.r, &back.alpha, &back.p, &back.o)
+        );
     }
 
     #[test]

@@ -439,6 +439,21 @@ impl DsrNet {
         z: &mut [f32],
     ) {
         let d = self.cfg.d_model;
+        let n_tok = batch.n_tokens();
+        self.embed_chunk(batch, b0, nb, enc);
+        // 3. z = [e_0 ; c], attention writing straight into the right half.
+        for b in 0..nb {
+            z[b * 2 * d..b * 2 * d + d]
+                .copy_from_slice(&enc.tokens[b * n_tok * d..b * n_tok * d + d]);
+        }
+        let c = ViewMut::new(z, nb, 2 * d).into_cols(d, d);
+        self.attn
+            .forward_into(&enc.tokens, n_tok, &enc.token_mask, c, &mut enc.attn);
+    }
+
+    /// Tokens and token mask of agents `b0 .. b0 + nb` (steps 1 and 2).
+    fn embed_chunk(&self, batch: &AgentBatch, b0: usize, nb: usize, enc: &mut Encoder) {
+        let d = self.cfg.d_model;
         let k = batch.k_pad();
         let n_tok = k + 1;
         enc.tokens.resize(nb * n_tok * d, 0.0);
@@ -472,14 +487,6 @@ impl DsrNet {
                 }
             }
         }
-        // 3. z = [e_0 ; c], attention writing straight into the right half.
-        for b in 0..nb {
-            z[b * 2 * d..b * 2 * d + d]
-                .copy_from_slice(&enc.tokens[b * n_tok * d..b * n_tok * d + d]);
-        }
-        let c = ViewMut::new(z, nb, 2 * d).into_cols(d, d);
-        self.attn
-            .forward_into(&enc.tokens, n_tok, &enc.token_mask, c, &mut enc.attn);
     }
 
     /// Adds dL/dθ into `grads` (same shape as `self`, e.g. from `zeros_like`) given
@@ -542,6 +549,7 @@ impl DsrNet {
         run_shards(items, |(range, shard, bufs, dq_s, g)| {
             self.backward_shard(
                 &cache.input,
+                &cache.alpha,
                 range,
                 shard,
                 dq_s,
@@ -566,6 +574,7 @@ impl DsrNet {
     fn backward_shard(
         &self,
         input: &AgentBatch,
+        alpha: &[f32],
         range: std::ops::Range<usize>,
         shard: &ShardCache,
         dq: &[f32],
@@ -590,16 +599,22 @@ impl DsrNet {
         for c0 in (0..n).step_by(chunk) {
             let nb = chunk.min(n - c0);
             let dz_c = &dz[c0 * 2 * d..(c0 + nb) * 2 * d];
-            self.backward_chunk(input, range.start + c0, nb, dz_c, grads, &mut bufs.chunk);
+            let b0 = range.start + c0;
+            let per_agent = self.cfg.n_heads * input.n_tokens();
+            let alpha_c = &alpha[b0 * per_agent..(b0 + nb) * per_agent];
+            self.backward_chunk(input, b0, nb, alpha_c, dz_c, grads, &mut bufs.chunk);
         }
     }
 
-    /// Encoder backward of agents `b0 .. b0 + nb` given dL/dz (nb, 2d).
+    /// Encoder backward of agents `b0 .. b0 + nb` given their forward α and dL/dz (nb, 2d).
+    // The chunk's rows, its α and dz, the gradient and the scratch.
+    #[allow(clippy::too_many_arguments)]
     fn backward_chunk(
         &self,
         input: &AgentBatch,
         b0: usize,
         nb: usize,
+        alpha: &[f32],
         dz: &[f32],
         grads: &mut DsrNet,
         s: &mut ChunkScratch,
@@ -607,9 +622,16 @@ impl DsrNet {
         let d = self.cfg.d_model;
         let k = input.k_pad();
         let n_tok = k + 1;
-        // Recompute the chunk's tokens and attention intermediates (bit-identical to forward).
-        s.z.resize(nb * 2 * d, 0.0);
-        self.encode_chunk(input, b0, nb, &mut s.enc, &mut s.z);
+        // Recompute the chunk's tokens and attention intermediates (bit-identical to forward);
+        // α comes from the forward, so scores, softmax and the output layer are not rerun.
+        self.embed_chunk(input, b0, nb, &mut s.enc);
+        self.attn.restore_into(
+            &s.enc.tokens,
+            n_tok,
+            &s.enc.token_mask,
+            alpha,
+            &mut s.enc.attn,
+        );
         let enc = &s.enc;
         // 3. attention, then the direct e_0 path of z
         let dtokens = sized(&mut s.dtokens, nb * n_tok * d, true);
@@ -666,7 +688,6 @@ struct ShardBufs {
 #[derive(Clone, Debug, Default)]
 struct ChunkScratch {
     enc: Encoder,
-    z: Vec<f32>,
     dtokens: Vec<f32>,
     d_own: Vec<f32>,
     attn: AttentionScratch,
