@@ -26,10 +26,9 @@ pub fn relu(x: &mut [f32]) {
 #[inline]
 pub fn relu_backward(y: &[f32], dy: &mut [f32]) {
     assert_eq!(y.len(), dy.len());
+    // A select with an unconditional store (not a conditional store), so it vectorises.
     for (d, &v) in dy.iter_mut().zip(y) {
-        if v <= 0.0 {
-            *d = 0.0;
-        }
+        *d = if v <= 0.0 { 0.0 } else { *d };
     }
 }
 
