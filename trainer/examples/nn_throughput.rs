@@ -13,7 +13,8 @@ use rand_chacha::ChaCha8Rng;
 
 const N_ENTITIES: usize = 12;
 
-/// CPU time of this process in seconds (user + system, from /proc/self/stat), so the
+/// CPU time of this process in seconds (user + system of all its threads, from
+/// /proc/self/stat: the network runs two shards on two threads), so the
 /// figures mean something on a machine shared with compilers; wall time when unavailable.
 fn cpu_s() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();

@@ -8,8 +8,12 @@
 //! Q   = MLP(z)                                    relu hidden, linear head (B, A)
 //! ```
 //!
-//! All tokens of all agents are embedded with one GEMM per kind, q/r/o/c and the MLP are
-//! GEMMs over the batch, and only the scores, softmax and pooling run per agent.
+//! The batch runs as up to two row shards on two threads (`Plan::DEFAULT` says why the layout
+//! is fixed). Within a shard the encoder (embeddings and attention) runs 128 agents at a
+//! time: the chunk's tokens are embedded with one GEMM per kind, q/r/o/c are GEMMs over the
+//! chunk, only the scores, softmax and pooling run per agent, and the tokens never leave L2.
+//! Forward keeps z, the MLP activations, α and a copy of the input; backward rebuilds each
+//! chunk's tokens and attention cache from those, then differentiates it while it is hot.
 
 use std::cell::RefCell;
 
