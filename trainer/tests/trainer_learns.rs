@@ -27,6 +27,7 @@ fn easy() -> TrainConfig {
         mixer: MixerNetConfig {
             d_embed: 8,
             d_mix: 8,
+            pooling: Default::default(),
         },
         optimizer: dsrnet_trainer::optim::OptimizerKind::Adam,
         lr: 1e-3,

@@ -20,6 +20,7 @@ pub fn tiny(learner: LearnerKind, total_env_steps: u64) -> TrainConfig {
         mixer: MixerNetConfig {
             d_embed: 4,
             d_mix: 4,
+            pooling: Default::default(),
         },
         epsilon_anneal_steps: 400,
         replay_capacity_episodes: 6,
