@@ -77,12 +77,12 @@ pub fn write_card(dir: &Path, card: &Card<'_>) -> anyhow::Result<()> {
         .collect();
     let _ = writeln!(
         md,
-        "## Evaluation\n\n{} episodes per swarm size (evaluation seeds 0..{}), decided \
+        "## Evaluation\n\n{} episodes per swarm size (evaluation seeds 0 to {}), decided \
          through the runtime exactly as on a UAV; the baselines on the same seeds. Reproduce: \
          `cargo run --release -- eval --model {}.dsr --controller orca --controller straight \
          --uavs {} --episodes {}`.\n\n```text\n{}\n```\n",
         card.episodes,
-        card.episodes,
+        card.episodes.saturating_sub(1),
         card.name,
         card.uavs
             .iter()

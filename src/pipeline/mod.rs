@@ -296,8 +296,8 @@ fn write_cards(
          table is `configs/teacher-4.toml`): {:?} with the N-invariant mixer, {} UAVs, seed \
          {}, {} env steps, agent d_model {} / {} heads / MLP {:?}. This file is the \
          best greedy validation snapshot (validation seeds 900,000..{}, never the benchmark's \
-         0..N){}. Wall time {} on {machine}, single-threaded, sharing the machine with the \
-         pipeline's other runs ({} jobs).",
+         0..N){}. Wall time {} on {machine}, sharing the machine with the pipeline's other \
+         runs ({} jobs, each trainer on up to 2 threads).",
         t.learner,
         t.n_uavs,
         t.seed,

@@ -270,9 +270,10 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     // Benchmark.
     let _ = writeln!(
         md,
-        "\n## Benchmark: {} episodes per N (evaluation seeds 0..{}), learned policies through \
-         the runtime\n",
-        cfg.eval.episodes, cfg.eval.episodes
+        "\n## Benchmark: {} episodes per N (evaluation seeds 0 to {}), learned policies \
+         through the runtime\n",
+        cfg.eval.episodes,
+        cfg.eval.episodes - 1
     );
     let _ = writeln!(
         md,
