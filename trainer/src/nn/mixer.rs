@@ -488,7 +488,14 @@ mod tests {
 
     fn mixer_gradients_match_finite_differences_with(pooling: MixerPooling) {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
-        let mixer = Mixer::init(&MixerConfig { pooling, ..small_cfg() }, &mut rng).unwrap();
+        let mixer = Mixer::init(
+            &MixerConfig {
+                pooling,
+                ..small_cfg()
+            },
+            &mut rng,
+        )
+        .unwrap();
         let mut x = Inputs::random(4, 3, &mut rng);
         x.alive[3..6].fill(false); // group 1: nobody alive
         x.alive[6] = true;
