@@ -108,7 +108,9 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
             transfer.push(RunSpec {
                 name: format!("transfer {prev_n}->{n} seed{s}"),
                 dir: runs.join(format!("transfer_n{n}_seed{s}")),
-                from: Some(from.join(dsrnet_trainer::train::CHECKPOINT_FILE)),
+                // From the source's best validation snapshot, not its last state: a greedy
+                // DQN policy swings between evaluations, and the last state can be far worse.
+                from: Some(from.join(dsrnet_trainer::best::BEST_CHECKPOINT_FILE)),
                 cfg: stage(s, "transfer"),
             });
             scratch.push(RunSpec {

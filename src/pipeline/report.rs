@@ -137,9 +137,9 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     let _ = writeln!(md, "## Transfer vs scratch\n");
     let _ = writeln!(
         md,
-        "Each transfer run starts from the agent and mixer of the run one size smaller with \
-         the same seed (the first from the teacher) with a fresh optimizer, replay and ε \
-         schedule; its scratch twin has the same config and seed and random weights. \
+        "Each transfer run starts from the agent and mixer of the best validation snapshot \
+         of the run one size smaller with the same seed (the first from the teacher's) with a \
+         fresh optimizer, replay and ε schedule; its scratch twin has the same config and seed and random weights. \
          Jumpstart = validation success at step 0. Steps to {th} = env steps of the first \
          validation evaluation at ≥ {th} (`>budget` when never reached).\n",
         th = t.threshold

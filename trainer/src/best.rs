@@ -1,5 +1,6 @@
 //! The best validation snapshot of a run: `best.dsr` (the agent network when validation
-//! success was highest so far) and `best.json` (when and how good). Both are written
+//! success was highest so far), `best.json` (when and how good) and `best.bin` (the whole
+//! learner then, without replay, written by the training loop). Both are written
 //! atomically; a resumed run reads `best.json` back so it only replaces the snapshot with a
 //! better one. Validation uses its own seeds ([`crate::env::FIRST_VALIDATION_SEED`]), so
 //! picking the best snapshot never looks at the benchmark's evaluation seeds.
@@ -17,6 +18,9 @@ use crate::nn::DsrNet;
 pub const BEST_MODEL_FILE: &str = "best.dsr";
 /// File name of the best snapshot's description in a run directory.
 pub const BEST_INFO_FILE: &str = "best.json";
+/// File name of the best snapshot's checkpoint (no replay) in a run directory: the source
+/// for `transfer --from`.
+pub const BEST_CHECKPOINT_FILE: &str = "best.bin";
 
 /// When the best snapshot was taken and its validation figures.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

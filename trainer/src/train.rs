@@ -2,14 +2,15 @@
 //!
 //! A run lives in one directory: `config.toml`, `metrics.jsonl`, `train.csv`, `eval.csv`,
 //! `checkpoint.bin` (latest; rewritten atomically), `model.dsr` (exported at the end) and
-//! `best.dsr` + `best.json` (the snapshot with the best validation success so far).
+//! `best.dsr` + `best.json` + `best.bin` (the snapshot with the best validation success so
+//! far, as a model, a record and a replay-free checkpoint).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use rand_chacha::ChaCha8Rng;
 
-use crate::best::BestSnapshot;
+use crate::best::{BestSnapshot, BEST_CHECKPOINT_FILE};
 use crate::checkpoint::{Checkpoint, Counters, NetWeights, StoredReplay};
 use crate::config::TrainConfig;
 use crate::env::{make_env, training_episode_seed};
@@ -77,6 +78,11 @@ impl TrainState {
 
     /// The checkpoint of this state.
     pub fn to_checkpoint(&self) -> Checkpoint {
+        self.checkpoint_with(self.cfg.checkpoint_replay)
+    }
+
+    /// The checkpoint of this state, with or without the replay buffer.
+    pub fn checkpoint_with(&self, replay: bool) -> Checkpoint {
         let l = &self.learner;
         let mixer = match &l.mixer {
             Some((m, t)) => NetWeights {
@@ -98,7 +104,7 @@ impl TrainState {
                 ("explore".into(), RngState::capture(&self.explore_rng)),
                 ("replay".into(), RngState::capture(&self.replay_rng)),
             ],
-            replay: self.cfg.checkpoint_replay.then(|| StoredReplay {
+            replay: replay.then(|| StoredReplay {
                 capacity: self.replay.capacity(),
                 episodes: self.replay.iter().cloned().collect(),
             }),
@@ -355,6 +361,13 @@ fn run_loop(
                     episodes: cfg.eval_episodes,
                 };
                 snap.save(out_dir, &state.learner.agent)?;
+                // The whole learner at its best (agent, mixer, optimizer; no replay): what a
+                // transfer to a larger swarm should start from.
+                let path = out_dir.join(BEST_CHECKPOINT_FILE);
+                state
+                    .checkpoint_with(false)
+                    .save(&path)
+                    .with_context(|| format!("writing {}", path.display()))?;
                 best = Some(snap);
             }
             log.record(

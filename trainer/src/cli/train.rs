@@ -41,8 +41,9 @@ pub struct TrainArgs {
 /// Arguments of `transfer`: a `train` run that starts from another run's weights.
 #[derive(clap::Args, Debug, Clone)]
 pub struct TransferArgs {
-    /// Checkpoint of the source run (e.g. `runs/<4-UAV run>/checkpoint.bin`); its agent and
-    /// mixer weights are the starting point, its optimizer, replay and counters are not.
+    /// Checkpoint of the source run: `runs/<4-UAV run>/best.bin` (its best validation
+    /// snapshot) or `checkpoint.bin` (its last state); its agent and mixer weights are the
+    /// starting point, its optimizer, replay and counters are not.
     #[arg(long)]
     pub from: PathBuf,
     /// The new run: without --config, the source run's stored config is used, so that only
