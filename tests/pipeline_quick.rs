@@ -49,6 +49,7 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
             "model.dsr",
             "best.dsr",
             "best.json",
+            "best.bin",
         ] {
             assert!(d.join(f).is_file(), "{run}/{f} missing");
         }
