@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, Context};
 use dsrnet_sim::{Metrics, Proportion};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// The metrics of one named policy (controller or model file) at several swarm sizes.
@@ -78,8 +79,25 @@ pub fn write_figure_8(rows: &[(String, Metrics)], dir: &Path) -> anyhow::Result<
     Ok(paths)
 }
 
-fn draw_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+/// A plotting error as an `anyhow` error.
+pub fn draw_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plotting failed: {e:?}")
+}
+
+/// The end every plot shares: the legend at `position`, then the file written.
+pub fn finish_plot<'a, 'f: 'a>(
+    chart: &mut ChartContext<'a, SVGBackend<'f>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    root: &DrawingArea<SVGBackend<'f>, plotters::coord::Shift>,
+    position: SeriesLabelPosition,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(draw_err)?;
+    root.present().map_err(draw_err)
 }
 
 /// Swarm sizes are drawn on a log2 axis: 2, 4, 8, 16, 32 evenly spaced.
@@ -140,13 +158,5 @@ fn plot_metric(results: &[PolicyResults<'_>], view: MetricView, path: &Path) -> 
             }))
             .map_err(draw_err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(draw_err)?;
-    root.present().map_err(draw_err)?;
-    Ok(())
+    finish_plot(&mut chart, &root, SeriesLabelPosition::LowerLeft)
 }

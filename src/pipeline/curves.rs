@@ -7,6 +7,8 @@ use std::path::Path;
 use anyhow::{anyhow, bail, Context};
 use plotters::prelude::*;
 
+use crate::figures::{draw_err, finish_plot};
+
 /// One run's curve: (env steps, success) per evaluation, in order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Curve {
@@ -110,10 +112,6 @@ const PALETTE: [RGBColor; 3] = [
     RGBColor(44, 160, 44),
 ];
 
-fn draw_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plotting failed: {e:?}")
-}
-
 /// Draws learning curves: per labelled group of runs, the mean over its seeds as a line and
 /// min–max over seeds as a shaded band; the threshold as a dashed line.
 pub fn plot_curves(
@@ -178,15 +176,7 @@ pub fn plot_curves(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(draw_err)?;
-    root.present().map_err(draw_err)?;
-    Ok(())
+    finish_plot(&mut chart, &root, SeriesLabelPosition::LowerRight)
 }
 
 #[cfg(test)]
