@@ -205,6 +205,11 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
                 b,
                 a / b
             ),
+            (Some(a), None) if *a == 0.0 => format!(
+                "N = {n}: transfer started at or above {} (its jumpstart) on every seed; \
+                 scratch did not reach it within {budget} env steps on every seed.",
+                t.threshold
+            ),
             (Some(a), None) => format!(
                 "N = {n}: transfer reached {} after {:.0} env steps (mean over seeds); scratch \
                  did not within {budget} on every seed, so the ratio is below {:.2}.",
