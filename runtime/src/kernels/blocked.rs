@@ -394,6 +394,17 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// A seeded xorshift stream of floats uniform in [−2, 2).
+    fn uniform(seed: u64) -> impl FnMut() -> f32 {
+        let mut state = seed | 1;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -405,13 +416,7 @@ mod tests {
             bias in any::<bool>(),
             seed in any::<u64>(),
         ) {
-            let mut state = seed | 1;
-            let mut next = move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
-            };
+            let mut next = uniform(seed);
             let w: std::vec::Vec<f32> = (0..rows * cols).map(|_| next()).collect();
             let x: std::vec::Vec<f32> = (0..cols).map(|_| next()).collect();
             let b: std::vec::Vec<f32> = (0..rows).map(|_| next()).collect();
@@ -426,13 +431,7 @@ mod tests {
         /// The bare-metal entity GEMM and the SIMD one sum in the same order: bit-identical.
         #[test]
         fn plain_gemm_is_bit_identical(out in 1usize..70, rows in 0usize..17, seed in any::<u64>()) {
-            let mut state = seed | 1;
-            let mut next = move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0
-            };
+            let mut next = uniform(seed);
             let w: std::vec::Vec<f32> = (0..out * GEMM_COLS).map(|_| next()).collect();
             let b: std::vec::Vec<f32> = (0..out).map(|_| next()).collect();
             let x: std::vec::Vec<f32> = (0..rows * GEMM_COLS).map(|_| next()).collect();
