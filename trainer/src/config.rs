@@ -153,8 +153,12 @@ pub struct TrainConfig {
     pub n_step: usize,
     /// Optimizer (default `rms-prop`).
     pub optimizer: OptimizerKind,
-    /// Learning rate (default 5e-4).
+    /// Learning rate at step 0 (default 5e-4).
     pub lr: f32,
+    /// Learning rate at `total_env_steps`, reached linearly from `lr` (default: none, a
+    /// constant `lr`). Computed from the env-step counter before every update, so a resumed
+    /// run follows the same schedule.
+    pub lr_end: Option<f32>,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -212,6 +216,7 @@ impl Default for TrainConfig {
             n_step: 1,
             optimizer: OptimizerKind::default(),
             lr: 5e-4,
+            lr_end: None,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,
@@ -307,6 +312,9 @@ impl TrainConfig {
         }
         if !(self.lr > 0.0 && self.lr.is_finite()) {
             return bad(format!("lr {} must be positive", self.lr));
+        }
+        if let Some(end) = self.lr_end.filter(|e| !(*e > 0.0 && e.is_finite())) {
+            return bad(format!("lr_end {end} must be positive"));
         }
         if !(self.grad_clip_norm > 0.0) {
             return bad(format!(

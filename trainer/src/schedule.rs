@@ -1,4 +1,5 @@
-//! The exploration schedule: ε falls linearly with env steps, then stays.
+//! Schedules over env steps: ε falls linearly, then stays; the learning rate falls linearly
+//! from `lr` to `lr_end` over the whole run when `lr_end` is set.
 
 use crate::config::TrainConfig;
 
@@ -33,9 +34,38 @@ impl EpsilonSchedule {
     }
 }
 
+/// The learning rate after `env_steps` steps: `lr`, or the linear blend towards `lr_end`
+/// reached at `total_env_steps` (and kept after it, for a run extended past its budget).
+pub fn lr_at(cfg: &TrainConfig, env_steps: u64) -> f32 {
+    let Some(end) = cfg.lr_end else {
+        return cfg.lr;
+    };
+    if cfg.total_env_steps == 0 || env_steps >= cfg.total_env_steps {
+        return end;
+    }
+    let frac = env_steps as f64 / cfg.total_env_steps as f64;
+    (f64::from(cfg.lr) + frac * (f64::from(end) - f64::from(cfg.lr))) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lr_constant_without_end_and_linear_with_it() {
+        let mut cfg = TrainConfig {
+            lr: 5e-4,
+            total_env_steps: 100_000,
+            ..TrainConfig::default()
+        };
+        assert_eq!(lr_at(&cfg, 0), 5e-4);
+        assert_eq!(lr_at(&cfg, 99_999), 5e-4);
+        cfg.lr_end = Some(5e-5);
+        assert_eq!(lr_at(&cfg, 0), 5e-4);
+        assert!((lr_at(&cfg, 50_000) - 2.75e-4).abs() < 1e-9);
+        assert_eq!(lr_at(&cfg, 100_000), 5e-5);
+        assert_eq!(lr_at(&cfg, 200_000), 5e-5);
+    }
 
     #[test]
     fn linear_then_flat() {

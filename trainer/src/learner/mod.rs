@@ -105,6 +105,11 @@ impl Learner {
         self.agent.n_params() + self.mixer.as_ref().map_or(0, |(m, _)| m.n_params())
     }
 
+    /// Sets the learning rate of the following updates.
+    pub fn set_lr(&mut self, lr: f32) {
+        self.optimizer.set_lr(lr);
+    }
+
     /// One learner update on a batch of episodes.
     pub fn update(&mut self, episodes: Vec<&Episode>) -> UpdateStats {
         // 1. Lay the batch out as rows of alive (episode, frame, agent).

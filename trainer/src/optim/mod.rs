@@ -67,6 +67,14 @@ impl Optimizer {
         }
     }
 
+    /// Sets the learning rate of the next steps (a schedule's current value).
+    pub fn set_lr(&mut self, lr: f32) {
+        match self {
+            Optimizer::RmsProp(o) => o.config.lr = lr,
+            Optimizer::Adam(o) => o.config.lr = lr,
+        }
+    }
+
     /// The state as a serialisable value.
     pub fn state(&self) -> OptimizerState {
         match self {
