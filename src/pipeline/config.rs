@@ -51,6 +51,16 @@ pub struct TransferStudy {
     pub eval_episodes: Option<u32>,
     /// Success threshold for "env steps to threshold" (the paper's 0.8).
     pub threshold: f64,
+    /// ε at the start of every transfer run (default: the teacher's `epsilon_start`, the same
+    /// as the scratch runs). A transferred policy already flies at the new size; exploring
+    /// from ε = 1 replaces its behaviour by random actions while the replay fills.
+    #[serde(default)]
+    pub transfer_epsilon_start: Option<f32>,
+    /// Learning-rate warm-up in updates of every run at the new sizes, transfer and scratch
+    /// alike (default: the teacher's `lr_warmup_updates`, which `teacher-4.toml` leaves at 0). See
+    /// `TrainConfig::lr_warmup_updates`.
+    #[serde(default)]
+    pub lr_warmup_updates: Option<u64>,
 }
 
 /// The final benchmark evaluation of teacher, student and baselines through the runtime.
@@ -116,6 +126,12 @@ impl PipelineConfig {
         }
         if !(0.0..=1.0).contains(&t.threshold) {
             bail!("transfer.threshold {} is outside [0, 1]", t.threshold);
+        }
+        if let Some(eps) = t
+            .transfer_epsilon_start
+            .filter(|e| !(0.0..=1.0).contains(e))
+        {
+            bail!("transfer.transfer_epsilon_start {eps} is outside [0, 1]");
         }
         if self.eval.uavs.is_empty() || self.eval.episodes == 0 {
             bail!("eval needs at least one swarm size and one episode");

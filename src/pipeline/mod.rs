@@ -84,7 +84,7 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
     let mut study = Vec::new();
     let mut prev_n = base.n_uavs;
     for (k, &n) in t.sizes.iter().enumerate() {
-        let stage = |seed: u64, kind: &str| TrainConfig {
+        let stage = |seed: u64, kind: &str, epsilon_start: f32| TrainConfig {
             exp_name: format!("{kind}{n}"),
             n_uavs: n,
             total_env_steps: t.steps[k],
@@ -94,8 +94,11 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
             checkpoint_every_steps: t.steps[k],
             // Both arms explore over the same share of their budget.
             epsilon_anneal_steps: base.epsilon_anneal_steps.min(t.steps[k] / 4),
+            epsilon_start,
+            lr_warmup_updates: t.lr_warmup_updates.unwrap_or(base.lr_warmup_updates),
             ..base.clone()
         };
+        let transfer_epsilon = t.transfer_epsilon_start.unwrap_or(base.epsilon_start);
         let mut transfer = Vec::new();
         let mut scratch = Vec::new();
         for s in 0..t.seeds_per_size[k] as u64 {
@@ -111,13 +114,13 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
                 // From the source's best validation snapshot, not its last state: a greedy
                 // DQN policy swings between evaluations, and the last state can be far worse.
                 from: Some(from.join(dsrnet_trainer::best::BEST_CHECKPOINT_FILE)),
-                cfg: stage(s, "transfer"),
+                cfg: stage(s, "transfer", transfer_epsilon),
             });
             scratch.push(RunSpec {
                 name: format!("scratch n{n} seed{s}"),
                 dir: runs.join(format!("scratch_n{n}_seed{s}")),
                 from: None,
-                cfg: stage(s, "scratch"),
+                cfg: stage(s, "scratch", base.epsilon_start),
             });
         }
         study.push((n, prev_n, transfer, scratch));
@@ -369,4 +372,45 @@ fn copy(from: &Path, to: &Path) -> anyhow::Result<()> {
     std::fs::copy(from, to)
         .map(|_| ())
         .with_context(|| format!("copying {} to {}", from.display(), to.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use config::PipelineConfig;
+
+    #[test]
+    fn transfer_epsilon_applies_to_the_transfer_arm_and_warm_up_to_both() {
+        let mut cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
+        cfg.transfer.transfer_epsilon_start = Some(0.3);
+        cfg.transfer.lr_warmup_updates = Some(50);
+        let p = plan(&cfg, Path::new("out"));
+        assert_eq!(p.teacher.cfg.epsilon_start, cfg.teacher.epsilon_start);
+        assert_eq!(
+            p.teacher.cfg.lr_warmup_updates,
+            cfg.teacher.lr_warmup_updates
+        );
+        for (_, _, transfer, scratch) in &p.study {
+            for (tr, sc) in transfer.iter().zip(scratch) {
+                assert_eq!(tr.cfg.epsilon_start, 0.3);
+                assert_eq!(sc.cfg.epsilon_start, cfg.teacher.epsilon_start);
+                assert_eq!(
+                    (tr.cfg.lr_warmup_updates, sc.cfg.lr_warmup_updates),
+                    (50, 50)
+                );
+                // Otherwise the twins are the same run but for the starting weights.
+                let same_but_start = TrainConfig {
+                    epsilon_start: sc.cfg.epsilon_start,
+                    exp_name: sc.cfg.exp_name.clone(),
+                    ..tr.cfg.clone()
+                };
+                assert_eq!(same_but_start, sc.cfg);
+            }
+        }
+        // Unset, both arms explore alike.
+        cfg.transfer.transfer_epsilon_start = None;
+        let p = plan(&cfg, Path::new("out"));
+        let (_, _, transfer, scratch) = &p.study[0];
+        assert_eq!(transfer[0].cfg.epsilon_start, scratch[0].cfg.epsilon_start);
+    }
 }

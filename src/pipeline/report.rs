@@ -135,13 +135,40 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
 
     // Transfer study.
     let _ = writeln!(md, "## Transfer vs scratch\n");
+    let first = r
+        .plan
+        .study
+        .first()
+        .and_then(|(_, _, tr, sc)| tr.first().zip(sc.first()));
+    let (explore, warmup) = first.map_or((String::new(), 0), |(tr, sc)| {
+        let (tr, sc) = (&tr.cfg, &sc.cfg);
+        let explore = if tr.epsilon_start == sc.epsilon_start {
+            String::new()
+        } else {
+            format!(
+                " except that its exploration starts at ε = {} instead of {} (its policy \
+                 already flies; both arms anneal to {} over the same steps)",
+                tr.epsilon_start, sc.epsilon_start, sc.epsilon_end
+            )
+        };
+        (explore, sc.lr_warmup_updates)
+    });
+    let warmup = if warmup == 0 {
+        String::new()
+    } else {
+        format!(
+            " Both arms ramp the learning rate up over their first {warmup} updates (a fresh \
+             RMSprop state would otherwise take steps of up to 10× lr)."
+        )
+    };
     let _ = writeln!(
         md,
         "Each transfer run starts from the agent and mixer of the best validation snapshot \
          of the run one size smaller with the same seed (the first from the teacher's) with a \
-         fresh optimizer, replay and ε schedule; its scratch twin has the same config and seed and random weights. \
-         Jumpstart = validation success at step 0. Steps to {th} = env steps of the first \
-         validation evaluation at ≥ {th} (`>budget` when never reached).\n",
+         fresh optimizer, replay and ε schedule; its scratch twin has the same config and seed \
+         and random weights{explore}.{warmup} Jumpstart = validation success at step 0. Steps \
+         to {th} = env steps of the first validation evaluation at ≥ {th} (`>budget` when never \
+         reached).\n",
         th = t.threshold
     );
     let _ = writeln!(

@@ -159,6 +159,11 @@ pub struct TrainConfig {
     /// constant `lr`). Computed from the env-step counter before every update, so a resumed
     /// run follows the same schedule.
     pub lr_end: Option<f32>,
+    /// Updates over which the learning rate ramps linearly from `lr / lr_warmup_updates` up to
+    /// its schedule (default 0: no warm-up). A fresh RMSprop or Adam state makes the first
+    /// steps up to 10× `lr` per weight; on transferred weights that undoes the source policy
+    /// within a few hundred updates, which the warm-up prevents.
+    pub lr_warmup_updates: u64,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -217,6 +222,7 @@ impl Default for TrainConfig {
             optimizer: OptimizerKind::default(),
             lr: 5e-4,
             lr_end: None,
+            lr_warmup_updates: 0,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,

@@ -34,9 +34,19 @@ impl EpsilonSchedule {
     }
 }
 
+/// The learning rate of update number `updates` (0-based) taken after `env_steps` steps:
+/// [`lr_decayed`], scaled by `(updates + 1) / lr_warmup_updates` during the warm-up.
+pub fn lr_at(cfg: &TrainConfig, env_steps: u64, updates: u64) -> f32 {
+    let lr = lr_decayed(cfg, env_steps);
+    if updates >= cfg.lr_warmup_updates {
+        return lr;
+    }
+    (f64::from(lr) * (updates + 1) as f64 / cfg.lr_warmup_updates as f64) as f32
+}
+
 /// The learning rate after `env_steps` steps: `lr`, or the linear blend towards `lr_end`
 /// reached at `total_env_steps` (and kept after it, for a run extended past its budget).
-pub fn lr_at(cfg: &TrainConfig, env_steps: u64) -> f32 {
+pub fn lr_decayed(cfg: &TrainConfig, env_steps: u64) -> f32 {
     let Some(end) = cfg.lr_end else {
         return cfg.lr;
     };
@@ -58,13 +68,26 @@ mod tests {
             total_env_steps: 100_000,
             ..TrainConfig::default()
         };
-        assert_eq!(lr_at(&cfg, 0), 5e-4);
-        assert_eq!(lr_at(&cfg, 99_999), 5e-4);
+        assert_eq!(lr_decayed(&cfg, 0), 5e-4);
+        assert_eq!(lr_decayed(&cfg, 99_999), 5e-4);
         cfg.lr_end = Some(5e-5);
-        assert_eq!(lr_at(&cfg, 0), 5e-4);
-        assert!((lr_at(&cfg, 50_000) - 2.75e-4).abs() < 1e-9);
-        assert_eq!(lr_at(&cfg, 100_000), 5e-5);
-        assert_eq!(lr_at(&cfg, 200_000), 5e-5);
+        assert_eq!(lr_decayed(&cfg, 0), 5e-4);
+        assert!((lr_decayed(&cfg, 50_000) - 2.75e-4).abs() < 1e-9);
+        assert_eq!(lr_decayed(&cfg, 100_000), 5e-5);
+        assert_eq!(lr_decayed(&cfg, 200_000), 5e-5);
+    }
+
+    #[test]
+    fn warm_up_ramps_the_first_updates_only() {
+        let mut cfg = TrainConfig {
+            lr: 1e-3,
+            ..TrainConfig::default()
+        };
+        // No warm-up: every update at lr.
+        assert_eq!(lr_at(&cfg, 0, 0), 1e-3);
+        cfg.lr_warmup_updates = 4;
+        let ramp: Vec<f32> = (0..6).map(|u| lr_at(&cfg, 0, u)).collect();
+        assert_eq!(ramp, vec![2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3]);
     }
 
     #[test]

@@ -315,7 +315,11 @@ fn updates_after_episode(cfg: &TrainConfig, steps_before: u64, steps_after: u64)
 fn update_once(state: &mut TrainState, cfg: &TrainConfig) -> anyhow::Result<UpdateStats> {
     state
         .learner
-        .set_lr(crate::schedule::lr_at(cfg, state.counters.env_steps));
+        .set_lr(crate::schedule::lr_at(
+            cfg,
+            state.counters.env_steps,
+            state.learner.n_updates,
+        ));
     if cfg.chunk_steps == 0 {
         let batch = state
             .replay
