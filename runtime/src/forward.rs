@@ -130,7 +130,66 @@ fn softmax_scaled(s: &mut [f32], scale: f32) {
 ///
 /// The buffers must fit the model ([`Dims::fits`]); callers check, as a model that does not
 /// fit would index out of bounds.
+///
+/// On hosts the two reference shapes (student and teacher, [`Architecture::student`] and
+/// [`Architecture::teacher`]) run their own copies of [`forward_dims`] with every size a
+/// compile-time constant ([`forward_fixed`]), so LLVM unrolls the per-row and per-head loops
+/// and drops the length logic of those tiny matrices. The copies run the same operations in
+/// the same order as the general one (only what the compiler knows differs), so the results
+/// are bit-identical (tested). Bare-metal targets (`target_os = "none"`) keep the one general
+/// copy: their flash is too small for two more, and their decisions are the same anyway.
 pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
+    w: &Weights<'_>,
+    dims: &Dims,
+    f: &Features,
+    b: &mut Buffers<D, H>,
+) -> [f32; N_ACTIONS] {
+    #[cfg(not(target_os = "none"))]
+    {
+        let shape = (dims.d_model, dims.n_heads, dims.n_mlp, dims.mlp);
+        if shape == (16, 2, 2, [32, 32, 0, 0]) {
+            return forward_fixed::<K, D, H, 16, 2, 32, 32>(w, dims.inv_sqrt_d_head, f, b);
+        }
+        if shape == (64, 4, 2, [128, 128, 0, 0]) {
+            return forward_fixed::<K, D, H, 64, 4, 128, 128>(w, dims.inv_sqrt_d_head, f, b);
+        }
+    }
+    forward_dims::<K, D, H>(w, dims, f, b)
+}
+
+/// [`forward_dims`] for a model of width `DM`, `NH` heads and two MLP layers of `M0` and `M1`
+/// (and its `1 / √d_head`, which is not a constant expression): the sizes are constants, so
+/// the inlined body is specialised to them.
+#[cfg(not(target_os = "none"))]
+#[inline(never)]
+fn forward_fixed<
+    K: Kernels,
+    const D: usize,
+    const H: usize,
+    const DM: usize,
+    const NH: usize,
+    const M0: usize,
+    const M1: usize,
+>(
+    w: &Weights<'_>,
+    inv_sqrt_d_head: f32,
+    f: &Features,
+    b: &mut Buffers<D, H>,
+) -> [f32; N_ACTIONS] {
+    let dims = Dims {
+        d_model: DM,
+        n_heads: NH,
+        d_head: DM / NH,
+        mlp: [M0, M1, 0, 0],
+        n_mlp: 2,
+        inv_sqrt_d_head,
+    };
+    forward_dims::<K, D, H>(w, &dims, f, b)
+}
+
+/// The forward pass for any validated `dims` (see [`forward`]).
+#[inline(always)]
+pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     w: &Weights<'_>,
     dims: &Dims,
     f: &Features,
@@ -140,10 +199,10 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     let n = f.n_entities.min(MAX_ENTITIES);
     let n_tok = n + 1;
     // Nested arrays read flat, rows of stride `d <= D`.
-    let b_tokens = b.tokens.as_flattened_mut();
-    let b_keys = b.keys.as_flattened_mut();
-    let b_pooled = b.pooled.as_flattened_mut();
-    let b_z = b.z.as_flattened_mut();
+    let b_tokens = b.tokens.0.as_flattened_mut();
+    let b_keys = b.keys.0.as_flattened_mut();
+    let b_pooled = b.pooled.0.as_flattened_mut();
+    let b_z = b.z.0.as_flattened_mut();
 
     // 1. Tokens: the own token e_0, then the entities grouped by kind (UAVs, then
     //    obstacles; attention does not depend on token order), each group through its
@@ -174,7 +233,7 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     let e0 = &tokens[..d];
 
     // 2. Query from the own token.
-    let q = &mut b.query[..d];
+    let q = &mut b.query.0[..d];
     K::affine(w.q_w, w.q_b, e0, q, false);
 
     // 3. Per head: reassociated key r_h, scores over all tokens, softmax, pooled token p_h,
@@ -193,7 +252,7 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
             &w.v_w[head_block],
             &w.v_b[head_rows.clone()],
             p,
-            &mut b.heads[head_rows],
+            &mut b.heads.0[head_rows],
             false,
         );
     }
@@ -201,10 +260,10 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     // 4. z = [e_0; c], c = W_o concat_h(o_h) + b_o.
     let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
     z_own.copy_from_slice(e0);
-    K::affine(w.o_w, w.o_b, &b.heads[..d], z_c, false);
+    K::affine(w.o_w, w.o_b, &b.heads.0[..d], z_c, false);
 
     // 5. MLP (relu), ping-ponging between the two hidden buffers, then the linear head.
-    let [h0, h1] = &mut b.hidden;
+    let [h0, h1] = &mut b.hidden.0;
     K::affine(
         w.mlp_w[0],
         w.mlp_b[0],
@@ -235,4 +294,76 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     let mut out = [0.0; N_ACTIONS];
     K::affine(w.head_w, w.head_b, &last[..last_width], &mut out, false);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    //! The compile-time-shape copies of the forward pass against the general one: bit for bit.
+    use super::*;
+    use crate::kernels::{Blocked, Nalgebra};
+    use crate::{random_model_bytes, Model, Scratch, StudentScratch, MAX_D_MODEL, MAX_HIDDEN};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_features(rng: &mut ChaCha8Rng, n: usize) -> Features {
+        let mut f = Features::default();
+        for v in &mut f.own {
+            *v = rng.random_range(-3.0..3.0);
+        }
+        for j in 0..n {
+            for v in &mut f.entities[j] {
+                *v = rng.random_range(-3.0..3.0);
+            }
+            f.kinds[j] = if rng.random_bool(0.5) {
+                EntityKind::Uav
+            } else {
+                EntityKind::Obstacle
+            };
+        }
+        f.n_entities = n;
+        f
+    }
+
+    /// `forward` (which takes the fixed-shape copy for `model`) and `forward_dims` on the
+    /// model's run-time sizes (the general copy) give the same bits.
+    fn check<K: Kernels, const D: usize, const H: usize>(
+        model: &Model<'_>,
+        f: &Features,
+        b: &mut Buffers<D, H>,
+    ) {
+        let (w, dims) = (model.weights(), *model.dims());
+        let fixed = forward::<K, D, H>(&w, &dims, f, b);
+        let general = forward_dims::<K, D, H>(&w, core::hint::black_box(&dims), f, b);
+        assert_eq!(
+            fixed.map(f32::to_bits),
+            general.map(f32::to_bits),
+            "{dims:?} n={}",
+            f.n_entities
+        );
+    }
+
+    #[test]
+    fn reference_shapes_are_bit_identical_to_the_general_forward() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut big = Scratch::new();
+        let mut small = StudentScratch::zeroed();
+        for arch in [Architecture::student(), Architecture::teacher()] {
+            let shape = Dims::new(&arch);
+            for seed in 0..4 {
+                let bytes = random_model_bytes(&arch, seed).unwrap();
+                let model = Model::from_bytes_owned(&bytes).unwrap();
+                assert_eq!(*model.dims(), shape);
+                for n in 0..=MAX_ENTITIES {
+                    for _ in 0..3 {
+                        let f = random_features(&mut rng, n);
+                        check::<Blocked, MAX_D_MODEL, MAX_HIDDEN>(&model, &f, &mut big.buffers);
+                        check::<Nalgebra, MAX_D_MODEL, MAX_HIDDEN>(&model, &f, &mut big.buffers);
+                        if model.fits(16, 32) {
+                            check::<Blocked, 16, 32>(&model, &f, &mut small.buffers);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -10,25 +10,34 @@ use crate::arch::{MAX_D_MODEL, MAX_HEADS, MAX_HIDDEN, MAX_TOKENS};
 use crate::featurize::{Features, D_ENT, D_OWN, MAX_ENTITIES};
 use crate::observation::EntityKind;
 
+/// A buffer that starts on a 16-byte boundary on hosts, so that the kernels' vector loads of
+/// it are aligned and fold into the arithmetic (SSE2 `mulps` takes only aligned memory
+/// operands); the rows the forward pass reads (strides of `d_model`, a multiple of 4 for the
+/// reference shapes) then stay aligned too. Bare-metal targets have no vector unit and keep
+/// the plain layout, so their RAM figures do not change.
+#[derive(Clone, Debug)]
+#[cfg_attr(not(target_os = "none"), repr(align(16)))]
+pub(crate) struct Aligned<T>(pub T);
+
 /// Intermediate buffers of the forward pass, for models up to `d_model = D`, MLP width `H`.
 #[derive(Clone, Debug)]
 pub(crate) struct Buffers<const D: usize, const H: usize> {
     /// Tokens `[e_0; e_1 .. e_n]`; flattened, row-major with stride `d_model`.
-    pub tokens: [[f32; D]; MAX_TOKENS],
+    pub tokens: Aligned<[[f32; D]; MAX_TOKENS]>,
     /// Attention query `q`.
-    pub query: [f32; D],
+    pub query: Aligned<[f32; D]>,
     /// Reassociated keys `r_h = W_{k,h}ᵀ q_h`; flattened, one row of `d_model` per head.
-    pub keys: [[f32; D]; MAX_HEADS],
+    pub keys: Aligned<[[f32; D]; MAX_HEADS]>,
     /// Scores, then attention weights, one row of `n + 1` per head.
     pub scores: [f32; MAX_HEADS * MAX_TOKENS],
     /// Pooled tokens `p_h`; flattened, one row of `d_model` per head.
-    pub pooled: [[f32; D]; MAX_HEADS],
+    pub pooled: Aligned<[[f32; D]; MAX_HEADS]>,
     /// Concatenated head outputs `o_h`.
-    pub heads: [f32; D],
+    pub heads: Aligned<[f32; D]>,
     /// MLP input `z = [e_0; c]`; flattened, `2 d_model` values.
-    pub z: [[f32; D]; 2],
+    pub z: Aligned<[[f32; D]; 2]>,
     /// MLP activations, ping-ponged between layers.
-    pub hidden: [[f32; H]; 2],
+    pub hidden: Aligned<[[f32; H]; 2]>,
 }
 
 /// Working memory for [`crate::Model::decide`]: features plus forward-pass buffers for models
@@ -66,14 +75,14 @@ impl<const D: usize, const H: usize> Scratch<D, H> {
                 n_entities: 0,
             },
             buffers: Buffers {
-                tokens: [[0.0; D]; MAX_TOKENS],
-                query: [0.0; D],
-                keys: [[0.0; D]; MAX_HEADS],
+                tokens: Aligned([[0.0; D]; MAX_TOKENS]),
+                query: Aligned([0.0; D]),
+                keys: Aligned([[0.0; D]; MAX_HEADS]),
                 scores: [0.0; MAX_HEADS * MAX_TOKENS],
-                pooled: [[0.0; D]; MAX_HEADS],
-                heads: [0.0; D],
-                z: [[0.0; D]; 2],
-                hidden: [[0.0; H]; 2],
+                pooled: Aligned([[0.0; D]; MAX_HEADS]),
+                heads: Aligned([0.0; D]),
+                z: Aligned([[0.0; D]; 2]),
+                hidden: Aligned([[0.0; H]; 2]),
             },
         }
     }

@@ -21,6 +21,8 @@ use super::{relu_in_place, Kernels};
 
 /// Accumulator lanes per row in `W x` (two SSE2 registers).
 const LANES: usize = 8;
+/// Two accumulator chunks, the step of the four-row loop.
+const PAIR: usize = 2 * LANES;
 /// Input width of the rows `affine_rows` runs as a GEMM: the entity features.
 const GEMM_COLS: usize = crate::featurize::D_ENT;
 
@@ -81,6 +83,15 @@ fn row_sums4(a: [[f32; 4]; 4]) -> [f32; 4] {
         s23[0] + s23[2],
         s23[1] + s23[3],
     ]
+}
+
+/// The two eight-value halves of a sixteen-value chunk.
+#[inline(always)]
+fn halves(v: &[f32; PAIR]) -> (&[f32; LANES], &[f32; LANES]) {
+    (
+        v.first_chunk::<LANES>().unwrap_or(&[0.0; LANES]),
+        v.last_chunk::<LANES>().unwrap_or(&[0.0; LANES]),
+    )
 }
 
 /// `[a[0] + a[4], .., a[3] + a[7]]`: eight lanes to four.
@@ -177,6 +188,8 @@ fn gemv_body<const QUADS: bool>(
         }
     } else {
         let x8 = chunks::<LANES>(x);
+        let x16 = chunks::<PAIR>(x);
+        let x8_odd = chunks::<LANES>(after_chunks::<PAIR>(x)).next();
         let x_rest = after_chunks::<LANES>(x);
         // After the eight-lane chunks: at most one four-lane chunk, then up to three columns.
         let x4 = chunks::<4>(x_rest).next();
@@ -201,15 +214,33 @@ fn gemv_body<const QUADS: bool>(
             let (r1, rest) = rest.split_at(cols);
             let (r2, r3) = rest.split_at(cols);
             let mut acc = [[0.0f32; LANES]; 4];
-            let rows = chunks::<LANES>(r0)
-                .zip(chunks::<LANES>(r1))
-                .zip(chunks::<LANES>(r2))
-                .zip(chunks::<LANES>(r3));
-            for (xv, (((a, bw), c), d)) in x8.clone().zip(rows) {
-                mul_add(&mut acc[0], a, xv);
-                mul_add(&mut acc[1], bw, xv);
-                mul_add(&mut acc[2], c, xv);
-                mul_add(&mut acc[3], d, xv);
+            // Two eight-lane chunks per step (a 128-value row is otherwise a 16-trip loop
+            // whose counter and branch are a tenth of its instructions), then the odd chunk
+            // if any: each row still takes its chunks in column order.
+            let rows = chunks::<PAIR>(r0)
+                .zip(chunks::<PAIR>(r1))
+                .zip(chunks::<PAIR>(r2))
+                .zip(chunks::<PAIR>(r3));
+            for (xv, (((a, bw), c), d)) in x16.clone().zip(rows) {
+                let (xl, xh) = halves(xv);
+                let [a, bw, c, d] = [a, bw, c, d].map(halves);
+                mul_add(&mut acc[0], a.0, xl);
+                mul_add(&mut acc[1], bw.0, xl);
+                mul_add(&mut acc[2], c.0, xl);
+                mul_add(&mut acc[3], d.0, xl);
+                mul_add(&mut acc[0], a.1, xh);
+                mul_add(&mut acc[1], bw.1, xh);
+                mul_add(&mut acc[2], c.1, xh);
+                mul_add(&mut acc[3], d.1, xh);
+            }
+            if let Some(xv) = x8_odd {
+                let at = cols / PAIR * PAIR;
+                let rows = [r0, r1, r2, r3].map(|r| chunks::<LANES>(&r[at..]).next());
+                for (acc_r, row) in acc.iter_mut().zip(rows) {
+                    if let Some(a) = row {
+                        mul_add(acc_r, a, xv);
+                    }
+                }
             }
             let mut lanes = acc.map(fold);
             if let Some(xv) = x4 {
@@ -258,7 +289,7 @@ struct Slab<const S: usize>([[f32; S]; GEMM_COLS]);
 /// `y` row-major.
 ///
 /// Column-broadcast (axpy) form: for each slab of outputs (32, or 16 for narrow layers) the
-/// weights are transposed onto the stack once, then every row accumulates
+/// weights are transposed onto the stack once (4×4 shuffles, [`transpose4x`]), then every row accumulates
 /// `Σ_k x[k] · Wᵀ[k]` into the slab's output lanes (8 or 4 registers): one broadcast per
 /// input value and vertical multiply-adds only; no horizontal sums, no padding of the row
 /// count.
@@ -272,6 +303,33 @@ fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// Four weight rows of `GEMM_COLS` values (`quad`, row-major) as
+/// `GEMM_COLS` columns of four: 4×4 transposes (unpack-low/high pairs), the last two columns
+/// gathered.
+#[inline(always)]
+fn transpose4x(quad: &[f32]) -> [[f32; 4]; GEMM_COLS] {
+    let row = |r: usize| -> [f32; GEMM_COLS] {
+        quad.get(r * GEMM_COLS..(r + 1) * GEMM_COLS)
+            .and_then(|v| <[f32; GEMM_COLS]>::try_from(v).ok())
+            .unwrap_or([0.0; GEMM_COLS])
+    };
+    let (a, b, c, d) = (row(0), row(1), row(2), row(3));
+    let mut out = [[0.0f32; 4]; GEMM_COLS];
+    for k0 in [0, 4] {
+        let lo_ab = [a[k0], b[k0], a[k0 + 1], b[k0 + 1]];
+        let lo_cd = [c[k0], d[k0], c[k0 + 1], d[k0 + 1]];
+        let hi_ab = [a[k0 + 2], b[k0 + 2], a[k0 + 3], b[k0 + 3]];
+        let hi_cd = [c[k0 + 2], d[k0 + 2], c[k0 + 3], d[k0 + 3]];
+        out[k0] = [lo_ab[0], lo_ab[1], lo_cd[0], lo_cd[1]];
+        out[k0 + 1] = [lo_ab[2], lo_ab[3], lo_cd[2], lo_cd[3]];
+        out[k0 + 2] = [hi_ab[0], hi_ab[1], hi_cd[0], hi_cd[1]];
+        out[k0 + 3] = [hi_ab[2], hi_ab[3], hi_cd[2], hi_cd[3]];
+    }
+    out[8] = [a[8], b[8], c[8], d[8]];
+    out[9] = [a[9], b[9], c[9], d[9]];
+    out
+}
+
 /// [`gemm`] with slabs of `S` outputs.
 #[inline(always)]
 fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
@@ -281,9 +339,16 @@ fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
         // A full slab is gathered straight into place (no zeroing first); outputs past the
         // end of a partial one are zero and never stored.
         let slab = if ws.len() == S * GEMM_COLS {
-            Slab(core::array::from_fn(|k| {
-                core::array::from_fn(|o| ws[o * GEMM_COLS + k])
-            }))
+            let mut slab = Slab([[0.0; S]; GEMM_COLS]);
+            for (g, quad) in ws.chunks_exact(4 * GEMM_COLS).enumerate() {
+                let block = transpose4x(quad);
+                for (col, t) in slab.0.iter_mut().zip(&block) {
+                    if let Some(dst) = col.get_mut(4 * g..4 * g + 4) {
+                        dst.copy_from_slice(t);
+                    }
+                }
+            }
+            slab
         } else {
             let mut slab = Slab([[0.0; S]; GEMM_COLS]);
             for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
@@ -332,11 +397,13 @@ fn gemm_plain(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
 }
 
 impl Kernels for Blocked {
-    #[inline]
+    #[cfg_attr(not(target_os = "none"), inline(always))]
+    #[cfg_attr(target_os = "none", inline)]
     fn affine(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
         gemv_rows(w, x, Some(b), y, relu);
     }
 
+    #[cfg_attr(not(target_os = "none"), inline(always))]
     fn affine_rows(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
         let out = b.len();
         if out == 0 || y.is_empty() {
@@ -357,12 +424,14 @@ impl Kernels for Blocked {
         }
     }
 
-    #[inline]
+    #[cfg_attr(not(target_os = "none"), inline(always))]
+    #[cfg_attr(target_os = "none", inline)]
     fn matvec(m: &[f32], x: &[f32], y: &mut [f32]) {
         gemv_rows(m, x, None, y, false);
     }
 
-    #[inline]
+    #[cfg_attr(not(target_os = "none"), inline(always))]
+    #[cfg_attr(target_os = "none", inline)]
     fn matvec_t(m: &[f32], x: &[f32], y: &mut [f32]) {
         y.fill(0.0);
         let cols = y.len();
