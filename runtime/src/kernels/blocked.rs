@@ -186,6 +186,9 @@ fn gemv_body<const QUADS: bool>(
             Some(b) => y.copy_from_slice(b),
             None => y.fill(0.0),
         }
+        if relu {
+            relu_in_place(y);
+        }
     } else {
         let x8 = chunks::<LANES>(x);
         let x16 = chunks::<PAIR>(x);
@@ -261,6 +264,10 @@ fn gemv_body<const QUADS: bool>(
                     *s += bi;
                 }
             }
+            // relu on the four outputs while they are in a register, not in a second pass.
+            if relu {
+                relu_in_place(&mut sums);
+            }
             yq.copy_from_slice(&sums);
         }
         let b_rest = b.map(|b| &b[quad_rows..]);
@@ -275,9 +282,9 @@ fn gemv_body<const QUADS: bool>(
             }
             *yo = s;
         }
-    }
-    if relu {
-        relu_in_place(y);
+        if relu {
+            relu_in_place(y_rest);
+        }
     }
 }
 
@@ -477,12 +484,14 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
 
-        /// Rows one at a time (bare metal) and four at a time (the rest) agree bit for bit.
+        /// Rows one at a time (bare metal) and four at a time (the rest; two chunks per step, relu
+        /// on the stored quads) agree bit for bit.
         #[test]
         fn gemv_rows_one_or_four_at_a_time_are_bit_identical(
             rows in 0usize..40,
             cols in 0usize..70,
             bias in any::<bool>(),
+            relu in any::<bool>(),
             seed in any::<u64>(),
         ) {
             let mut next = uniform(seed);
@@ -491,8 +500,8 @@ mod tests {
             let b: std::vec::Vec<f32> = (0..rows).map(|_| next()).collect();
             let b = bias.then_some(&b[..]);
             let (mut quads, mut ones) = (std::vec![0.0; rows], std::vec![1.0; rows]);
-            gemv_body::<true>(&w, &x, b, &mut quads, false);
-            gemv_body::<false>(&w, &x, b, &mut ones, false);
+            gemv_body::<true>(&w, &x, b, &mut quads, relu);
+            gemv_body::<false>(&w, &x, b, &mut ones, relu);
             let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<std::vec::Vec<_>>();
             prop_assert_eq!(bits(&quads), bits(&ones));
         }
