@@ -35,6 +35,10 @@ pub struct DistillConfig {
     pub beta_decay: f64,
     /// Training samples kept (reservoir sampling over everything collected; default 200000).
     pub dataset_capacity: usize,
+    /// Split `dataset_capacity` evenly over the swarm sizes, one reservoir each (default
+    /// false: one reservoir over everything, where large swarms dominate by their sample
+    /// count).
+    pub per_size_capacity: bool,
     /// Share of collected episodes held out for the agreement metric (default 0.1).
     pub holdout_fraction: f64,
     /// Passes over the training set after each round's collection (default 4).
@@ -66,6 +70,7 @@ impl Default for DistillConfig {
             max_episode_steps: 400,
             beta_decay: 0.5,
             dataset_capacity: 200_000,
+            per_size_capacity: false,
             holdout_fraction: 0.1,
             epochs_per_round: 4,
             batch_size: 256,

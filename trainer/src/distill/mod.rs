@@ -38,7 +38,7 @@ pub mod train;
 
 pub use collect::{Behaviour, CollectPlan, CollectStats, Teacher};
 pub use config::{parse_student_spec, DistillConfig, DistillConfigError};
-pub use dataset::{Dataset, Reservoir, Sample};
+pub use dataset::{Dataset, Sample, StratifiedReservoir};
 pub use loss::{batch_loss_and_grad, DistillLoss};
 pub use run::{distill, DistillOptions, DistillSummary};
 pub use train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};

@@ -144,7 +144,7 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
         s,
         "## Data\n\n{} episodes, {} env steps, {} samples collected ({} teacher and {} student \
          decisions, {} UAV steps skipped as unusable input); kept {} training and {} held-out \
-         samples (reservoir of capacity {}, held-out split by episode, {:.0}%).\n",
+         samples ({}, held-out split by episode, {:.0}%).\n",
         k.episodes,
         k.env_steps,
         k.samples,
@@ -153,7 +153,14 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
         k.skipped,
         r.samples_kept.0,
         r.samples_kept.1,
-        c.dataset_capacity,
+        if c.per_size_capacity {
+            format!(
+                "one reservoir of capacity {} per swarm size",
+                c.dataset_capacity / c.uavs.len().max(1)
+            )
+        } else {
+            format!("reservoir of capacity {}", c.dataset_capacity)
+        },
         100.0 * c.holdout_fraction
     );
     let _ = writeln!(

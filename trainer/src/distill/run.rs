@@ -97,7 +97,16 @@ pub fn distill(
         StudentTrainer::new(init.clone(), settings, stream_rng(cfg.seed, Stream::Replay));
     let mut dataset_rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     dataset_rng.set_stream(DATASET_STREAM);
-    let mut dataset = Dataset::new(cfg.dataset_capacity, cfg.holdout_fraction, dataset_rng);
+    let mut dataset = if cfg.per_size_capacity {
+        Dataset::per_size(
+            cfg.dataset_capacity,
+            cfg.uavs.len(),
+            cfg.holdout_fraction,
+            dataset_rng,
+        )
+    } else {
+        Dataset::new(cfg.dataset_capacity, cfg.holdout_fraction, dataset_rng)
+    };
     let mut beta_rng = stream_rng(cfg.seed, Stream::Explore);
 
     let n_compare = if opts.compare_losses { 3 } else { 0 };
