@@ -211,14 +211,22 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     K::affine(w.own_w, w.own_b, &f.own, e0, true);
     let uav = EntityKind::Uav.index();
     let n_uav = f.kinds[..n].iter().filter(|k| k.index() == uav).count();
-    let mut grouped = [[0.0f32; D_ENT]; MAX_ENTITIES];
-    let mut next = [0, n_uav];
-    for (x, kind) in f.entities[..n].iter().zip(&f.kinds[..n]) {
-        let slot = &mut next[usize::from(kind.index() != uav)];
-        grouped[*slot] = *x;
-        *slot += 1;
-    }
-    let (x_uav, x_obstacle) = grouped[..n].as_flattened().split_at(n_uav * D_ENT);
+    // The featurizer already emits UAVs first; only other inputs (`q_values` accepts any
+    // order) are copied into groups. Either way the rows, and so the tokens, are the same.
+    let mut grouped: [[f32; D_ENT]; MAX_ENTITIES];
+    let rows = if f.kinds[..n_uav].iter().all(|k| k.index() == uav) {
+        &f.entities[..n]
+    } else {
+        grouped = [[0.0; D_ENT]; MAX_ENTITIES];
+        let mut next = [0, n_uav];
+        for (x, kind) in f.entities[..n].iter().zip(&f.kinds[..n]) {
+            let slot = &mut next[usize::from(kind.index() != uav)];
+            grouped[*slot] = *x;
+            *slot += 1;
+        }
+        &grouped[..n]
+    };
+    let (x_uav, x_obstacle) = rows.as_flattened().split_at(n_uav * D_ENT);
     let (t_uav, t_obstacle) = ents.split_at_mut(n_uav * d);
     let obstacle = EntityKind::Obstacle.index();
     K::affine_rows(w.ent_w[uav], w.ent_b[uav], x_uav, t_uav, true);
