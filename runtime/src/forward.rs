@@ -108,11 +108,16 @@ impl<'w> Weights<'w> {
 }
 
 /// `softmax(scale · s)` in place, shifted by the maximum so `exp` cannot overflow.
+///
+/// The maximum is a compare-and-select (one `maxss` on x86) rather than `f32::max`, whose NaN
+/// handling costs a few instructions more per score. The two agree on every input that
+/// matters here: a NaN never becomes the maximum in either, and where they could differ (a
+/// `-0.0` against a `+0.0`) `v - max` and so the exponentials come out the same.
 fn softmax_scaled(s: &mut [f32], scale: f32) {
     let mut max = f32::NEG_INFINITY;
     for v in s.iter_mut() {
         *v *= scale;
-        max = max.max(*v);
+        max = if *v > max { *v } else { max };
     }
     let mut sum = 0.0;
     for v in s.iter_mut() {
