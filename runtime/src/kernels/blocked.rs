@@ -208,67 +208,71 @@ fn gemv_body<const QUADS: bool>(
         let quad_rows = if QUADS { y.len() / 4 * 4 } else { 0 };
         let (y_quads, y_rest) = y.split_at_mut(quad_rows);
         let (w_quads, w_rest) = w.split_at(quad_rows * cols);
-        for (q, (quad, yq)) in w_quads
-            .chunks_exact(4 * cols)
-            .zip(y_quads.chunks_exact_mut(4))
-            .enumerate()
-        {
-            let (r0, rest) = quad.split_at(cols);
-            let (r1, rest) = rest.split_at(cols);
-            let (r2, r3) = rest.split_at(cols);
-            let mut acc = [[0.0f32; LANES]; 4];
-            // Two eight-lane chunks per step (a 128-value row is otherwise a 16-trip loop
-            // whose counter and branch are a tenth of its instructions), then the odd chunk
-            // if any: each row still takes its chunks in column order.
-            let rows = chunks::<PAIR>(r0)
-                .zip(chunks::<PAIR>(r1))
-                .zip(chunks::<PAIR>(r2))
-                .zip(chunks::<PAIR>(r3));
-            for (xv, (((a, bw), c), d)) in x16.clone().zip(rows) {
-                let (xl, xh) = halves(xv);
-                let [a, bw, c, d] = [a, bw, c, d].map(halves);
-                mul_add(&mut acc[0], a.0, xl);
-                mul_add(&mut acc[1], bw.0, xl);
-                mul_add(&mut acc[2], c.0, xl);
-                mul_add(&mut acc[3], d.0, xl);
-                mul_add(&mut acc[0], a.1, xh);
-                mul_add(&mut acc[1], bw.1, xh);
-                mul_add(&mut acc[2], c.1, xh);
-                mul_add(&mut acc[3], d.1, xh);
-            }
-            if let Some(xv) = x8_odd {
-                let at = cols / PAIR * PAIR;
-                let rows = [r0, r1, r2, r3].map(|r| chunks::<LANES>(&r[at..]).next());
-                for (acc_r, row) in acc.iter_mut().zip(rows) {
-                    if let Some(a) = row {
-                        mul_add(acc_r, a, xv);
+        // Written under `if QUADS` (not only by `quad_rows` being 0) so that the one-row
+        // copy for bare metal provably holds none of the four-row code (flash).
+        if QUADS {
+            for (q, (quad, yq)) in w_quads
+                .chunks_exact(4 * cols)
+                .zip(y_quads.chunks_exact_mut(4))
+                .enumerate()
+            {
+                let (r0, rest) = quad.split_at(cols);
+                let (r1, rest) = rest.split_at(cols);
+                let (r2, r3) = rest.split_at(cols);
+                let mut acc = [[0.0f32; LANES]; 4];
+                // Two eight-lane chunks per step (a 128-value row is otherwise a 16-trip loop
+                // whose counter and branch are a tenth of its instructions), then the odd chunk
+                // if any: each row still takes its chunks in column order.
+                let rows = chunks::<PAIR>(r0)
+                    .zip(chunks::<PAIR>(r1))
+                    .zip(chunks::<PAIR>(r2))
+                    .zip(chunks::<PAIR>(r3));
+                for (xv, (((a, bw), c), d)) in x16.clone().zip(rows) {
+                    let (xl, xh) = halves(xv);
+                    let [a, bw, c, d] = [a, bw, c, d].map(halves);
+                    mul_add(&mut acc[0], a.0, xl);
+                    mul_add(&mut acc[1], bw.0, xl);
+                    mul_add(&mut acc[2], c.0, xl);
+                    mul_add(&mut acc[3], d.0, xl);
+                    mul_add(&mut acc[0], a.1, xh);
+                    mul_add(&mut acc[1], bw.1, xh);
+                    mul_add(&mut acc[2], c.1, xh);
+                    mul_add(&mut acc[3], d.1, xh);
+                }
+                if let Some(xv) = x8_odd {
+                    let at = cols / PAIR * PAIR;
+                    let rows = [r0, r1, r2, r3].map(|r| chunks::<LANES>(&r[at..]).next());
+                    for (acc_r, row) in acc.iter_mut().zip(rows) {
+                        if let Some(a) = row {
+                            mul_add(acc_r, a, xv);
+                        }
                     }
                 }
-            }
-            let mut lanes = acc.map(fold);
-            if let Some(xv) = x4 {
-                for (l, r) in lanes.iter_mut().zip([r0, r1, r2, r3]) {
-                    if let Some(a) = chunks::<4>(&r[cols - x_rest.len()..]).next() {
-                        mul_add4(l, a, xv);
+                let mut lanes = acc.map(fold);
+                if let Some(xv) = x4 {
+                    for (l, r) in lanes.iter_mut().zip([r0, r1, r2, r3]) {
+                        if let Some(a) = chunks::<4>(&r[cols - x_rest.len()..]).next() {
+                            mul_add4(l, a, xv);
+                        }
                     }
                 }
-            }
-            let mut sums = row_sums4(core::hint::black_box(lanes));
-            if !x_tail.is_empty() {
-                for (s, r) in sums.iter_mut().zip([r0, r1, r2, r3]) {
-                    *s += tail(r);
+                let mut sums = row_sums4(core::hint::black_box(lanes));
+                if !x_tail.is_empty() {
+                    for (s, r) in sums.iter_mut().zip([r0, r1, r2, r3]) {
+                        *s += tail(r);
+                    }
                 }
-            }
-            if let Some(bq) = b.and_then(|b| b.get(4 * q..4 * q + 4)) {
-                for (s, bi) in sums.iter_mut().zip(bq) {
-                    *s += bi;
+                if let Some(bq) = b.and_then(|b| b.get(4 * q..4 * q + 4)) {
+                    for (s, bi) in sums.iter_mut().zip(bq) {
+                        *s += bi;
+                    }
                 }
+                // relu on the four outputs while they are in a register, not in a second pass.
+                if relu {
+                    relu_in_place(&mut sums);
+                }
+                yq.copy_from_slice(&sums);
             }
-            // relu on the four outputs while they are in a register, not in a second pass.
-            if relu {
-                relu_in_place(&mut sums);
-            }
-            yq.copy_from_slice(&sums);
         }
         let b_rest = b.map(|b| &b[quad_rows..]);
         for (r, (yo, row)) in y_rest.iter_mut().zip(w_rest.chunks_exact(cols)).enumerate() {
