@@ -124,7 +124,11 @@ fn row_lanes<'x>(
     x4: Option<&[f32; 4]>,
 ) -> [f32; 4] {
     let mut acc = [0.0f32; LANES];
-    for (a, xv) in chunks::<LANES>(row).zip(x8) {
+    // Two iterators stepped by hand, not `zip`: at the firmware's `opt-level = "s"` the
+    // zip's constructor stays an out-of-line call per row.
+    let mut w8 = chunks::<LANES>(row);
+    for xv in x8 {
+        let Some(a) = w8.next() else { break };
         mul_add(&mut acc, a, xv);
     }
     let mut sums = fold(acc);
