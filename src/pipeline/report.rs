@@ -146,8 +146,9 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
             String::new()
         } else {
             format!(
-                " except that its exploration starts at ε = {} instead of {} (its policy \
-                 already flies; both arms anneal to {} over the same steps)",
+                ", except that the transfer run's exploration starts at ε = {} instead of the \
+                 scratch run's {} (its policy already flies; both anneal to {} over the same \
+                 steps)",
                 tr.epsilon_start, sc.epsilon_start, sc.epsilon_end
             )
         };
@@ -252,10 +253,28 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
         };
         let _ = writeln!(md, "- {line}");
     }
+    let th = t.threshold;
+    let measured = match ratios.iter().find(|(n, ..)| *n == 16) {
+        Some((_, Some(a), Some(b), _)) if *b > 0.0 => format!(
+            "measured here: transfer needed {:.0} % of scratch's env steps to {th}",
+            100.0 * a / b
+        ),
+        Some((_, Some(a), None, budget)) => format!(
+            "measured here: transfer {a:.0} env steps, scratch not within its {budget}, so the \
+             share is below {:.0} % — the claim holds or is exceeded, but the scratch figure it \
+             is a share of lies beyond this budget",
+            100.0 * a / *budget as f64
+        ),
+        Some((_, None, _, budget)) => format!(
+            "measured here: transfer did not reach {th} within {budget} env steps, so the claim \
+             is not reproduced"
+        ),
+        _ => "not measured here (no 16-UAV stage)".into(),
+    };
     let _ = writeln!(
         md,
         "\nThe paper's claim at 16 UAVs: transfer reached 0.8 in 20 % of the steps scratch \
-         needed. Curves: {}.\n",
+         needed; {measured}. Curves: {}.\n",
         r.plan
             .study
             .iter()
