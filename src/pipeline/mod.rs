@@ -320,19 +320,21 @@ fn write_cards(
     );
     let d = &cfg.distill;
     let student_prov = format!(
-        "Distilled from `teacher.dsr` by the same pipeline (`[distill]` table, as \
-         `dsrnet distill --teacher teacher.dsr --config configs/distill.toml`): {:?} loss, \
-         τ = {}, {} DAgger rounds of {} env steps per swarm size at N ∈ {:?} (the teacher \
-         flies with probability {}^round), {} epochs per round, Adam lr {}, batch {}, seed {}. \
+        "Distilled from `teacher.dsr` by the same pipeline (its config's `[distill]` table; \
+         alone: that table as a file for `dsrnet distill --teacher teacher.dsr --config`): \
+         {} loss, τ = {}, {} DAgger rounds of {} env steps per swarm size at N ∈ {:?} (the \
+         teacher flies with probability {}^round), {} epochs per round, a training set of at \
+         most {} samples, Adam lr {}, batch {}, seed {}. \
          Student d_model {} / {} heads / MLP {:?}. Wall time {} on {machine}. Details: the \
          pipeline's `distill/report.md`.",
-        d.loss,
+        d.loss.name(),
         d.tau,
         d.rounds,
         d.steps_per_round,
         d.uavs,
         d.beta_decay,
         d.epochs_per_round,
+        d.dataset_capacity,
         d.lr,
         d.batch_size,
         d.seed,

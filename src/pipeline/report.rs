@@ -287,14 +287,14 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     let _ = writeln!(md, "## Distillation\n");
     let _ = writeln!(
         md,
-        "Student (d {}, {} heads, MLP {:?}) distilled with the {:?} loss (τ = {}) over \
+        "Student (d {}, {} heads, MLP {:?}) distilled with the {} loss (τ = {}) over \
          {:?} UAVs; loss comparison, action agreement and DAgger details in \
          [distill/report.md](distill/report.md). Success kept, from the benchmark evaluation \
          below (target ≥ 0.98 at every N):\n",
         cfg.distill.student.d_model,
         cfg.distill.student.n_heads,
         cfg.distill.student.mlp_hidden,
-        cfg.distill.loss,
+        cfg.distill.loss.name(),
         cfg.distill.tau,
         cfg.distill.uavs
     );
