@@ -259,6 +259,11 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
             "measured here: transfer needed {:.0} % of scratch's env steps to {th}",
             100.0 * a / b
         ),
+        Some((_, Some(a), None, budget)) if *a == 0.0 => format!(
+            "measured here: transfer started at or above {th} (0 env steps) and scratch did not \
+             reach it within its {budget}, so the claim holds or is exceeded, but the scratch \
+             figure it is a share of lies beyond this budget"
+        ),
         Some((_, Some(a), None, budget)) => format!(
             "measured here: transfer {a:.0} env steps, scratch not within its {budget}, so the \
              share is below {:.0} % — the claim holds or is exceeded, but the scratch figure it \
