@@ -313,13 +313,11 @@ fn updates_after_episode(cfg: &TrainConfig, steps_before: u64, steps_after: u64)
 
 /// One update on a batch of whole episodes or of chunks, as the config says.
 fn update_once(state: &mut TrainState, cfg: &TrainConfig) -> anyhow::Result<UpdateStats> {
-    state
-        .learner
-        .set_lr(crate::schedule::lr_at(
-            cfg,
-            state.counters.env_steps,
-            state.learner.n_updates,
-        ));
+    state.learner.set_lr(crate::schedule::lr_at(
+        cfg,
+        state.counters.env_steps,
+        state.learner.n_updates,
+    ));
     if cfg.chunk_steps == 0 {
         let batch = state
             .replay
