@@ -310,7 +310,7 @@ fn write_cards(
         t.agent.d_model,
         t.agent.n_heads,
         t.agent.mlp_hidden,
-        900_000 + u64::from(t.eval_episodes),
+        900_000 + u64::from(t.eval_episodes.max(1)) - 1,
         best.map_or(String::new(), |b| format!(
             ": validation success {:.3} [{:.3}, {:.3}] at {} env steps ({} updates)",
             b.success, b.success_lo, b.success_hi, b.env_steps, b.updates
