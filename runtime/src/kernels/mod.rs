@@ -84,10 +84,18 @@ mod tests {
             .collect()
     }
 
-    fn close(a: &[f32], b: &[f32]) -> bool {
-        a.iter()
-            .zip(b)
-            .all(|(x, y)| (x - y).abs() <= 1e-5 * 1f32.max(x.abs()).max(y.abs()))
+    /// `a` and `b` are two summation orders of the same dot products, each of `terms` products
+    /// of values in [-2, 2): equal within relative 1e-5, or within twice the worst-case
+    /// rounding error of a k-term sum (k·ε·Σ|products|, Σ|products| ≤ 4k) — a near-cancelling
+    /// sum can differ by more than 1e-5 of its tiny result (seed 4087193340, 43×67, did on
+    /// every backend order), while an indexing bug is off by O(1).
+    fn close(a: &[f32], b: &[f32], terms: usize) -> bool {
+        let k = terms as f32 + 1.0;
+        let rounding = 2.0 * k * f32::EPSILON * 4.0 * k;
+        a.iter().zip(b).all(|(x, y)| {
+            let d = (x - y).abs();
+            d <= 1e-5 * 1f32.max(x.abs()).max(y.abs()) || d <= rounding
+        })
     }
 
     fn values(n: usize, seed: u32) -> std::vec::Vec<f32> {
@@ -107,7 +115,10 @@ mod tests {
         let mut y = std::vec![7.0; rows];
         K::matvec(&m, &x, &mut y);
         let want = loops_matvec(&m, &x, rows);
-        prop_assert!(close(&y, &want), "matvec {rows}x{cols}: {y:?} vs {want:?}");
+        prop_assert!(
+            close(&y, &want, cols),
+            "matvec {rows}x{cols}: {y:?} vs {want:?}"
+        );
 
         for relu in [false, true] {
             K::affine(&m, &b, &x, &mut y, relu);
@@ -116,7 +127,7 @@ mod tests {
                 .zip(&b)
                 .map(|(v, b)| if relu { (v + b).max(0.0) } else { v + b })
                 .collect();
-            prop_assert!(close(&y, &want), "affine {rows}x{cols} relu {relu}");
+            prop_assert!(close(&y, &want, cols), "affine {rows}x{cols} relu {relu}");
         }
 
         // Several input rows through one affine layer, against one affine call per row.
@@ -134,7 +145,7 @@ mod tests {
                         .collect();
                     let got = &ys[r * rows..(r + 1) * rows];
                     prop_assert!(
-                        close(got, &want),
+                        close(got, &want, cols),
                         "affine_rows {n_rows}x{cols} -> {rows} row {r} relu {relu}"
                     );
                 }
@@ -146,7 +157,7 @@ mod tests {
         K::matvec_t(&m, &xt, &mut yt);
         let want = loops_matvec_t(&m, &xt, cols);
         prop_assert!(
-            close(&yt, &want),
+            close(&yt, &want, rows),
             "matvec_t {rows}x{cols}: {yt:?} vs {want:?}"
         );
         Ok(())
