@@ -391,6 +391,41 @@ struct RowShape {
     n_heads: usize,
 }
 
+impl RowShape {
+    /// Rows in a batch whose mask has `mask_len` entries.
+    fn rows(self, mask_len: usize) -> usize {
+        mask_len / self.n_tok.max(1)
+    }
+
+    /// Row `b`'s tokens (n_tok, d).
+    fn tokens(self, b: usize) -> core::ops::Range<usize> {
+        let td = self.n_tok * self.d;
+        b * td..(b + 1) * td
+    }
+
+    /// Row `b`'s mask (n_tok).
+    fn mask(self, b: usize) -> core::ops::Range<usize> {
+        b * self.n_tok..(b + 1) * self.n_tok
+    }
+
+    /// Row `b`'s per-head vectors (H, d): r, p, dp, dr.
+    fn heads(self, b: usize) -> core::ops::Range<usize> {
+        let hd = self.n_heads * self.d;
+        b * hd..(b + 1) * hd
+    }
+
+    /// Row `b`'s per-head token weights (H, n_tok): α, dα.
+    fn weights(self, b: usize) -> core::ops::Range<usize> {
+        let ht = self.n_heads * self.n_tok;
+        b * ht..(b + 1) * ht
+    }
+
+    /// The score scale 1/√d_h.
+    fn scale(self) -> f32 {
+        1.0 / ((self.d / self.n_heads) as f32).sqrt()
+    }
+}
+
 /// Step 3 of the forward over a whole batch: α (batch, H, n_tok) and p (batch, H, d) from
 /// the tokens and r (batch, H, d). A struct so [`dispatch`] can compile it for wide SIMD.
 struct PoolForward<'a> {
@@ -407,17 +442,15 @@ impl pulp::WithSimd for PoolForward<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let RowShape { n_tok, d, n_heads } = self.shape;
-        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
-        let rows = self.mask.len() / n_tok.max(1);
-        for b in 0..rows {
+        let sh = self.shape;
+        for b in 0..sh.rows(self.mask.len()) {
             pool_row(
-                &self.tokens[b * td..(b + 1) * td],
-                &self.mask[b * n_tok..(b + 1) * n_tok],
-                &self.r[b * hd..(b + 1) * hd],
-                &mut self.alpha[b * ht..(b + 1) * ht],
-                &mut self.p[b * hd..(b + 1) * hd],
-                self.shape,
+                &self.tokens[sh.tokens(b)],
+                &self.mask[sh.mask(b)],
+                &self.r[sh.heads(b)],
+                &mut self.alpha[sh.weights(b)],
+                &mut self.p[sh.heads(b)],
+                sh,
             );
         }
     }
@@ -441,8 +474,8 @@ fn head_dots(t: &[f32], rows: &[f32], mut put: impl FnMut(usize, f32)) {
 /// `a`: (H, n_tok), zero for absent tokens; `p`: (H, d), zero when nothing is present.
 #[inline(always)]
 fn pool_row(toks: &[f32], m: &[bool], r: &[f32], a: &mut [f32], p: &mut [f32], shape: RowShape) {
-    let RowShape { n_tok, d, n_heads } = shape;
-    let scale = 1.0 / ((d / n_heads) as f32).sqrt();
+    let RowShape { n_tok, d, .. } = shape;
+    let scale = shape.scale();
     // Scores, token-major: each token row is read once for all heads.
     for j in 0..n_tok {
         if m[j] {
@@ -477,7 +510,13 @@ fn pool_row(toks: &[f32], m: &[bool], r: &[f32], a: &mut [f32], p: &mut [f32], s
             *aj *= inv;
         }
     }
-    // p_h = Σ_j α_hj t_j, summed over j in order.
+    pool_with_weights(toks, m, a, p, shape);
+}
+
+/// `p_h = Σ_j α_hj t_j` for every head of one row, summed over j in order.
+#[inline(always)]
+fn pool_with_weights(toks: &[f32], m: &[bool], a: &[f32], p: &mut [f32], shape: RowShape) {
+    let RowShape { n_tok, d, .. } = shape;
     for (h, p_h) in p.chunks_exact_mut(d).enumerate() {
         combine_rows(p_h, false, &a[h * n_tok..(h + 1) * n_tok], toks, m);
     }
@@ -497,18 +536,15 @@ impl pulp::WithSimd for Pool<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let RowShape { n_tok, d, n_heads } = self.shape;
-        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
-        let rows = self.mask.len() / n_tok.max(1);
-        for b in 0..rows {
-            let (toks, m) = (
-                &self.tokens[b * td..(b + 1) * td],
-                &self.mask[b * n_tok..(b + 1) * n_tok],
+        let sh = self.shape;
+        for b in 0..sh.rows(self.mask.len()) {
+            pool_with_weights(
+                &self.tokens[sh.tokens(b)],
+                &self.mask[sh.mask(b)],
+                &self.alpha[sh.weights(b)],
+                &mut self.p[sh.heads(b)],
+                sh,
             );
-            let a = &self.alpha[b * ht..(b + 1) * ht];
-            for (h, p_h) in self.p[b * hd..(b + 1) * hd].chunks_exact_mut(d).enumerate() {
-                combine_rows(p_h, false, &a[h * n_tok..(h + 1) * n_tok], toks, m);
-            }
         }
     }
 }
@@ -532,21 +568,20 @@ impl pulp::WithSimd for PoolBackward<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let RowShape { n_tok, d, n_heads } = self.shape;
-        let (td, hd, ht) = (n_tok * d, n_heads * d, n_heads * n_tok);
-        let scale = 1.0 / ((d / n_heads) as f32).sqrt();
-        let rows = self.mask.len() / n_tok.max(1);
+        let sh = self.shape;
+        let RowShape { n_tok, d, n_heads } = sh;
+        let scale = sh.scale();
         let da = self.da;
         // Column j of α and ds, gathered per token.
         let (mut wa, mut wd) = (vec![0.0f32; n_heads], vec![0.0f32; n_heads]);
-        for b in 0..rows {
-            let toks = &self.tokens[b * td..(b + 1) * td];
-            let dtoks = &mut self.dtokens[b * td..(b + 1) * td];
-            let m = &self.mask[b * n_tok..(b + 1) * n_tok];
-            let a = &self.alpha[b * ht..(b + 1) * ht];
-            let dp = &self.dp[b * hd..(b + 1) * hd];
-            let r = &self.r[b * hd..(b + 1) * hd];
-            let dr = &mut self.dr[b * hd..(b + 1) * hd];
+        for b in 0..sh.rows(self.mask.len()) {
+            let toks = &self.tokens[sh.tokens(b)];
+            let dtoks = &mut self.dtokens[sh.tokens(b)];
+            let m = &self.mask[sh.mask(b)];
+            let a = &self.alpha[sh.weights(b)];
+            let dp = &self.dp[sh.heads(b)];
+            let r = &self.r[sh.heads(b)];
+            let dr = &mut self.dr[sh.heads(b)];
             // dα_hj = dp_h · t_j, token-major like the forward scores.
             for j in 0..n_tok {
                 if m[j] {
