@@ -116,7 +116,20 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
     ] {
         assert!(read(&out.join(svg)).starts_with("<svg"), "{svg}");
     }
-    assert!(out.join("distill/report.md").is_file());
+    // The quick config has a final fit: both candidates are kept, the shipped student is
+    // one of them, and the distillation report shows the validation choice.
+    let distill_report = read(&out.join("distill/report.md"));
+    assert!(
+        distill_report.contains("## Final fit and the choice of the student"),
+        "{distill_report}"
+    );
+    let shipped = std::fs::read(out.join("models/student.dsr")).unwrap();
+    let candidates = ["student_dagger.dsr", "student_final_fit.dsr"]
+        .map(|f| std::fs::read(out.join("distill").join(f)).unwrap());
+    assert!(
+        candidates.contains(&shipped),
+        "student.dsr is neither candidate"
+    );
 
     // Again on the same folder: nothing is retrained, and the report keeps the recorded
     // wall times of the first invocation.

@@ -34,6 +34,22 @@ use runs::{run_all, run_training, RunSpec, Task};
 
 use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs, ScenarioArg};
 
+/// How the final fit entered the shipped student, for the card ("" without one).
+fn final_fit_sentence(d: &dsrnet_trainer::distill::DistillConfig) -> String {
+    match &d.final_fit {
+        Some(f) => format!(
+            "Then a fresh student fitted with the {} loss for {} epochs on the final dataset; \
+             of it and the DAgger student, the one with the higher worst success ratio to the \
+             teacher on {} validation worlds per N (seeds from 900,000) is this file (which \
+             one: `distill/report.md`). ",
+            f.loss.name(),
+            f.epochs,
+            f.selection_episodes
+        ),
+        None => String::new(),
+    }
+}
+
 /// Arguments of `dsrnet pipeline`.
 #[derive(clap::Args, Debug)]
 pub struct PipelineArgs {
@@ -325,7 +341,7 @@ fn write_cards(
          {} loss, τ = {}, {} DAgger rounds of {} env steps per swarm size at N ∈ {:?} (the \
          teacher flies with probability {}^round), {} epochs per round, a training set of at \
          most {} samples, Adam lr {}, batch {}, seed {}. \
-         Student d_model {} / {} heads / MLP {:?}. Wall time {} on {machine}. Details: the \
+         {}Student d_model {} / {} heads / MLP {:?}. Wall time {} on {machine}. Details: the \
          pipeline's `distill/report.md`.",
         d.loss.name(),
         d.tau,
@@ -338,6 +354,7 @@ fn write_cards(
         d.lr,
         d.batch_size,
         d.seed,
+        final_fit_sentence(d),
         d.student.d_model,
         d.student.n_heads,
         d.student.mlp_hidden,

@@ -293,7 +293,7 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     let _ = writeln!(
         md,
         "Student (d {}, {} heads, MLP {:?}) distilled with the {} loss (τ = {}) over \
-         {:?} UAVs; loss comparison, action agreement and DAgger details in \
+         {:?} UAVs{}; loss comparison, action agreement and DAgger details in \
          [distill/report.md](distill/report.md). Success kept, from the benchmark evaluation \
          below (target ≥ 0.98 at every N):\n",
         cfg.distill.student.d_model,
@@ -301,7 +301,17 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
         cfg.distill.student.mlp_hidden,
         cfg.distill.loss.name(),
         cfg.distill.tau,
-        cfg.distill.uavs
+        cfg.distill.uavs,
+        cfg.distill
+            .final_fit
+            .as_ref()
+            .map_or(String::new(), |f| format!(
+                ", then a fresh {} fit for {} epochs on the final dataset, the better of the two \
+             on {} validation worlds per N shipped (its table in the distillation report)",
+                f.loss.name(),
+                f.epochs,
+                f.selection_episodes
+            ))
     );
     let _ = writeln!(
         md,

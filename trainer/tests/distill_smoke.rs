@@ -6,7 +6,10 @@ use dsrnet_runtime::{random_model_bytes, Architecture, Model, Observation, OwnSt
 use dsrnet_trainer::config::{AgentNetConfig, Scenario};
 use dsrnet_trainer::distill::cli::DistillArgs;
 use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
-use dsrnet_trainer::distill::{distill, Dataset, DistillConfig, DistillOptions, Teacher};
+use dsrnet_trainer::distill::select::best_index;
+use dsrnet_trainer::distill::{
+    distill, Dataset, DistillConfig, DistillLoss, DistillOptions, FinalFit, Teacher,
+};
 use dsrnet_trainer::nn::{DsrNet, DsrNetConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -207,4 +210,62 @@ fn cli_flags_override_the_config() {
     assert_eq!(cfg.uavs, vec![2, 8]);
     assert_eq!(cfg.student.mlp_hidden, vec![8]);
     assert_eq!(cfg.loss, dsrnet_trainer::distill::DistillLoss::Mse);
+    assert_eq!(cfg.final_fit, None);
+
+    let parse = |extra: &[&str]| {
+        let mut argv = vec!["distill", "--teacher", "t.dsr"];
+        argv.extend_from_slice(extra);
+        <Cli as clap::Parser>::try_parse_from(argv)
+            .unwrap()
+            .args
+            .resolve()
+    };
+    let fit = parse(&["--final-fit", "nll", "--final-fit-epochs", "9"])
+        .unwrap()
+        .final_fit
+        .unwrap();
+    assert_eq!(
+        (fit.loss, fit.epochs, fit.selection_episodes),
+        (dsrnet_trainer::distill::DistillLoss::Nll, 9, 100)
+    );
+    let err = parse(&["--final-fit-epochs", "9"]).unwrap_err().to_string();
+    assert!(err.contains("--final-fit"), "{err}");
+}
+
+#[test]
+fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
+    let mut cfg = tiny_cfg();
+    cfg.epochs_per_round = 4;
+    // The same loss and epoch count as the comparison's KL student: one run serves both.
+    cfg.final_fit = Some(FinalFit {
+        loss: DistillLoss::Kl,
+        epochs: cfg.rounds * cfg.epochs_per_round,
+        selection_episodes: 2,
+    });
+    let opts = DistillOptions {
+        out_dir: dir.path().join("run"),
+        progress: false,
+        compare_losses: true,
+        teacher_name: "random teacher (seed 3)".into(),
+    };
+    let s = distill(&cfg, &teacher, &opts).unwrap();
+    let run = dir.path().join("run");
+    let read = |f: &str| std::fs::read(run.join(f)).unwrap();
+    assert_eq!(read("student_final_fit.dsr"), read("student_kl.dsr"));
+    assert_ne!(read("student_dagger.dsr"), read("student_final_fit.dsr"));
+    let sel = s.selection.expect("a final fit makes a selection");
+    assert_eq!(sel.names.len(), 2);
+    assert_eq!(sel.rows.len(), cfg.uavs.len());
+    assert_eq!(sel.chosen, best_index(&sel.scores));
+    let chosen_file = ["student_dagger.dsr", "student_final_fit.dsr"][sel.chosen];
+    assert_eq!(read("student.dsr"), read(chosen_file));
+    let report = std::fs::read_to_string(&s.report_path).unwrap();
+    assert!(
+        report.contains("## Final fit and the choice of the student") && report.contains("Chosen:"),
+        "{report}"
+    );
+    let log = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    assert!(log.contains("\"final_fit\"") && log.contains("\"selection\""));
 }

@@ -3,15 +3,16 @@
 //! ```text
 //! dsrnet distill --teacher models/pathway-v1/teacher.dsr --student-config student \
 //!     --loss kl --tau 0.01 --uavs 2,4,8,16,32 --rounds 4 --steps-per-round 2000 \
-//!     --seed 0 --out runs/distill-kl [--compare-losses]
+//!     --seed 0 --out runs/distill-kl [--compare-losses] [--final-fit kl]
 //! ```
-//! Writes `student.dsr`, `metrics.jsonl`, `config.toml` and `report.md` into `--out`.
+//! Writes `student.dsr`, `metrics.jsonl`, `config.toml` and `report.md` into `--out` (with
+//! a final fit also `student_dagger.dsr` and `student_final_fit.dsr`).
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::config::{parse_student_spec, DistillConfig};
+use super::config::{parse_student_spec, DistillConfig, FinalFit};
 use super::loss::DistillLoss;
 use super::run::{distill, read_teacher, DistillOptions};
 
@@ -53,6 +54,14 @@ pub struct DistillArgs {
     /// (overrides `eval_episodes`).
     #[arg(long)]
     pub eval_episodes: Option<u64>,
+    /// After the DAgger rounds, also fit a fresh student with this loss on the final
+    /// dataset and ship whichever flies better on validation worlds (sets `[final_fit]`;
+    /// its other fields keep the config's values or the defaults: 48 epochs, 100 episodes).
+    #[arg(long, value_enum)]
+    pub final_fit: Option<DistillLoss>,
+    /// Epochs of the final fit (overrides `final_fit.epochs`; needs a final fit).
+    #[arg(long)]
+    pub final_fit_epochs: Option<u32>,
     /// Run seed (overrides `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -105,6 +114,18 @@ impl DistillArgs {
         }
         if let Some(v) = self.seed {
             cfg.seed = v;
+        }
+        if let Some(loss) = self.final_fit {
+            cfg.final_fit.get_or_insert_with(FinalFit::default).loss = loss;
+        }
+        if let Some(epochs) = self.final_fit_epochs {
+            match cfg.final_fit.as_mut() {
+                Some(f) => f.epochs = epochs,
+                None => anyhow::bail!(
+                    "--final-fit-epochs needs a final fit: pass --final-fit <loss> or set \
+                     [final_fit] in the config"
+                ),
+            }
         }
         cfg.validate()?;
         Ok(cfg)

@@ -55,6 +55,39 @@ pub struct DistillConfig {
     pub seed: u64,
     /// Student size (default the reference student: d 16, 2 heads, MLP 32, 32).
     pub student: AgentNetConfig,
+    /// A fresh fit on the final dataset after the DAgger rounds, shipped instead of the
+    /// DAgger student when it does better on validation worlds (default none).
+    pub final_fit: Option<FinalFit>,
+}
+
+/// The `[final_fit]` table: after the DAgger rounds, a fresh student (the run's initial
+/// weights, its shuffling seed) trains on the whole aggregated dataset; both students then
+/// fly `selection_episodes` validation worlds (seeds from 900,000, never the benchmark's
+/// `0..E`) at every N, and the one with the higher worst-case success ratio to the teacher
+/// becomes `student.dsr` (the DAgger student on a tie).
+///
+/// Why: the DAgger student is trained on a dataset that changes under it (early rounds'
+/// epochs see only teacher-flown states); a fit from scratch sees the final mixture for
+/// every epoch (reports/tuning/README.md, distillation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FinalFit {
+    /// Loss of the fresh fit (default KL).
+    pub loss: DistillLoss,
+    /// Passes over the final training set (default 48).
+    pub epochs: u32,
+    /// Validation episodes per swarm size for the choice (default 100).
+    pub selection_episodes: u64,
+}
+
+impl Default for FinalFit {
+    fn default() -> Self {
+        FinalFit {
+            loss: DistillLoss::Kl,
+            epochs: 48,
+            selection_episodes: 100,
+        }
+    }
 }
 
 impl Default for DistillConfig {
@@ -79,6 +112,7 @@ impl Default for DistillConfig {
             eval_episodes: 100,
             seed: 0,
             student: AgentNetConfig::student(),
+            final_fit: None,
         }
     }
 }
@@ -187,6 +221,14 @@ impl DistillConfig {
                 self.grad_clip_norm
             ));
         }
+        if let Some(f) = &self.final_fit {
+            if f.epochs == 0 || f.selection_episodes == 0 {
+                return bad(format!(
+                    "final_fit needs positive epochs and selection_episodes, got {} and {}",
+                    f.epochs, f.selection_episodes
+                ));
+            }
+        }
         self.student_net()
             .validate()
             .map_err(|e| DistillConfigError::Invalid(format!("student: {e}")))
@@ -237,6 +279,27 @@ mod tests {
             ..DistillConfig::default()
         };
         assert!(bad.validate().is_err());
+        let with_fit = DistillConfig::from_toml_str(
+            "loss = \"nll\"\n[final_fit]\nloss = \"kl\"\nepochs = 3\n",
+        )
+        .unwrap();
+        let fit = with_fit.final_fit.clone().unwrap();
+        assert_eq!(
+            (fit.loss, fit.epochs, fit.selection_episodes),
+            (DistillLoss::Kl, 3, 100)
+        );
+        assert_eq!(
+            DistillConfig::from_toml_str(&with_fit.to_toml()).unwrap(),
+            with_fit
+        );
+        let no_episodes = DistillConfig {
+            final_fit: Some(FinalFit {
+                selection_episodes: 0,
+                ..FinalFit::default()
+            }),
+            ..DistillConfig::default()
+        };
+        assert!(no_episodes.validate().is_err());
         assert_eq!(
             parse_student_spec("student").unwrap(),
             AgentNetConfig::student()

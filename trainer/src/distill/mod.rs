@@ -8,7 +8,9 @@
 //! 2. [`dataset`]: aggregate everything in a bounded reservoir, held-out split by episode.
 //! 3. [`train`]: minibatch Adam on one of the [`loss`]es — KL on the τ-sharpened teacher
 //!    distribution (default), NLL on the teacher's argmax, or MSE on the Q-values.
-//! 4. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
+//! 4. Optionally a final fresh fit on the whole dataset, and [`select`] between it and the
+//!    DAgger student on validation worlds.
+//! 5. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
 //!    student through `Model::decide` and [`report`]; [`cli`] is `dsrnet distill`.
 //!
 //! ```no_run
@@ -34,11 +36,13 @@ pub mod log;
 pub mod loss;
 pub mod report;
 pub mod run;
+pub mod select;
 pub mod train;
 
 pub use collect::{Behaviour, CollectPlan, CollectStats, Teacher};
-pub use config::{parse_student_spec, DistillConfig, DistillConfigError};
+pub use config::{parse_student_spec, DistillConfig, DistillConfigError, FinalFit};
 pub use dataset::{Dataset, Sample, StratifiedReservoir};
 pub use loss::{batch_loss_and_grad, DistillLoss};
 pub use run::{distill, DistillOptions, DistillSummary};
+pub use select::Selection;
 pub use train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};

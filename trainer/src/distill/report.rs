@@ -8,6 +8,7 @@ use dsrnet_sim::{Metrics, Proportion};
 use super::collect::CollectStats;
 use super::config::DistillConfig;
 use super::loss::DistillLoss;
+use super::select::Selection;
 use super::train::HeldOutStats;
 
 /// The success ratio a student must reach at every N.
@@ -81,6 +82,8 @@ pub struct ReportInput<'a> {
     pub eval: &'a [EvalRow],
     /// Loss comparison (empty when not run).
     pub compare: &'a [CompareRow],
+    /// The choice between the DAgger student and the final fit (with a final fit only).
+    pub selection: Option<&'a Selection>,
 }
 
 fn pct(p: &Proportion) -> String {
@@ -98,6 +101,49 @@ fn ratio_cell(r: Option<f64>) -> String {
         Some(r) => format!("{r:.3} ✗"),
         None => "n/a (teacher 0%)".into(),
     }
+}
+
+/// The final-fit section: validation success of the teacher and both candidates per N.
+fn write_selection(s: &mut String, sel: &Selection, epochs: u32) {
+    let _ = writeln!(
+        s,
+        "\n## Final fit and the choice of the student\n\nAfter the rounds, a fresh student \
+         (same initial weights and shuffling seed) trained for {epochs} epochs on the final \
+         training set. Both flew {} validation worlds per N (seeds from {}, never the \
+         benchmark's); the one with the higher worst success ratio to the teacher is \
+         `student.dsr`. Cells: validation success (ratio to the teacher).\n",
+        sel.episodes,
+        crate::env::FIRST_VALIDATION_SEED
+    );
+    let mut head = String::from("| N | teacher |");
+    let mut rule = String::from("|---|---|");
+    for name in &sel.names {
+        let _ = write!(head, " {name} |");
+        rule.push_str("---|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for row in &sel.rows {
+        let _ = write!(s, "| {} | {:.1}% |", row.n_uavs, 100.0 * row.teacher);
+        for &succ in &row.candidates {
+            let ratio = if row.teacher > 0.0 {
+                format!("{:.3}", succ / row.teacher)
+            } else {
+                "n/a".into()
+            };
+            let _ = write!(s, " {:.1}% ({ratio}) |", 100.0 * succ);
+        }
+        s.push('\n');
+    }
+    let _ = write!(s, "| worst ratio | |");
+    for &score in &sel.scores {
+        let _ = write!(s, " {score:.3} |");
+    }
+    let _ = writeln!(
+        s,
+        "\n\nChosen: **{}**; the sections below are the chosen student's (the round table is \
+         the DAgger student's).",
+        sel.names.get(sel.chosen).map_or("?", String::as_str)
+    );
 }
 
 /// The report as Markdown.
@@ -179,6 +225,10 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
             x.loss,
             100.0 * x.agreement
         );
+    }
+
+    if let (Some(sel), Some(ff)) = (r.selection, &c.final_fit) {
+        write_selection(&mut s, sel, ff.epochs);
     }
 
     let split = if r.held_out_is_train {

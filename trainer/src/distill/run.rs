@@ -1,6 +1,7 @@
 //! The whole distillation pipeline, top to bottom: load the teacher, DAgger rounds of
-//! collection and training, export, (optionally) the loss comparison, evaluation of teacher
-//! and students through the runtime, and the report.
+//! collection and training, (optionally) a final fresh fit and the choice between it and the
+//! DAgger student on validation worlds, (optionally) the loss comparison, export, evaluation
+//! of teacher and students through the runtime, and the report.
 
 use std::path::{Path, PathBuf};
 
@@ -17,6 +18,7 @@ use super::eval::evaluate_dsr;
 use super::log::JsonlLog;
 use super::loss::DistillLoss;
 use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
+use super::select::{select, Selection};
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
 use crate::env::{scenario_config, training_episode_seed};
 use crate::nn::{DsrNet, ParametersExt};
@@ -24,6 +26,10 @@ use crate::rng::{stream_rng, Stream};
 
 /// Files a run writes into its directory.
 pub const STUDENT_FILE: &str = "student.dsr";
+/// With a final fit: the DAgger student, kept beside the shipped one.
+pub const DAGGER_STUDENT_FILE: &str = "student_dagger.dsr";
+/// With a final fit: the fresh fit, kept beside the shipped one.
+pub const FINAL_FIT_STUDENT_FILE: &str = "student_final_fit.dsr";
 /// The metrics log.
 pub const LOG_FILE: &str = "metrics.jsonl";
 /// The report.
@@ -67,6 +73,8 @@ pub struct DistillSummary {
     pub compare: Vec<CompareRow>,
     /// Everything collected.
     pub collected: CollectStats,
+    /// The choice between the DAgger student and the final fit (with a final fit only).
+    pub selection: Option<Selection>,
 }
 
 /// Runs a distillation of the `.dsr` teacher in `teacher_bytes` with `cfg`.
@@ -110,8 +118,11 @@ pub fn distill(
     let mut beta_rng = stream_rng(cfg.seed, Stream::Explore);
 
     let n_compare = if opts.compare_losses { 3 } else { 0 };
+    let final_fit_units = cfg.final_fit.as_ref().map_or(0, |f| u64::from(f.epochs))
+        + cfg.final_fit.as_ref().map_or(0, |_| cfg.uavs.len() as u64);
     let units = u64::from(cfg.rounds) * (cfg.uavs.len() as u64 + u64::from(cfg.epochs_per_round))
         + n_compare * u64::from(cfg.rounds * cfg.epochs_per_round)
+        + final_fit_units
         + (2 + n_compare) * cfg.uavs.len() as u64;
     let bar = progress_bar(units, opts.progress);
 
@@ -209,63 +220,103 @@ pub fn distill(
         }
         log.flush()?;
     }
-    let held_out = held_out_stats(&trainer.net, cfg.loss, cfg.tau, eval_split(&dataset));
-    let train = held_out_stats(&trainer.net, cfg.loss, cfg.tau, dataset.train.items());
+    let dagger_held_out = held_out_stats(&trainer.net, cfg.loss, cfg.tau, eval_split(&dataset));
     log.record(
         &[("kind", "final"), ("loss", cfg.loss.name())],
         &[
             ("updates", trainer.updates() as f64),
-            ("distill/agreement", held_out.agreement),
-            ("distill/train_agreement", train.agreement),
+            ("distill/agreement", dagger_held_out.agreement),
         ],
     )?;
+    let dagger_bytes = export_checked(&trainer.net)?;
 
-    // 3. Export, and check that the file loads and decides in the runtime.
-    let student_bytes = crate::export::dsr_bytes(&trainer.net)?;
-    let student_path = out.join(STUDENT_FILE);
-    crate::checkpoint::write_atomic(&student_path, &student_bytes)
-        .with_context(|| format!("writing {}", student_path.display()))?;
-    dsrnet_runtime::Model::from_bytes_owned(&student_bytes)
-        .map_err(|e| anyhow::anyhow!("the exported student does not load: {e}"))?;
+    // 4. Optional final fit: a fresh student on the whole final dataset.
+    let fresh = |loss: DistillLoss, epochs: u32, kind: &str, log: &mut JsonlLog| {
+        let fit = FreshFit {
+            init: &init,
+            settings: TrainSettings { loss, ..settings },
+            seed: cfg.seed,
+            epochs,
+            tau: cfg.tau,
+        };
+        fit.run(&dataset, kind, log, &bar)
+    };
+    let final_fit = match &cfg.final_fit {
+        Some(ff) => Some(fresh(ff.loss, ff.epochs, "final_fit", &mut log)?),
+        None => None,
+    };
 
-    // 4. Optional loss comparison: fresh students from the same init on the same data.
+    // 5. Optional loss comparison: fresh students from the same init on the same data (the
+    //    final fit is reused where it is the same run).
     let mut compare_nets = Vec::new();
     if opts.compare_losses {
         let epochs = cfg.rounds * cfg.epochs_per_round;
         for loss in DistillLoss::ALL {
-            let mut t = StudentTrainer::new(
-                init.clone(),
-                TrainSettings { loss, ..settings },
-                stream_rng(cfg.seed, Stream::Replay),
-            );
-            for epoch in 0..epochs {
-                let e = t.epoch(dataset.train.items());
-                let h = held_out_stats(&t.net, loss, cfg.tau, eval_split(&dataset));
-                log.record(
-                    &[("kind", "compare"), ("loss", loss.name())],
-                    &[
-                        ("epoch", f64::from(epoch)),
-                        ("updates", t.updates() as f64),
-                        ("distill/loss", e.loss),
-                        ("distill/agreement", h.agreement),
-                    ],
-                )?;
-                bar.set_message(format!(
-                    "compare {loss} epoch {epoch}: agreement {:.3}",
-                    h.agreement
-                ));
-                bar.inc(1);
-            }
-            let bytes = crate::export::dsr_bytes(&t.net)?;
+            let reused = match (&cfg.final_fit, &final_fit) {
+                (Some(ff), Some(fit)) if ff.loss == loss && ff.epochs == epochs => {
+                    Some(fit.clone())
+                }
+                _ => None,
+            };
+            let (net, h) = match reused {
+                Some(fit) => fit,
+                None => fresh(loss, epochs, "compare", &mut log)?,
+            };
+            let bytes = export_checked(&net)?;
             crate::checkpoint::write_atomic(&out.join(format!("student_{loss}.dsr")), &bytes)?;
-            let h = held_out_stats(&t.net, loss, cfg.tau, eval_split(&dataset));
             compare_nets.push((loss, bytes, h));
         }
         log.flush()?;
     }
 
-    // 5. Teacher and students in the sim, every UAV through the runtime's decide.
+    // 6. The shipped student: the DAgger student, or the final fit when it flies better on
+    //    validation worlds.
     let eval_scenario = scenario_config(cfg.scenario, ScenarioConfig::pathway_v1().max_steps);
+    let mut selection = None;
+    let (student_net, student_bytes) = match (&cfg.final_fit, final_fit) {
+        (Some(ff), Some((fit_net, _))) => {
+            let fit_bytes = export_checked(&fit_net)?;
+            crate::checkpoint::write_atomic(&out.join(DAGGER_STUDENT_FILE), &dagger_bytes)?;
+            crate::checkpoint::write_atomic(&out.join(FINAL_FIT_STUDENT_FILE), &fit_bytes)?;
+            bar.set_message("choosing the student on validation worlds");
+            let candidates = vec![
+                (format!("DAgger ({})", cfg.loss), dagger_bytes),
+                (format!("final fit ({})", ff.loss), fit_bytes),
+            ];
+            let sel = select(
+                teacher_bytes,
+                &candidates,
+                &eval_scenario,
+                &cfg.uavs,
+                ff.selection_episodes,
+                || bar.tick(),
+            )?;
+            for row in &sel.rows {
+                let mut values = vec![("n_uavs", row.n_uavs as f64), ("teacher", row.teacher)];
+                values.push(("dagger", row.candidates[0]));
+                values.push(("final_fit", row.candidates[1]));
+                log.record(&[("kind", "selection")], &values)?;
+            }
+            bar.inc(cfg.uavs.len() as u64);
+            let chosen = sel.chosen;
+            selection = Some(sel);
+            let (_, bytes) = candidates.into_iter().nth(chosen).unwrap_or_default();
+            if chosen == 1 {
+                (fit_net, bytes)
+            } else {
+                (trainer.net.clone(), bytes)
+            }
+        }
+        _ => (trainer.net.clone(), dagger_bytes),
+    };
+    // The shipped student's figures, on the run's loss whichever candidate it is.
+    let held_out = held_out_stats(&student_net, cfg.loss, cfg.tau, eval_split(&dataset));
+    let train = held_out_stats(&student_net, cfg.loss, cfg.tau, dataset.train.items());
+    let student_path = out.join(STUDENT_FILE);
+    crate::checkpoint::write_atomic(&student_path, &student_bytes)
+        .with_context(|| format!("writing {}", student_path.display()))?;
+
+    // 7. Teacher and students in the sim, every UAV through the runtime's decide.
     let mut eval = Vec::new();
     let mut compare: Vec<CompareRow> = compare_nets
         .iter()
@@ -312,8 +363,8 @@ pub fn distill(
     bar.finish_and_clear();
     log.flush()?;
 
-    // 6. The report.
-    let params = (teacher.model().param_count(), trainer.net.n_params());
+    // 8. The report.
+    let params = (teacher.model().param_count(), student_net.n_params());
     let report_path = out.join(REPORT_FILE);
     let input = ReportInput {
         cfg,
@@ -328,6 +379,7 @@ pub fn distill(
         train: &train,
         eval: &eval,
         compare: &compare,
+        selection: selection.as_ref(),
     };
     std::fs::write(&report_path, write_report(&input))
         .with_context(|| format!("writing {}", report_path.display()))?;
@@ -340,7 +392,65 @@ pub fn distill(
         eval,
         compare,
         collected,
+        selection,
     })
+}
+
+/// Exports `net` as `.dsr` bytes and checks that they load in the runtime.
+fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
+    let bytes = crate::export::dsr_bytes(net)?;
+    dsrnet_runtime::Model::from_bytes_owned(&bytes)
+        .map_err(|e| anyhow::anyhow!("the exported student does not load: {e}"))?;
+    Ok(bytes)
+}
+
+/// A fresh student trained from the run's initial weights and shuffling seed on the final
+/// dataset (the final fit and the loss comparison).
+struct FreshFit<'a> {
+    init: &'a DsrNet,
+    settings: TrainSettings,
+    seed: u64,
+    epochs: u32,
+    tau: f32,
+}
+
+impl FreshFit<'_> {
+    /// Trains for `epochs` passes, logging each under `kind`; the net and its held-out figures.
+    fn run(
+        &self,
+        dataset: &Dataset,
+        kind: &str,
+        log: &mut JsonlLog,
+        bar: &ProgressBar,
+    ) -> anyhow::Result<(DsrNet, HeldOutStats)> {
+        let loss = self.settings.loss;
+        let mut t = StudentTrainer::new(
+            self.init.clone(),
+            self.settings,
+            stream_rng(self.seed, Stream::Replay),
+        );
+        for epoch in 0..self.epochs {
+            let e = t.epoch(dataset.train.items());
+            let h = held_out_stats(&t.net, loss, self.tau, eval_split(dataset));
+            log.record(
+                &[("kind", kind), ("loss", loss.name())],
+                &[
+                    ("epoch", f64::from(epoch)),
+                    ("updates", t.updates() as f64),
+                    ("distill/loss", e.loss),
+                    ("distill/agreement", h.agreement),
+                ],
+            )?;
+            bar.set_message(format!(
+                "{kind} {loss} epoch {epoch}: agreement {:.3}",
+                h.agreement
+            ));
+            bar.inc(1);
+        }
+        log.flush()?;
+        let h = held_out_stats(&t.net, loss, self.tau, eval_split(dataset));
+        Ok((t.net, h))
+    }
 }
 
 /// Student success over teacher success (`None` when the teacher never succeeds).
