@@ -61,6 +61,10 @@ pub struct TransferStudy {
     /// `TrainConfig::lr_warmup_updates`.
     #[serde(default)]
     pub lr_warmup_updates: Option<u64>,
+    /// Updates at the start of every transfer run in which only the mixer learns (default 0;
+    /// scratch runs never freeze). See `TrainConfig::freeze_agent_updates`.
+    #[serde(default)]
+    pub transfer_freeze_agent_updates: Option<u64>,
 }
 
 /// The final benchmark evaluation of teacher, student and baselines through the runtime.

@@ -100,7 +100,7 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
     let mut study = Vec::new();
     let mut prev_n = base.n_uavs;
     for (k, &n) in t.sizes.iter().enumerate() {
-        let stage = |seed: u64, kind: &str, epsilon_start: f32| TrainConfig {
+        let stage = |seed: u64, kind: &str, epsilon_start: f32, freeze: u64| TrainConfig {
             exp_name: format!("{kind}{n}"),
             n_uavs: n,
             total_env_steps: t.steps[k],
@@ -112,9 +112,11 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
             epsilon_anneal_steps: base.epsilon_anneal_steps.min(t.steps[k] / 4),
             epsilon_start,
             lr_warmup_updates: t.lr_warmup_updates.unwrap_or(base.lr_warmup_updates),
+            freeze_agent_updates: freeze,
             ..base.clone()
         };
         let transfer_epsilon = t.transfer_epsilon_start.unwrap_or(base.epsilon_start);
+        let transfer_freeze = t.transfer_freeze_agent_updates.unwrap_or(0);
         let mut transfer = Vec::new();
         let mut scratch = Vec::new();
         for s in 0..t.seeds_per_size[k] as u64 {
@@ -130,13 +132,13 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
                 // From the source's best validation snapshot, not its last state: a greedy
                 // DQN policy swings between evaluations, and the last state can be far worse.
                 from: Some(from.join(dsrnet_trainer::best::BEST_CHECKPOINT_FILE)),
-                cfg: stage(s, "transfer", transfer_epsilon),
+                cfg: stage(s, "transfer", transfer_epsilon, transfer_freeze),
             });
             scratch.push(RunSpec {
                 name: format!("scratch n{n} seed{s}"),
                 dir: runs.join(format!("scratch_n{n}_seed{s}")),
                 from: None,
-                cfg: stage(s, "scratch", base.epsilon_start),
+                cfg: stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates),
             });
         }
         study.push((n, prev_n, transfer, scratch));
@@ -399,10 +401,11 @@ mod tests {
     use config::PipelineConfig;
 
     #[test]
-    fn transfer_epsilon_applies_to_the_transfer_arm_and_warm_up_to_both() {
+    fn transfer_epsilon_and_freeze_apply_to_the_transfer_arm_and_warm_up_to_both() {
         let mut cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
         cfg.transfer.transfer_epsilon_start = Some(0.3);
         cfg.transfer.lr_warmup_updates = Some(50);
+        cfg.transfer.transfer_freeze_agent_updates = Some(20);
         let p = plan(&cfg, Path::new("out"));
         assert_eq!(p.teacher.cfg.epsilon_start, cfg.teacher.epsilon_start);
         assert_eq!(
@@ -417,9 +420,14 @@ mod tests {
                     (tr.cfg.lr_warmup_updates, sc.cfg.lr_warmup_updates),
                     (50, 50)
                 );
+                assert_eq!(
+                    (tr.cfg.freeze_agent_updates, sc.cfg.freeze_agent_updates),
+                    (20, 0)
+                );
                 // Otherwise the twins are the same run but for the starting weights.
                 let same_but_start = TrainConfig {
                     epsilon_start: sc.cfg.epsilon_start,
+                    freeze_agent_updates: sc.cfg.freeze_agent_updates,
                     exp_name: sc.cfg.exp_name.clone(),
                     ..tr.cfg.clone()
                 };

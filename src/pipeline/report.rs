@@ -152,6 +152,15 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
                 tr.epsilon_start, sc.epsilon_start, sc.epsilon_end
             )
         };
+        let explore = if tr.freeze_agent_updates > 0 {
+            format!(
+                "{explore}; in its first {} updates only the mixer learns (the agent network \
+                 is held at the transferred weights)",
+                tr.freeze_agent_updates
+            )
+        } else {
+            explore
+        };
         (explore, sc.lr_warmup_updates)
     });
     let warmup = if warmup == 0 {

@@ -164,6 +164,14 @@ pub struct TrainConfig {
     /// steps up to 10× `lr` per weight; on transferred weights that undoes the source policy
     /// within a few hundred updates, which the warm-up prevents.
     pub lr_warmup_updates: u64,
+    /// Updates during which only the mixer learns and the agent network is held fixed
+    /// (default 0). For transferred weights: at a new swarm size the mixer's Q_tot is off in
+    /// scale and shape, and its first TD errors, back-propagated into a flying agent network,
+    /// reorder that network's action values before the mixer has adapted. The greedy policy
+    /// is the agent's alone, so it flies exactly the transferred policy until the agent
+    /// thaws; the learning-rate warm-up restarts then. IDDQN has no mixer, so there the
+    /// setting freezes everything.
+    pub freeze_agent_updates: u64,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -223,6 +231,7 @@ impl Default for TrainConfig {
             lr: 5e-4,
             lr_end: None,
             lr_warmup_updates: 0,
+            freeze_agent_updates: 0,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,

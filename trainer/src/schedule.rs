@@ -35,13 +35,20 @@ impl EpsilonSchedule {
 }
 
 /// The learning rate of update number `updates` (0-based) taken after `env_steps` steps:
-/// [`lr_decayed`], scaled by `(updates + 1) / lr_warmup_updates` during the warm-up.
+/// [`lr_decayed`], scaled by `(k + 1) / lr_warmup_updates` during the warm-up, where `k`
+/// counts updates from the start and again from the end of `freeze_agent_updates`: the agent
+/// network's optimizer statistics are still empty when it starts learning there, so its
+/// first steps would be the same up-to-10× steps the first warm-up prevents.
 pub fn lr_at(cfg: &TrainConfig, env_steps: u64, updates: u64) -> f32 {
     let lr = lr_decayed(cfg, env_steps);
-    if updates >= cfg.lr_warmup_updates {
+    let k = match updates.checked_sub(cfg.freeze_agent_updates) {
+        Some(after_freeze) if cfg.freeze_agent_updates > 0 => after_freeze,
+        _ => updates,
+    };
+    if k >= cfg.lr_warmup_updates {
         return lr;
     }
-    (f64::from(lr) * (updates + 1) as f64 / cfg.lr_warmup_updates as f64) as f32
+    (f64::from(lr) * (k + 1) as f64 / cfg.lr_warmup_updates as f64) as f32
 }
 
 /// The learning rate after `env_steps` steps: `lr`, or the linear blend towards `lr_end`
@@ -88,6 +95,13 @@ mod tests {
         cfg.lr_warmup_updates = 4;
         let ramp: Vec<f32> = (0..6).map(|u| lr_at(&cfg, 0, u)).collect();
         assert_eq!(ramp, vec![2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3]);
+        // With the agent frozen for 5 updates the ramp starts again when it thaws.
+        cfg.freeze_agent_updates = 5;
+        let ramp: Vec<f32> = (0..11).map(|u| lr_at(&cfg, 0, u)).collect();
+        assert_eq!(
+            ramp,
+            vec![2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3]
+        );
     }
 
     #[test]

@@ -75,3 +75,33 @@ fn transfer_refuses_a_different_architecture() {
     .unwrap_err();
     assert!(format!("{err:#}").contains("mismatch"), "{err:#}");
 }
+
+#[test]
+fn frozen_agent_updates_train_only_the_mixer() {
+    let src_dir = tempfile::tempdir().unwrap();
+    let src_cfg = common::tiny(LearnerKind::Qmix, 300);
+    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    let src = Checkpoint::load(&src_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    let from = src_dir.path().join(CHECKPOINT_FILE);
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+
+    // Every update of the budget frozen: the agent keeps the source's weights bit for bit,
+    // the mixer moves.
+    let mut cfg = src_cfg.clone();
+    cfg.n_uavs = 4;
+    cfg.freeze_agent_updates = 1_000_000;
+    let frozen_dir = tempfile::tempdir().unwrap();
+    transfer(cfg.clone(), &from, &opts(frozen_dir.path()), Some(300)).unwrap();
+    let frozen = Checkpoint::load(&frozen_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    assert!(frozen.counters.updates > 0, "no update ran");
+    assert_eq!(bits(&frozen.agent.online), bits(&src.agent.online));
+    assert_ne!(bits(&frozen.mixer.online), bits(&src.mixer.online));
+
+    // Frozen for the first update only: the agent learns afterwards.
+    cfg.freeze_agent_updates = 1;
+    let thawed_dir = tempfile::tempdir().unwrap();
+    transfer(cfg, &from, &opts(thawed_dir.path()), Some(300)).unwrap();
+    let thawed = Checkpoint::load(&thawed_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    assert!(thawed.counters.updates > 1);
+    assert_ne!(bits(&thawed.agent.online), bits(&src.agent.online));
+}

@@ -72,6 +72,7 @@ pub struct Learner {
     n_step: usize,
     grad_clip_norm: f32,
     target_update: TargetUpdate,
+    freeze_agent_updates: u64,
 }
 
 impl Learner {
@@ -97,6 +98,7 @@ impl Learner {
             n_step: cfg.n_step,
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
+            freeze_agent_updates: cfg.freeze_agent_updates,
         })
     }
 
@@ -139,7 +141,12 @@ impl Learner {
                 None,
             ),
         };
-        // 8. Clip the global norm over agent and mixer together, then one optimizer step.
+        // 8. While the agent is frozen its gradient is dropped (the mixer then gets the whole
+        //    clip budget, and a zero gradient leaves the agent's weights unchanged). Then clip
+        //    the global norm over agent and mixer together and take one optimizer step.
+        if self.n_updates < self.freeze_agent_updates {
+            agent_grads = self.agent.zeros_like();
+        }
         let mut grads = agent_grads.flatten();
         if let Some(mg) = &mixer_grads {
             grads.extend(mg.flatten());
