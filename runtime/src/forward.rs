@@ -11,6 +11,7 @@ use crate::format::validate::TensorRange;
 use crate::kernels::Kernels;
 use crate::observation::EntityKind;
 use crate::scratch::Buffers;
+use crate::softmax::softmax_scaled;
 
 /// Sizes of a validated architecture, as `usize`, precomputed once at load.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,29 +105,6 @@ impl<'w> Weights<'w> {
             head_w: t(head),
             head_b: t(head + 1),
         }
-    }
-}
-
-/// `softmax(scale · s)` in place, shifted by the maximum so `exp` cannot overflow.
-///
-/// The maximum is a compare-and-select (one `maxss` on x86) rather than `f32::max`, whose NaN
-/// handling costs a few instructions more per score. The two agree on every input that
-/// matters here: a NaN never becomes the maximum in either, and where they could differ (a
-/// `-0.0` against a `+0.0`) `v - max` and so the exponentials come out the same.
-fn softmax_scaled(s: &mut [f32], scale: f32) {
-    let mut max = f32::NEG_INFINITY;
-    for v in s.iter_mut() {
-        *v *= scale;
-        max = if *v > max { *v } else { max };
-    }
-    let mut sum = 0.0;
-    for v in s.iter_mut() {
-        *v = libm::expf(*v - max);
-        sum += *v;
-    }
-    let inv = 1.0 / sum;
-    for v in s {
-        *v *= inv;
     }
 }
 

@@ -74,6 +74,7 @@ pub mod reference;
 #[cfg(feature = "alloc")]
 pub mod scenes;
 mod scratch;
+mod softmax;
 
 pub use action::{Action, ACTION_SET_VERSION, ALL_ACTIONS, N_ACTIONS};
 pub use arch::{
