@@ -123,7 +123,9 @@ fn row_lanes<'x>(
     x8: impl Iterator<Item = &'x [f32; LANES]>,
     x4: Option<&[f32; 4]>,
 ) -> [f32; 4] {
-    let mut acc = [0.0f32; LANES];
+    // −0.0, the additive identity (`−0.0 + p == p` for every `p`, where `0.0 + −0.0` would
+    // be `+0.0`), so LLVM drops the first additions; see [`gemv_body`].
+    let mut acc = [-0.0f32; LANES];
     // Two iterators stepped by hand, not `zip`: at the firmware's `opt-level = "s"` the
     // zip's constructor stays an out-of-line call per row.
     let mut w8 = chunks::<LANES>(row);
@@ -223,7 +225,9 @@ fn gemv_body<const QUADS: bool>(
                 let (r0, rest) = quad.split_at(cols);
                 let (r1, rest) = rest.split_at(cols);
                 let (r2, r3) = rest.split_at(cols);
-                let mut acc = [[0.0f32; LANES]; 4];
+                // −0.0: the additive identity, so the first multiply-adds compile to
+                // multiplies only (the same in the one-row copy).
+                let mut acc = [[-0.0f32; LANES]; 4];
                 // Two eight-lane chunks per step (a 128-value row is otherwise a 16-trip loop
                 // whose counter and branch are a tenth of its instructions), then the odd chunk
                 // if any: each row still takes its chunks in column order.
@@ -301,7 +305,7 @@ fn gemv_body<const QUADS: bool>(
 struct Slab<const S: usize>([[f32; S]; GEMM_COLS]);
 
 /// `y = X Wᵀ + b` for rows of `GEMM_COLS` inputs; `w` row-major `b.len() × GEMM_COLS`, `x` and
-/// `y` row-major.
+/// `y` row-major; relu on the results when `relu`.
 ///
 /// Column-broadcast (axpy) form: for each slab of outputs (32, or 16 for narrow layers) the
 /// weights are transposed onto the stack once (4×4 shuffles, [`transpose4x`]), then every row accumulates
@@ -310,11 +314,11 @@ struct Slab<const S: usize>([[f32; S]; GEMM_COLS]);
 /// count.
 #[cfg_attr(target_os = "none", allow(dead_code))]
 #[inline(always)]
-fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
+fn gemm(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
     if b.len() > 16 {
-        gemm_slabs::<32>(w, b, x, y);
+        gemm_slabs::<32>(w, b, x, y, relu);
     } else {
-        gemm_slabs::<16>(w, b, x, y);
+        gemm_slabs::<16>(w, b, x, y, relu);
     }
 }
 
@@ -345,16 +349,24 @@ fn transpose4x(quad: &[f32]) -> [[f32; 4]; GEMM_COLS] {
     out
 }
 
-/// [`gemm`] with slabs of `S` outputs.
+/// [`gemm`] with slabs of `S` outputs, relu on the accumulators before they are stored when
+/// `relu` (the same values as a pass over `y` afterwards).
 #[inline(always)]
-fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
+fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32], relu: bool) {
     let out = b.len();
+    // One slab for every pass (filled in place, never moved: a move is a copy of all of it).
+    let mut slab = Slab([[0.0; S]; GEMM_COLS]);
     for (s, (ws, bs)) in w.chunks(S * GEMM_COLS).zip(b.chunks(S)).enumerate() {
         let (o0, width) = (s * S, bs.len());
-        // A full slab is gathered straight into place (no zeroing first); outputs past the
-        // end of a partial one are zero and never stored.
-        let slab = if ws.len() == S * GEMM_COLS {
-            let mut slab = Slab([[0.0; S]; GEMM_COLS]);
+        // A full bias chunk is a fixed-size copy (a partial one would be a `memcpy` call).
+        let mut bias = [0.0f32; S];
+        match <&[f32; S]>::try_from(bs) {
+            Ok(full) => bias = *full,
+            Err(_) => bias[..width].copy_from_slice(bs),
+        }
+        // A full slab is gathered straight into place; a partial one is zeroed first, so its
+        // outputs past the end are zero (and never stored).
+        if ws.len() == S * GEMM_COLS {
             for (g, quad) in ws.chunks_exact(4 * GEMM_COLS).enumerate() {
                 let block = transpose4x(quad);
                 for (col, t) in slab.0.iter_mut().zip(&block) {
@@ -363,22 +375,21 @@ fn gemm_slabs<const S: usize>(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
                     }
                 }
             }
-            slab
         } else {
-            let mut slab = Slab([[0.0; S]; GEMM_COLS]);
+            slab = Slab([[0.0; S]; GEMM_COLS]);
             for (o, wr) in chunks::<GEMM_COLS>(ws).enumerate() {
                 for (col, &v) in slab.0.iter_mut().zip(wr) {
                     col[o] = v;
                 }
             }
-            slab
-        };
-        let mut bias = [0.0f32; S];
-        bias[..width].copy_from_slice(bs);
+        }
         for (xr, y_row) in chunks::<GEMM_COLS>(x).zip(y.chunks_exact_mut(out)) {
             let mut acc = bias;
             for (&xk, wk) in xr.iter().zip(&slab.0) {
                 scale_add(&mut acc, xk, wk);
+            }
+            if relu {
+                relu_in_place(&mut acc);
             }
             // A full slab is a fixed-size copy (vector stores, not a `memcpy` call).
             match y_row.get_mut(o0..o0 + S) {
@@ -431,11 +442,13 @@ impl Kernels for Blocked {
             return;
         }
         #[cfg(not(target_os = "none"))]
-        gemm(w, b, x, y);
+        gemm(w, b, x, y, relu);
         #[cfg(target_os = "none")]
-        gemm_plain(w, b, x, y);
-        if relu {
-            relu_in_place(y);
+        {
+            gemm_plain(w, b, x, y);
+            if relu {
+                relu_in_place(y);
+            }
         }
     }
 
@@ -514,16 +527,25 @@ mod tests {
             prop_assert_eq!(bits(&quads), bits(&ones));
         }
 
-        /// The bare-metal entity GEMM and the SIMD one sum in the same order: bit-identical.
+        /// The bare-metal entity GEMM and the SIMD one sum in the same order: bit-identical (the
+        /// SIMD one's fused relu too).
         #[test]
-        fn plain_gemm_is_bit_identical(out in 1usize..70, rows in 0usize..17, seed in any::<u64>()) {
+        fn plain_gemm_is_bit_identical(
+            out in 1usize..70,
+            rows in 0usize..17,
+            relu in any::<bool>(),
+            seed in any::<u64>(),
+        ) {
             let mut next = uniform(seed);
             let w: std::vec::Vec<f32> = (0..out * GEMM_COLS).map(|_| next()).collect();
             let b: std::vec::Vec<f32> = (0..out).map(|_| next()).collect();
             let x: std::vec::Vec<f32> = (0..rows * GEMM_COLS).map(|_| next()).collect();
             let (mut fast, mut plain) = (std::vec![0.0; rows * out], std::vec![1.0; rows * out]);
-            gemm(&w, &b, &x, &mut fast);
+            gemm(&w, &b, &x, &mut fast, relu);
             gemm_plain(&w, &b, &x, &mut plain);
+            if relu {
+                relu_in_place(&mut plain);
+            }
             let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<std::vec::Vec<_>>();
             prop_assert_eq!(bits(&fast), bits(&plain));
         }
