@@ -202,15 +202,19 @@ impl<const K: usize> Nearest<K> {
 
     /// Offers entity `i` with distance `d`; entities arrive in slice order, so a later one with
     /// an equal distance never displaces an earlier one (strict `<`).
+    ///
+    /// `d` comes from a validated entity, so it is finite and never `−0.0` (a square root, at
+    /// least `+0.0`, minus radii: `x − y` is `−0.0` only for `x = −0.0`); on such values the
+    /// plain comparisons order exactly as `f32::total_cmp` would, for fewer instructions.
     fn offer(&mut self, d: f32, i: usize) {
-        if self.len == K && d.total_cmp(&self.key[K - 1]).is_ge() {
+        if self.len == K && d >= self.key[K - 1] {
             return;
         }
         let mut pos = if self.len < K { self.len } else { K - 1 };
         if self.len < K {
             self.len += 1;
         }
-        while pos > 0 && d.total_cmp(&self.key[pos - 1]).is_lt() {
+        while pos > 0 && d < self.key[pos - 1] {
             self.key[pos] = self.key[pos - 1];
             self.idx[pos] = self.idx[pos - 1];
             pos -= 1;
@@ -389,9 +393,21 @@ pub fn featurize(obs: &Observation<'_>, out: &mut Features) -> Result<(), Fallba
         let es: [&Entity; BATCH] =
             core::array::from_fn(|l| &obs.entities[idx[l.min(idx.len() - 1)]]);
         let rows = entity_features_x4(es, &frame, own.radius_m);
-        for (l, (row, e)) in rows.iter().zip(es).take(idx.len()).enumerate() {
-            out.entities[b * BATCH + l] = *row;
-            out.kinds[b * BATCH + l] = e.kind;
+        let at = b * BATCH;
+        // A whole batch is one fixed-size copy (vector moves); the last one row by row.
+        match out.entities.get_mut(at..at + BATCH) {
+            Some(dst) if idx.len() == BATCH => {
+                dst.copy_from_slice(&rows);
+                for (k, e) in out.kinds[at..at + BATCH].iter_mut().zip(es) {
+                    *k = e.kind;
+                }
+            }
+            _ => {
+                for (l, (row, e)) in rows.iter().zip(es).take(idx.len()).enumerate() {
+                    out.entities[at + l] = *row;
+                    out.kinds[at + l] = e.kind;
+                }
+            }
         }
     }
     for row in out.entities[n..].iter_mut() {
@@ -459,6 +475,41 @@ mod tests {
             .entity_rows()
             .iter()
             .all(|r| (r[0] * POS_SCALE_M - 2.0).abs() < 1e-5));
+    }
+
+    #[test]
+    fn selection_matches_a_stable_sort_by_total_order() {
+        // Many ties (coarse positions, equal radii) and distances down to exactly 0.
+        let mut state = 0x5851_f42d_4c95_7f2du64;
+        let mut next = move |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 33) % m
+        };
+        for _ in 0..500 {
+            let n = next(30) as usize;
+            let own_radius_m = [0.0, 0.2][next(2) as usize];
+            let ds: std::vec::Vec<f32> = (0..n)
+                .map(|_| {
+                    let e = Entity {
+                        kind: EntityKind::Uav,
+                        rel_pos_m: [next(5) as f32 - 2.0, next(3) as f32 - 1.0, 0.0],
+                        rel_vel_mps: [0.0; 3],
+                        radius_m: [0.0, 0.2, 0.5][next(3) as usize],
+                    };
+                    surface_distance_m(&e, own_radius_m)
+                })
+                .collect();
+            let mut nearest = Nearest::<MAX_UAVS_SENSED>::new();
+            for (i, &d) in ds.iter().enumerate() {
+                nearest.offer(d, i);
+            }
+            let mut order: std::vec::Vec<usize> = (0..n).collect();
+            order.sort_by(|&a, &b| ds[a].total_cmp(&ds[b]).then(a.cmp(&b)));
+            order.truncate(MAX_UAVS_SENSED);
+            assert_eq!(&nearest.idx[..nearest.len], &order[..], "{ds:?}");
+        }
     }
 
     #[test]
