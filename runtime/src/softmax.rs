@@ -79,6 +79,14 @@ pub(crate) fn exp_nonpositive(x: [f32; LANES]) -> [f32; LANES] {
 /// in either; where they could differ, a `−0.0` against a `+0.0`, `v − max` is the same).
 /// A NaN score makes the whole row NaN (through the sum), which `decide` reports.
 pub(crate) fn softmax_scaled(s: &mut [f32], scale: f32) {
+    // One score (no entities): the general path gives `e^(x − x) / e^(x − x)`, i.e. 1 for a
+    // finite `x` and NaN otherwise — exactly `(x − x) + 1` — without the `exp` latency on the
+    // decision's critical path.
+    if let [only] = s {
+        let x = *only * scale;
+        *only = (x - x) + 1.0;
+        return;
+    }
     // Fixed-size four-lane chunks (the scores padded with −∞) so that every step is whole
     // vectors; `s` has at most `MAX_TOKENS` values.
     let mut buf = [[f32::NEG_INFINITY; LANES]; CHUNKS];
@@ -195,6 +203,27 @@ mod tests {
                         "len {len} spread {spread}: {a} vs {exact}"
                     );
                 }
+            }
+        }
+        // The one-score shortcut is the general path's result, bit for bit.
+        for x in [
+            0.0f32,
+            -0.0,
+            1.5,
+            -3e38,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ] {
+            let mut one = [x];
+            softmax_scaled(&mut one, 0.5);
+            let mut padded = [x * 0.5, f32::NEG_INFINITY];
+            softmax_scaled(&mut padded, 1.0);
+            // (NaN payloads are the hardware's; a NaN Q-value is a fallback either way.)
+            if one[0].is_nan() {
+                assert!(padded[0].is_nan(), "{x}");
+            } else {
+                assert_eq!(one[0].to_bits(), padded[0].to_bits(), "{x}");
             }
         }
         let mut nan = [0.0, f32::NAN, 1.0];
