@@ -79,12 +79,15 @@ pub(crate) fn exp_nonpositive(x: [f32; LANES]) -> [f32; LANES] {
 /// in either; where they could differ, a `−0.0` against a `+0.0`, `v − max` is the same).
 /// A NaN score makes the whole row NaN (through the sum), which `decide` reports.
 pub(crate) fn softmax_scaled(s: &mut [f32], scale: f32) {
-    // One score (no entities): the general path gives `e^(x − x) / e^(x − x)`, i.e. 1 for a
-    // finite `x` and NaN otherwise — exactly `(x − x) + 1` — without the `exp` latency on the
-    // decision's critical path.
+    // One score (no entities): the general path gives `e^(x − x) / e^(x − x)`, i.e. exactly 1
+    // for a finite `x` and NaN otherwise; here without the `exp` latency on the decision's
+    // critical path.
     if let [only] = s {
-        let x = *only * scale;
-        *only = (x - x) + 1.0;
+        *only = if (*only * scale).is_finite() {
+            1.0
+        } else {
+            f32::NAN
+        };
         return;
     }
     // Fixed-size four-lane chunks (the scores padded with −∞) so that every step is whole
