@@ -328,6 +328,11 @@ fn entity_features_x4(
         lanes(|i| clip(closing[i] / VEL_SCALE_MPS)),
         lanes(|i| clip(cpa_surface[i] / POS_SCALE_M)),
     ];
+    // Through memory before the transpose to rows: otherwise LLVM's SLP vectoriser packs the
+    // features of one entity (the rows' stores) instead of one feature of the four entities,
+    // and most divisions stay scalar. The divider (square roots and divisions) is what bounds
+    // the featurizer's time, so packed divisions matter more than the round trip.
+    let columns = core::hint::black_box(columns);
     core::array::from_fn(|i| core::array::from_fn(|k| columns[k][i]))
 }
 
