@@ -38,12 +38,10 @@ use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs
 fn final_fit_sentence(d: &dsrnet_trainer::distill::DistillConfig) -> String {
     match &d.final_fit {
         Some(f) => format!(
-            "Then a fresh student fitted with the {} loss for {} epochs on the final dataset; \
-             of it and the DAgger student, the one with the higher worst success ratio to the \
-             teacher on {} validation worlds per N (seeds from 900,000) is this file (which \
-             one: `distill/report.md`). ",
-            f.loss.name(),
-            f.epochs,
+            "Then {} on the final dataset; of it and the DAgger student, the one with the \
+             higher worst success ratio to the teacher on {} validation worlds per N (seeds \
+             from 900,000) is this file (which one: `distill/report.md`). ",
+            f.describe(),
             f.selection_episodes
         ),
         None => String::new(),

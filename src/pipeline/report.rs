@@ -315,10 +315,9 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
             .final_fit
             .as_ref()
             .map_or(String::new(), |f| format!(
-                ", then a fresh {} fit for {} epochs on the final dataset, the better of the two \
-             on {} validation worlds per N shipped (its table in the distillation report)",
-                f.loss.name(),
-                f.epochs,
+                ", then {} on the final dataset, the better of the two on {} validation worlds \
+             per N shipped (its table in the distillation report)",
+                f.describe(),
                 f.selection_episodes
             ))
     );

@@ -8,7 +8,7 @@ use dsrnet_trainer::distill::cli::DistillArgs;
 use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
 use dsrnet_trainer::distill::select::best_index;
 use dsrnet_trainer::distill::{
-    distill, Dataset, DistillConfig, DistillLoss, DistillOptions, FinalFit, Teacher,
+    distill, Dataset, DistillConfig, DistillLoss, DistillOptions, FinalFit, FitStart, Teacher,
 };
 use dsrnet_trainer::nn::{DsrNet, DsrNetConfig};
 use rand::SeedableRng;
@@ -243,6 +243,7 @@ fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
         loss: DistillLoss::Kl,
         epochs: cfg.rounds * cfg.epochs_per_round,
         selection_episodes: 2,
+        ..FinalFit::default()
     });
     let opts = DistillOptions {
         out_dir: dir.path().join("run"),
@@ -268,4 +269,54 @@ fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
     );
     let log = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     assert!(log.contains("\"final_fit\"") && log.contains("\"selection\""));
+}
+
+#[test]
+fn final_fit_from_the_dagger_student_continues_its_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
+    let mut cfg = tiny_cfg();
+    cfg.epochs_per_round = 4;
+    cfg.eval_episodes = 0;
+    cfg.final_fit = Some(FinalFit {
+        loss: DistillLoss::Nll,
+        epochs: 3,
+        selection_episodes: 1,
+        start: FitStart::Dagger,
+        lr_end: Some(1e-5),
+    });
+    let opts = DistillOptions {
+        out_dir: dir.path().join("run"),
+        progress: false,
+        compare_losses: false,
+        teacher_name: "random teacher (seed 3)".into(),
+    };
+    let s = distill(&cfg, &teacher, &opts).unwrap();
+    let run = dir.path().join("run");
+    let load = |f: &str| {
+        let bytes = std::fs::read(run.join(f)).unwrap();
+        Model::from_bytes_owned(&bytes).unwrap()
+    };
+    // The fit trained on (its Q-values moved) and is named for where it started.
+    let (dagger, fit) = (load("student_dagger.dsr"), load("student_final_fit.dsr"));
+    let own = OwnState {
+        vel_mps: [1.0, 0.0, 0.0],
+        goal_rel_m: [20.0, 0.0, 0.5],
+        wall_clearance_m: [3.0, 37.0, 6.0, 6.0, 2.0, 4.0],
+        radius_m: 0.2,
+    };
+    let obs = Observation { own, entities: &[] };
+    let (qd, qf) = (
+        dagger.decide(&obs, &mut Scratch::new()).q,
+        fit.decide(&obs, &mut Scratch::new()).q,
+    );
+    assert_ne!(qd, qf, "the fit did not train");
+    let sel = s.selection.unwrap();
+    assert!(
+        sel.names[1].contains("DAgger + 3 epochs"),
+        "{:?}",
+        sel.names
+    );
+    let report = std::fs::read_to_string(&s.report_path).unwrap();
+    assert!(report.contains("falling linearly from"), "{report}");
 }

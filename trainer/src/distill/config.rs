@@ -69,7 +69,7 @@ pub struct DistillConfig {
 /// Why: the DAgger student is trained on a dataset that changes under it (early rounds'
 /// epochs see only teacher-flown states); a fit from scratch sees the final mixture for
 /// every epoch (reports/tuning/README.md, distillation).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FinalFit {
     /// Loss of the fresh fit (default KL).
@@ -78,6 +78,11 @@ pub struct FinalFit {
     pub epochs: u32,
     /// Validation episodes per swarm size for the choice (default 100).
     pub selection_episodes: u64,
+    /// Where the fit starts (default `fresh`: the run's initial weights).
+    pub start: FitStart,
+    /// Learning rate of the last epoch, reached linearly from `lr` over the epochs (default:
+    /// none, a constant `lr`).
+    pub lr_end: Option<f32>,
 }
 
 impl Default for FinalFit {
@@ -86,8 +91,51 @@ impl Default for FinalFit {
             loss: DistillLoss::Kl,
             epochs: 48,
             selection_episodes: 100,
+            start: FitStart::Fresh,
+            lr_end: None,
         }
     }
+}
+
+impl FinalFit {
+    /// One phrase for reports, e.g. "a fresh kl fit for 48 epochs" or "12 more epochs of the
+    /// DAgger student with the nll loss, lr falling to 1e-5".
+    pub fn describe(&self) -> String {
+        let lr = self.lr_end.map_or(String::new(), |end| {
+            format!(", lr falling linearly to {end}")
+        });
+        match self.start {
+            FitStart::Fresh => format!("a fresh {} fit for {} epochs{lr}", self.loss, self.epochs),
+            FitStart::Dagger => format!(
+                "{} more epochs of the DAgger student with the {} loss{lr}",
+                self.epochs, self.loss
+            ),
+        }
+    }
+
+    /// The learning rate of epoch `epoch` (0-based) for a run whose `lr` is `lr`.
+    pub fn lr_at_epoch(&self, lr: f32, epoch: u32) -> f32 {
+        match self.lr_end {
+            Some(end) if self.epochs > 1 => {
+                let frac = f64::from(epoch.min(self.epochs - 1)) / f64::from(self.epochs - 1);
+                (f64::from(lr) + frac * (f64::from(end) - f64::from(lr))) as f32
+            }
+            Some(end) => end,
+            None => lr,
+        }
+    }
+}
+
+/// The weights a final fit starts from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FitStart {
+    /// The run's initial weights: a fit from scratch on the final dataset.
+    #[default]
+    Fresh,
+    /// The DAgger student's final weights (with a fresh Adam state): more epochs on the final
+    /// dataset, usually with a decaying learning rate.
+    Dagger,
 }
 
 impl Default for DistillConfig {
@@ -222,6 +270,11 @@ impl DistillConfig {
             ));
         }
         if let Some(f) = &self.final_fit {
+            if let Some(end) = f.lr_end {
+                if !(end.is_finite() && end > 0.0) {
+                    return bad(format!("final_fit.lr_end must be positive, got {end}"));
+                }
+            }
             if f.epochs == 0 || f.selection_episodes == 0 {
                 return bad(format!(
                     "final_fit needs positive epochs and selection_episodes, got {} and {}",
@@ -300,6 +353,27 @@ mod tests {
             ..DistillConfig::default()
         };
         assert!(no_episodes.validate().is_err());
+        let annealed = FinalFit {
+            epochs: 5,
+            lr_end: Some(1e-5),
+            start: FitStart::Dagger,
+            ..FinalFit::default()
+        };
+        let lrs: Vec<f32> = (0..6).map(|e| annealed.lr_at_epoch(1e-3, e)).collect();
+        assert_eq!(lrs[0], 1e-3);
+        assert!((lrs[2] - 5.05e-4).abs() < 1e-9, "{lrs:?}");
+        assert_eq!((lrs[4], lrs[5]), (1e-5, 1e-5));
+        assert_eq!(FinalFit::default().lr_at_epoch(1e-3, 7), 1e-3);
+        let text = DistillConfig {
+            final_fit: Some(annealed),
+            ..DistillConfig::default()
+        }
+        .to_toml();
+        assert!(text.contains("start = \"dagger\""), "{text}");
+        assert_eq!(
+            DistillConfig::from_toml_str(&text).unwrap().final_fit,
+            Some(annealed)
+        );
         assert_eq!(
             parse_student_spec("student").unwrap(),
             AgentNetConfig::student()

@@ -40,7 +40,7 @@ pub mod select;
 pub mod train;
 
 pub use collect::{Behaviour, CollectPlan, CollectStats, Teacher};
-pub use config::{parse_student_spec, DistillConfig, DistillConfigError, FinalFit};
+pub use config::{parse_student_spec, DistillConfig, DistillConfigError, FinalFit, FitStart};
 pub use dataset::{Dataset, Sample, StratifiedReservoir};
 pub use loss::{batch_loss_and_grad, DistillLoss};
 pub use run::{distill, DistillOptions, DistillSummary};

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use dsrnet_sim::{Metrics, Proportion};
 
 use super::collect::CollectStats;
-use super::config::DistillConfig;
+use super::config::{DistillConfig, FinalFit, FitStart};
 use super::loss::DistillLoss;
 use super::select::Selection;
 use super::train::HeldOutStats;
@@ -104,14 +104,24 @@ fn ratio_cell(r: Option<f64>) -> String {
 }
 
 /// The final-fit section: validation success of the teacher and both candidates per N.
-fn write_selection(s: &mut String, sel: &Selection, epochs: u32) {
+fn write_selection(s: &mut String, sel: &Selection, ff: &FinalFit, lr: f32) {
+    let start = match ff.start {
+        FitStart::Fresh => "a fresh student (same initial weights and shuffling seed)",
+        FitStart::Dagger => "the DAgger student, with a fresh Adam state,",
+    };
+    let schedule = match ff.lr_end {
+        Some(end) => format!("the learning rate falling linearly from {lr} to {end}"),
+        None => format!("learning rate {lr}"),
+    };
     let _ = writeln!(
         s,
-        "\n## Final fit and the choice of the student\n\nAfter the rounds, a fresh student \
-         (same initial weights and shuffling seed) trained for {epochs} epochs on the final \
-         training set. Both flew {} validation worlds per N (seeds from {}, never the \
-         benchmark's); the one with the higher worst success ratio to the teacher is \
-         `student.dsr`. Cells: validation success (ratio to the teacher).\n",
+        "\n## Final fit and the choice of the student\n\nAfter the rounds, {start} trained \
+         for {} epochs on the final training set with the {} loss, {schedule}. Both flew {} \
+         validation worlds per N (seeds from {}, never the benchmark's); the one with the \
+         higher worst success ratio to the teacher is `student.dsr`. Cells: validation \
+         success (ratio to the teacher).\n",
+        ff.epochs,
+        ff.loss,
         sel.episodes,
         crate::env::FIRST_VALIDATION_SEED
     );
@@ -228,7 +238,7 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
     }
 
     if let (Some(sel), Some(ff)) = (r.selection, &c.final_fit) {
-        write_selection(&mut s, sel, ff.epochs);
+        write_selection(&mut s, sel, ff, c.lr);
     }
 
     let split = if r.held_out_is_train {

@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::collect::{collect, Behaviour, CollectPlan, CollectStats, Teacher};
-use super::config::DistillConfig;
+use super::config::{DistillConfig, FinalFit, FitStart};
 use super::dataset::{Dataset, Sample};
 use super::eval::evaluate_dsr;
 use super::log::JsonlLog;
@@ -230,19 +230,37 @@ pub fn distill(
     )?;
     let dagger_bytes = export_checked(&trainer.net)?;
 
-    // 4. Optional final fit: a fresh student on the whole final dataset.
+    // 4. Optional final fit on the whole final dataset (from scratch, or more epochs of the
+    //    DAgger student).
     let fresh = |loss: DistillLoss, epochs: u32, kind: &str, log: &mut JsonlLog| {
-        let fit = FreshFit {
-            init: &init,
+        let fit = Fit {
+            start: &init,
             settings: TrainSettings { loss, ..settings },
             seed: cfg.seed,
             epochs,
             tau: cfg.tau,
+            schedule: None,
         };
         fit.run(&dataset, kind, log, &bar)
     };
     let final_fit = match &cfg.final_fit {
-        Some(ff) => Some(fresh(ff.loss, ff.epochs, "final_fit", &mut log)?),
+        Some(ff) => {
+            let fit = Fit {
+                start: match ff.start {
+                    FitStart::Fresh => &init,
+                    FitStart::Dagger => &trainer.net,
+                },
+                settings: TrainSettings {
+                    loss: ff.loss,
+                    ..settings
+                },
+                seed: cfg.seed,
+                epochs: ff.epochs,
+                tau: cfg.tau,
+                schedule: Some(ff),
+            };
+            Some(fit.run(&dataset, "final_fit", &mut log, &bar)?)
+        }
         None => None,
     };
 
@@ -253,7 +271,12 @@ pub fn distill(
         let epochs = cfg.rounds * cfg.epochs_per_round;
         for loss in DistillLoss::ALL {
             let reused = match (&cfg.final_fit, &final_fit) {
-                (Some(ff), Some(fit)) if ff.loss == loss && ff.epochs == epochs => {
+                (Some(ff), Some(fit))
+                    if ff.loss == loss
+                        && ff.epochs == epochs
+                        && ff.start == FitStart::Fresh
+                        && ff.lr_end.is_none() =>
+                {
                     Some(fit.clone())
                 }
                 _ => None,
@@ -281,7 +304,13 @@ pub fn distill(
             bar.set_message("choosing the student on validation worlds");
             let candidates = vec![
                 (format!("DAgger ({})", cfg.loss), dagger_bytes),
-                (format!("final fit ({})", ff.loss), fit_bytes),
+                (
+                    match ff.start {
+                        FitStart::Fresh => format!("final fit ({})", ff.loss),
+                        FitStart::Dagger => format!("DAgger + {} epochs ({})", ff.epochs, ff.loss),
+                    },
+                    fit_bytes,
+                ),
             ];
             let sel = select(
                 teacher_bytes,
@@ -404,17 +433,19 @@ fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// A fresh student trained from the run's initial weights and shuffling seed on the final
-/// dataset (the final fit and the loss comparison).
-struct FreshFit<'a> {
-    init: &'a DsrNet,
+/// A student trained from `start` with a fresh Adam state and the run's shuffling seed on
+/// the final dataset (the final fit and the loss comparison).
+struct Fit<'a> {
+    start: &'a DsrNet,
     settings: TrainSettings,
     seed: u64,
     epochs: u32,
     tau: f32,
+    /// The final fit's learning-rate schedule (`None`: constant `settings.lr`).
+    schedule: Option<&'a FinalFit>,
 }
 
-impl FreshFit<'_> {
+impl Fit<'_> {
     /// Trains for `epochs` passes, logging each under `kind`; the net and its held-out figures.
     fn run(
         &self,
@@ -425,11 +456,14 @@ impl FreshFit<'_> {
     ) -> anyhow::Result<(DsrNet, HeldOutStats)> {
         let loss = self.settings.loss;
         let mut t = StudentTrainer::new(
-            self.init.clone(),
+            self.start.clone(),
             self.settings,
             stream_rng(self.seed, Stream::Replay),
         );
         for epoch in 0..self.epochs {
+            if let Some(schedule) = self.schedule {
+                t.set_lr(schedule.lr_at_epoch(self.settings.lr, epoch));
+            }
             let e = t.epoch(dataset.train.items());
             let h = held_out_stats(&t.net, loss, self.tau, eval_split(dataset));
             log.record(

@@ -102,6 +102,11 @@ impl StudentTrainer {
         }
     }
 
+    /// Sets Adam's learning rate for the following updates (a schedule's current value).
+    pub fn set_lr(&mut self, lr: f32) {
+        self.opt.config.lr = lr;
+    }
+
     /// Updates taken so far.
     pub fn updates(&self) -> u64 {
         self.updates
