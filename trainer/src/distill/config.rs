@@ -336,7 +336,7 @@ mod tests {
             "loss = \"nll\"\n[final_fit]\nloss = \"kl\"\nepochs = 3\n",
         )
         .unwrap();
-        let fit = with_fit.final_fit.clone().unwrap();
+        let fit = with_fit.final_fit.unwrap();
         assert_eq!(
             (fit.loss, fit.epochs, fit.selection_episodes),
             (DistillLoss::Kl, 3, 100)
