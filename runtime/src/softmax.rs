@@ -69,6 +69,32 @@ pub(crate) fn exp_nonpositive(x: [f32; LANES]) -> [f32; LANES] {
     })
 }
 
+/// [`exp_nonpositive`] of one value, the same operations in the same order (bit-identical,
+/// tested): what bare-metal targets run, where a scalar FPU gains nothing from four lanes and
+/// `opt-level = "s"` keeps the lane closures as loops.
+#[cfg_attr(not(any(test, target_os = "none")), allow(dead_code))]
+#[inline(always)]
+fn exp_nonpositive_one(x: f32) -> f32 {
+    let xc = if x < MIN_X { MIN_X } else { x };
+    let t = xc * LOG2_E + ROUND;
+    let k = t - ROUND;
+    let r = (xc - k * LN2_HI) - k * LN2_LO;
+    let z = r * r;
+    let mut p = 1.987_569_1e-4 * r + 1.398_199_9e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 0.5;
+    let p = p * z + r + 1.0;
+    let k_int = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let scale = f32::from_bits((k_int.wrapping_add(127) & 0xff) << 23);
+    if x < MIN_X {
+        0.0
+    } else {
+        p * scale
+    }
+}
+
 /// `softmax(scale · s)` in place, shifted by the maximum so that every `exp` argument is
 /// `≤ 0`.
 ///
@@ -79,6 +105,16 @@ pub(crate) fn exp_nonpositive(x: [f32; LANES]) -> [f32; LANES] {
 /// in either; where they could differ, a `−0.0` against a `+0.0`, `v − max` is the same).
 /// A NaN score makes the whole row NaN (through the sum), which `decide` reports.
 pub(crate) fn softmax_scaled(s: &mut [f32], scale: f32) {
+    // Bare metal: one score at a time (same results, see `softmax_one_by_one`).
+    #[cfg(target_os = "none")]
+    softmax_one_by_one(s, scale);
+    #[cfg(not(target_os = "none"))]
+    softmax_lanes(s, scale);
+}
+
+/// [`softmax_scaled`] four lanes at a time (hosts).
+#[cfg_attr(target_os = "none", allow(dead_code))]
+fn softmax_lanes(s: &mut [f32], scale: f32) {
     // One score (no entities): the general path gives `e^(x − x) / e^(x − x)`, i.e. exactly 1
     // for a finite `x` and NaN otherwise; here without the `exp` latency on the decision's
     // critical path.
@@ -113,6 +149,36 @@ pub(crate) fn softmax_scaled(s: &mut [f32], scale: f32) {
     let inv = 1.0 / ((sum4[0] + sum4[2]) + (sum4[1] + sum4[3]));
     for (v, e) in s.iter_mut().zip(buf.as_flattened()) {
         *v = *e * inv;
+    }
+}
+
+/// [`softmax_scaled`] one score at a time (bare metal), bit-identical to [`softmax_lanes`]
+/// (tested): the maximum is exact whatever the order (and a `±0.0` maximum gives the same
+/// `v − max` either way), score `i` goes into partial sum `i % 4` as it would in lane `i % 4`,
+/// and the lanes' `−∞` padding only adds `+0.0` to sums of non-negative values.
+#[cfg_attr(not(any(test, target_os = "none")), allow(dead_code))]
+fn softmax_one_by_one(s: &mut [f32], scale: f32) {
+    if let [only] = s {
+        *only = if (*only * scale).is_finite() {
+            1.0
+        } else {
+            f32::NAN
+        };
+        return;
+    }
+    let mut max = f32::NEG_INFINITY;
+    for v in s.iter_mut() {
+        *v *= scale;
+        max = if *v > max { *v } else { max };
+    }
+    let mut sum4 = [0.0f32; LANES];
+    for (i, v) in s.iter_mut().enumerate() {
+        *v = exp_nonpositive_one(*v - max);
+        sum4[i % LANES] += *v;
+    }
+    let inv = 1.0 / ((sum4[0] + sum4[2]) + (sum4[1] + sum4[3]));
+    for v in s {
+        *v *= inv;
     }
 }
 
@@ -160,6 +226,37 @@ mod tests {
         assert!(worst.0 <= 2, "worst {} ulp at {}", worst.0, worst.1);
         assert_eq!(exp1(0.0), 1.0);
         assert_eq!(exp1(-0.0), 1.0);
+    }
+
+    #[test]
+    fn one_value_and_four_lane_exp_and_softmax_are_bit_identical() {
+        let mut x = -90.0f32;
+        while x <= 0.0 {
+            let xs = [x, x * 0.5, x * 0.25, -0.0];
+            let four = exp_nonpositive(xs);
+            for (v, e) in xs.iter().zip(four) {
+                assert_eq!(exp_nonpositive_one(*v).to_bits(), e.to_bits(), "{v}");
+            }
+            x += 1.0 / 1024.0;
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for len in 1..=crate::arch::MAX_TOKENS {
+            for round in 0..300 {
+                let spread = [0.01f32, 1.0, 20.0, 200.0][round % 4];
+                let mut a: [f32; crate::arch::MAX_TOKENS] = core::array::from_fn(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    // Coarse values, so that ties and zeros occur.
+                    ((state >> 40) % 64) as f32 / 32.0 - 1.0
+                });
+                a[0] = if round % 3 == 0 { -0.0 } else { a[0] };
+                let mut b = a;
+                softmax_lanes(&mut a[..len], spread);
+                softmax_one_by_one(&mut b[..len], spread);
+                assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "len {len}");
+            }
+        }
     }
 
     #[test]

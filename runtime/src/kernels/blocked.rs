@@ -123,9 +123,7 @@ fn row_lanes<'x>(
     x8: impl Iterator<Item = &'x [f32; LANES]>,
     x4: Option<&[f32; 4]>,
 ) -> [f32; 4] {
-    // −0.0, the additive identity (`−0.0 + p == p` for every `p`, where `0.0 + −0.0` would
-    // be `+0.0`), so LLVM drops the first additions; see [`gemv_body`].
-    let mut acc = [-0.0f32; LANES];
+    let mut acc = [0.0f32; LANES];
     // Two iterators stepped by hand, not `zip`: at the firmware's `opt-level = "s"` the
     // zip's constructor stays an out-of-line call per row.
     let mut w8 = chunks::<LANES>(row);
@@ -225,9 +223,11 @@ fn gemv_body<const QUADS: bool>(
                 let (r0, rest) = quad.split_at(cols);
                 let (r1, rest) = rest.split_at(cols);
                 let (r2, r3) = rest.split_at(cols);
-                // −0.0: the additive identity, so the first multiply-adds compile to
-                // multiplies only (the same in the one-row copy).
-                let mut acc = [[-0.0f32; LANES]; 4];
+                // +0.0, not −0.0 (the additive identity, which lets LLVM drop the first
+                // additions here): the one-row copy must start the same way to give the same
+                // bits, and on the Cortex-M7 (`opt-level = "s"`) −0.0 costs 11 % more
+                // instructions per decision (QEMU, 44.0k → 48.7k mean).
+                let mut acc = [[0.0f32; LANES]; 4];
                 // Two eight-lane chunks per step (a 128-value row is otherwise a 16-trip loop
                 // whose counter and branch are a tenth of its instructions), then the odd chunk
                 // if any: each row still takes its chunks in column order.
