@@ -1,9 +1,10 @@
 //! The attention softmax, with its own `exp` in plain `f32` arithmetic.
 //!
 //! `libm::expf` costs about 50 instructions per call with branches, one score at a time.
-//! [`exp_nonpositive`] is branch-free over four lanes (packed on SSE2 / NEON, scalar on a
-//! Cortex-M7), and every operation is an IEEE `f32` add, multiply or bit move in a fixed
-//! order (Rust never contracts to FMA), so every target computes the same bits.
+//! [`exp_nonpositive`] is branch-free over four lanes (packed on SSE2 / NEON); bare-metal
+//! targets run the same operations one score at a time ([`exp_nonpositive_one`]). Every
+//! operation is an IEEE `f32` add, multiply, compare-and-select or bit move in a fixed order
+//! (Rust never contracts to FMA), so every target computes the same bits.
 
 /// Scores per step of [`softmax_scaled`]: one SSE2 / NEON register.
 const LANES: usize = 4;
