@@ -8,10 +8,10 @@ use rand::Rng;
 use crate::nn::{AgentBatch, DsrNet};
 
 /// Index of the largest of `q` (the first one on ties, as the runtime).
-pub fn argmax(q: &[f32]) -> usize {
+pub fn argmax<T: PartialOrd>(q: &[T]) -> usize {
     let mut best = 0;
-    for (i, &v) in q.iter().enumerate() {
-        if v > q[best] {
+    for (i, v) in q.iter().enumerate() {
+        if *v > q[best] {
             best = i;
         }
     }

@@ -4,15 +4,25 @@
 
 use dsrnet_runtime::{random_model_bytes, Architecture, Model, Observation, OwnState, Scratch};
 use dsrnet_trainer::config::{AgentNetConfig, Scenario};
+use dsrnet_trainer::controller::argmax;
 use dsrnet_trainer::distill::cli::DistillArgs;
 use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
-use dsrnet_trainer::distill::select::best_index;
 use dsrnet_trainer::distill::{
     distill, Dataset, DistillConfig, DistillLoss, DistillOptions, FinalFit, FitStart, Teacher,
 };
 use dsrnet_trainer::nn::{DsrNet, DsrNetConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+
+/// Options for a run into `<dir>/run` of the random teacher of seed 3.
+fn run_opts(dir: &std::path::Path, compare_losses: bool) -> DistillOptions {
+    DistillOptions {
+        out_dir: dir.join("run"),
+        progress: false,
+        compare_losses,
+        teacher_name: "random teacher (seed 3)".into(),
+    }
+}
 
 fn tiny_cfg() -> DistillConfig {
     DistillConfig {
@@ -41,12 +51,7 @@ fn tiny_cfg() -> DistillConfig {
 fn distill_command_on_a_random_teacher() {
     let dir = tempfile::tempdir().unwrap();
     let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
-    let opts = DistillOptions {
-        out_dir: dir.path().join("run"),
-        progress: false,
-        compare_losses: true,
-        teacher_name: "random teacher (seed 3)".into(),
-    };
+    let opts = run_opts(dir.path(), true);
     let s = distill(&tiny_cfg(), &teacher, &opts).unwrap();
     eprintln!(
         "samples {}, agreement held out {:.3} ({} samples), train {:.3} ({} samples), compare {:?}",
@@ -245,12 +250,7 @@ fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
         selection_episodes: 2,
         ..FinalFit::default()
     });
-    let opts = DistillOptions {
-        out_dir: dir.path().join("run"),
-        progress: false,
-        compare_losses: true,
-        teacher_name: "random teacher (seed 3)".into(),
-    };
+    let opts = run_opts(dir.path(), true);
     let s = distill(&cfg, &teacher, &opts).unwrap();
     let run = dir.path().join("run");
     let read = |f: &str| std::fs::read(run.join(f)).unwrap();
@@ -259,7 +259,7 @@ fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
     let sel = s.selection.expect("a final fit makes a selection");
     assert_eq!(sel.names.len(), 2);
     assert_eq!(sel.rows.len(), cfg.uavs.len());
-    assert_eq!(sel.chosen, best_index(&sel.scores));
+    assert_eq!(sel.chosen, argmax(&sel.scores));
     let chosen_file = ["student_dagger.dsr", "student_final_fit.dsr"][sel.chosen];
     assert_eq!(read("student.dsr"), read(chosen_file));
     let report = std::fs::read_to_string(&s.report_path).unwrap();
@@ -285,12 +285,7 @@ fn final_fit_from_the_dagger_student_continues_its_weights() {
         start: FitStart::Dagger,
         lr_end: Some(1e-5),
     });
-    let opts = DistillOptions {
-        out_dir: dir.path().join("run"),
-        progress: false,
-        compare_losses: false,
-        teacher_name: "random teacher (seed 3)".into(),
-    };
+    let opts = run_opts(dir.path(), false);
     let s = distill(&cfg, &teacher, &opts).unwrap();
     let run = dir.path().join("run");
     let load = |f: &str| {

@@ -5,6 +5,7 @@
 use dsrnet_sim::ScenarioConfig;
 
 use super::eval::evaluate_dsr_seeds;
+use crate::controller::argmax;
 use crate::env::FIRST_VALIDATION_SEED;
 
 /// Validation success of the teacher and of every candidate at one swarm size.
@@ -43,17 +44,6 @@ pub fn worst_ratio(rows: &[SelectionRow], c: usize) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// The index of the highest score; the earliest candidate wins a tie.
-pub fn best_index(scores: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &s) in scores.iter().enumerate() {
-        if s > scores[best] {
-            best = i;
-        }
-    }
-    best
-}
-
 /// Flies the teacher and every candidate (`.dsr` bytes) on `episodes` validation worlds at
 /// every size in `uavs`, through the runtime, and chooses the candidate with the best worst
 /// ratio. `tick` is called after every episode (progress).
@@ -86,7 +76,8 @@ pub fn select(
     Ok(Selection {
         names: candidates.iter().map(|(name, _)| name.clone()).collect(),
         episodes,
-        chosen: best_index(&scores),
+        // The highest score; the earliest candidate (the DAgger student) wins a tie.
+        chosen: argmax(&scores),
         rows,
         scores,
     })
@@ -117,9 +108,9 @@ mod tests {
     }
 
     #[test]
-    fn best_index_prefers_the_higher_score_and_the_first_on_a_tie() {
-        assert_eq!(best_index(&[0.9, 0.95]), 1);
-        assert_eq!(best_index(&[0.95, 0.95]), 0);
-        assert_eq!(best_index(&[0.97, 0.95, 0.96]), 0);
+    fn the_choice_prefers_the_higher_score_and_the_first_on_a_tie() {
+        assert_eq!(argmax(&[0.9, 0.95]), 1);
+        assert_eq!(argmax(&[0.95, 0.95]), 0);
+        assert_eq!(argmax(&[0.97, 0.95, 0.96]), 0);
     }
 }
