@@ -98,6 +98,15 @@ impl Default for FinalFit {
 }
 
 impl FinalFit {
+    /// True when this fit is exactly the loss comparison's fresh run of `loss` for `epochs`
+    /// (same initial weights, seed and constant learning rate), so that run can be reused.
+    pub fn is_plain_fit(&self, loss: DistillLoss, epochs: u32) -> bool {
+        self.loss == loss
+            && self.epochs == epochs
+            && self.start == FitStart::Fresh
+            && self.lr_end.is_none()
+    }
+
     /// One phrase for reports, e.g. "a fresh kl fit for 48 epochs" or "12 more epochs of the
     /// DAgger student with the nll loss, lr falling to 1e-5".
     pub fn describe(&self) -> String {

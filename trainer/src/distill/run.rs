@@ -232,34 +232,27 @@ pub fn distill(
 
     // 4. Optional final fit on the whole final dataset (from scratch, or more epochs of the
     //    DAgger student).
-    let fresh = |loss: DistillLoss, epochs: u32, kind: &str, log: &mut JsonlLog| {
-        let fit = Fit {
-            start: &init,
-            settings: TrainSettings { loss, ..settings },
-            seed: cfg.seed,
-            epochs,
-            tau: cfg.tau,
-            schedule: None,
-        };
-        fit.run(&dataset, kind, log, &bar)
+    let fit = |start: &DsrNet, loss: DistillLoss, epochs: u32, schedule: Option<&FinalFit>| Fit {
+        start: start.clone(),
+        settings: TrainSettings { loss, ..settings },
+        seed: cfg.seed,
+        epochs,
+        tau: cfg.tau,
+        schedule: schedule.copied(),
     };
     let final_fit = match &cfg.final_fit {
         Some(ff) => {
-            let fit = Fit {
-                start: match ff.start {
-                    FitStart::Fresh => &init,
-                    FitStart::Dagger => &trainer.net,
-                },
-                settings: TrainSettings {
-                    loss: ff.loss,
-                    ..settings
-                },
-                seed: cfg.seed,
-                epochs: ff.epochs,
-                tau: cfg.tau,
-                schedule: Some(ff),
+            let start = match ff.start {
+                FitStart::Fresh => &init,
+                FitStart::Dagger => &trainer.net,
             };
-            Some(fit.run(&dataset, "final_fit", &mut log, &bar)?)
+            let (net, held_out) = fit(start, ff.loss, ff.epochs, Some(ff)).run(
+                &dataset,
+                "final_fit",
+                &mut log,
+                &bar,
+            )?;
+            Some((ff, net, held_out))
         }
         None => None,
     };
@@ -270,20 +263,9 @@ pub fn distill(
     if opts.compare_losses {
         let epochs = cfg.rounds * cfg.epochs_per_round;
         for loss in DistillLoss::ALL {
-            let reused = match (&cfg.final_fit, &final_fit) {
-                (Some(ff), Some(fit))
-                    if ff.loss == loss
-                        && ff.epochs == epochs
-                        && ff.start == FitStart::Fresh
-                        && ff.lr_end.is_none() =>
-                {
-                    Some(fit.clone())
-                }
-                _ => None,
-            };
-            let (net, h) = match reused {
-                Some(fit) => fit,
-                None => fresh(loss, epochs, "compare", &mut log)?,
+            let (net, h) = match &final_fit {
+                Some((ff, net, h)) if ff.is_plain_fit(loss, epochs) => (net.clone(), h.clone()),
+                _ => fit(&init, loss, epochs, None).run(&dataset, "compare", &mut log, &bar)?,
             };
             let bytes = export_checked(&net)?;
             crate::checkpoint::write_atomic(&out.join(format!("student_{loss}.dsr")), &bytes)?;
@@ -296,21 +278,19 @@ pub fn distill(
     //    validation worlds.
     let eval_scenario = scenario_config(cfg.scenario, ScenarioConfig::pathway_v1().max_steps);
     let mut selection = None;
-    let (student_net, student_bytes) = match (&cfg.final_fit, final_fit) {
-        (Some(ff), Some((fit_net, _))) => {
+    let (student_net, student_bytes) = match final_fit {
+        Some((ff, fit_net, _)) => {
             let fit_bytes = export_checked(&fit_net)?;
             crate::checkpoint::write_atomic(&out.join(DAGGER_STUDENT_FILE), &dagger_bytes)?;
             crate::checkpoint::write_atomic(&out.join(FINAL_FIT_STUDENT_FILE), &fit_bytes)?;
             bar.set_message("choosing the student on validation worlds");
-            let candidates = vec![
-                (format!("DAgger ({})", cfg.loss), dagger_bytes),
-                (
-                    match ff.start {
-                        FitStart::Fresh => format!("final fit ({})", ff.loss),
-                        FitStart::Dagger => format!("DAgger + {} epochs ({})", ff.epochs, ff.loss),
-                    },
-                    fit_bytes,
-                ),
+            let fit_name = match ff.start {
+                FitStart::Fresh => format!("final fit ({})", ff.loss),
+                FitStart::Dagger => format!("DAgger + {} epochs ({})", ff.epochs, ff.loss),
+            };
+            let candidates = [
+                (format!("DAgger ({})", cfg.loss), dagger_bytes.clone()),
+                (fit_name, fit_bytes.clone()),
             ];
             let sel = select(
                 teacher_bytes,
@@ -321,22 +301,24 @@ pub fn distill(
                 || bar.tick(),
             )?;
             for row in &sel.rows {
-                let mut values = vec![("n_uavs", row.n_uavs as f64), ("teacher", row.teacher)];
-                values.push(("dagger", row.candidates[0]));
-                values.push(("final_fit", row.candidates[1]));
+                let values = [
+                    ("n_uavs", row.n_uavs as f64),
+                    ("teacher", row.teacher),
+                    ("dagger", row.candidates[0]),
+                    ("final_fit", row.candidates[1]),
+                ];
                 log.record(&[("kind", "selection")], &values)?;
             }
             bar.inc(cfg.uavs.len() as u64);
-            let chosen = sel.chosen;
+            let fit_chosen = sel.chosen == 1;
             selection = Some(sel);
-            let (_, bytes) = candidates.into_iter().nth(chosen).unwrap_or_default();
-            if chosen == 1 {
-                (fit_net, bytes)
+            if fit_chosen {
+                (fit_net, fit_bytes)
             } else {
-                (trainer.net.clone(), bytes)
+                (trainer.net.clone(), dagger_bytes)
             }
         }
-        _ => (trainer.net.clone(), dagger_bytes),
+        None => (trainer.net.clone(), dagger_bytes),
     };
     // The shipped student's figures, on the run's loss whichever candidate it is.
     let held_out = held_out_stats(&student_net, cfg.loss, cfg.tau, eval_split(&dataset));
@@ -435,20 +417,20 @@ fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
 
 /// A student trained from `start` with a fresh Adam state and the run's shuffling seed on
 /// the final dataset (the final fit and the loss comparison).
-struct Fit<'a> {
-    start: &'a DsrNet,
+struct Fit {
+    start: DsrNet,
     settings: TrainSettings,
     seed: u64,
     epochs: u32,
     tau: f32,
     /// The final fit's learning-rate schedule (`None`: constant `settings.lr`).
-    schedule: Option<&'a FinalFit>,
+    schedule: Option<FinalFit>,
 }
 
-impl Fit<'_> {
+impl Fit {
     /// Trains for `epochs` passes, logging each under `kind`; the net and its held-out figures.
     fn run(
-        &self,
+        self,
         dataset: &Dataset,
         kind: &str,
         log: &mut JsonlLog,
@@ -456,12 +438,12 @@ impl Fit<'_> {
     ) -> anyhow::Result<(DsrNet, HeldOutStats)> {
         let loss = self.settings.loss;
         let mut t = StudentTrainer::new(
-            self.start.clone(),
+            self.start,
             self.settings,
             stream_rng(self.seed, Stream::Replay),
         );
         for epoch in 0..self.epochs {
-            if let Some(schedule) = self.schedule {
+            if let Some(schedule) = &self.schedule {
                 t.set_lr(schedule.lr_at_epoch(self.settings.lr, epoch));
             }
             let e = t.epoch(dataset.train.items());
