@@ -38,9 +38,9 @@ use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs
 fn final_fit_sentence(d: &dsrnet_trainer::distill::DistillConfig) -> String {
     match &d.final_fit {
         Some(f) => format!(
-            "Then {} on the final dataset; of it and the DAgger student, the one with the \
-             higher worst success ratio to the teacher on {} validation worlds per N (seeds \
-             from 900,000) is this file (which one: `distill/report.md`). ",
+            "Then {} on the final dataset; of the fits and the DAgger student, the one with \
+             the highest worst success ratio to the teacher on {} validation worlds per N \
+             (seeds from 900,000) is this file (which one: `distill/report.md`). ",
             f.describe(),
             f.selection_episodes
         ),
@@ -195,6 +195,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
                     progress: false,
                     compare_losses: true,
                     teacher_name: "models/teacher.dsr".into(),
+                    jobs: cfg.jobs,
                 },
             )?;
             copy(&summary.student_path, &student_model)?;

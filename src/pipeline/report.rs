@@ -315,8 +315,8 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
             .final_fit
             .as_ref()
             .map_or(String::new(), |f| format!(
-                ", then {} on the final dataset, the better of the two on {} validation worlds \
-             per N shipped (its table in the distillation report)",
+                ", then {} on the final dataset, the best of the fits and the DAgger student on \
+             {} validation worlds per N shipped (its table in the distillation report)",
                 f.describe(),
                 f.selection_episodes
             ))

@@ -1,7 +1,9 @@
 //! A distillation step's gradient through the student DSRNet against finite differences.
 
 use dsrnet_runtime::{EntityKind, Features, N_ACTIONS};
-use dsrnet_trainer::distill::{DistillLoss, Sample, StudentTrainer, TrainSettings};
+use dsrnet_trainer::distill::{
+    DistillLoss, Sample, SampleWeighting, StudentTrainer, TrainSettings,
+};
 use dsrnet_trainer::nn::{DsrNet, DsrNetConfig, ParametersExt};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -48,13 +50,18 @@ fn distillation_gradient_through_the_student_matches_finite_differences() {
         .map(|&n| random_sample(n, &mut rng))
         .collect();
     let refs: Vec<&Sample> = samples.iter().collect();
-    for loss in DistillLoss::ALL {
+    let variants = DistillLoss::ALL
+        .into_iter()
+        .map(|l| (l, SampleWeighting::Uniform))
+        .chain([(DistillLoss::Kl, SampleWeighting::QRange)]);
+    for (loss, weighting) in variants {
         let settings = TrainSettings {
             loss,
             tau: 0.1,
             batch_size: 8,
             lr: 1e-3,
             grad_clip_norm: 10.0,
+            weighting,
         };
         let mut t = StudentTrainer::new(net.clone(), settings, ChaCha8Rng::seed_from_u64(0));
         t.loss_and_grad(&refs);
@@ -86,7 +93,7 @@ fn distillation_gradient_through_the_student_matches_finite_differences() {
             let err = (fd - f64::from(g)).abs();
             assert!(
                 err <= 0.02 * fd.abs().max(f64::from(g.abs())) + 1e-4,
-                "{loss} {name}[{}]: analytic {g} vs finite difference {fd}",
+                "{loss} ({weighting}) {name}[{}]: analytic {g} vs finite difference {fd}",
                 k - (at - len)
             );
             checked += 1;

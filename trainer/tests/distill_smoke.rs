@@ -21,6 +21,7 @@ fn run_opts(dir: &std::path::Path, compare_losses: bool) -> DistillOptions {
         progress: false,
         compare_losses,
         teacher_name: "random teacher (seed 3)".into(),
+        jobs: 2,
     }
 }
 
@@ -284,6 +285,7 @@ fn final_fit_from_the_dagger_student_continues_its_weights() {
         selection_episodes: 1,
         start: FitStart::Dagger,
         lr_end: Some(1e-5),
+        ..FinalFit::default()
     });
     let opts = run_opts(dir.path(), false);
     let s = distill(&cfg, &teacher, &opts).unwrap();
@@ -314,4 +316,71 @@ fn final_fit_from_the_dagger_student_continues_its_weights() {
     );
     let report = std::fs::read_to_string(&s.report_path).unwrap();
     assert!(report.contains("falling linearly from"), "{report}");
+}
+
+#[test]
+fn several_final_fit_candidates_compete_and_threads_change_no_byte() {
+    let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
+    let mut cfg = tiny_cfg();
+    cfg.epochs_per_round = 3;
+    cfg.eval_episodes = 0;
+    let fit = FinalFit {
+        loss: DistillLoss::Kl,
+        epochs: 3,
+        selection_episodes: 2,
+        lr_end: Some(1e-4),
+        ..FinalFit::default()
+    };
+    let run = |candidates: u32, jobs: usize| {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = DistillConfig {
+            final_fit: Some(FinalFit { candidates, ..fit }),
+            ..cfg.clone()
+        };
+        let opts = DistillOptions {
+            jobs,
+            ..run_opts(dir.path(), false)
+        };
+        let s = distill(&cfg, &teacher, &opts).unwrap();
+        (dir, s)
+    };
+    let (one_dir, _) = run(1, 1);
+    let (serial_dir, serial) = run(3, 1);
+    let (parallel_dir, parallel) = run(3, 3);
+    let read = |dir: &tempfile::TempDir, f: &str| std::fs::read(dir.path().join("run").join(f));
+    let files = [
+        "student.dsr",
+        "student_dagger.dsr",
+        "student_final_fit.dsr",
+        "student_final_fit_1.dsr",
+        "student_final_fit_2.dsr",
+    ];
+    for f in files {
+        let serial_bytes = read(&serial_dir, f).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(serial_bytes, read(&parallel_dir, f).unwrap(), "{f}");
+    }
+    assert_eq!(serial.selection, parallel.selection);
+    // Candidate 0 is the one-candidate run's fit; the others start from other seeds.
+    assert_eq!(
+        read(&one_dir, "student_final_fit.dsr").unwrap(),
+        read(&serial_dir, "student_final_fit.dsr").unwrap()
+    );
+    assert!(read(&one_dir, "student_final_fit_1.dsr").is_err());
+    let fit0 = read(&serial_dir, "student_final_fit.dsr").unwrap();
+    assert_ne!(fit0, read(&serial_dir, "student_final_fit_1.dsr").unwrap());
+    assert_ne!(fit0, read(&serial_dir, "student_final_fit_2.dsr").unwrap());
+    let sel = serial.selection.unwrap();
+    assert_eq!(sel.names.len(), 4, "{:?}", sel.names);
+    assert!(sel.names[3].ends_with("#2"), "{:?}", sel.names);
+    assert!(sel.rows.iter().all(|r| r.candidates.len() == 4));
+    assert_eq!(sel.chosen, argmax(&sel.scores));
+    let chosen = [files[1], files[2], files[3], files[4]][sel.chosen];
+    assert_eq!(
+        read(&serial_dir, "student.dsr").unwrap(),
+        read(&serial_dir, chosen).unwrap()
+    );
+    let report = std::fs::read_to_string(&serial.report_path).unwrap();
+    assert!(report.contains("3 fresh students"), "{report}");
+    let log = std::fs::read_to_string(serial_dir.path().join("run/metrics.jsonl")).unwrap();
+    assert!(log.contains("\"final_fit_2\""), "{log}");
 }

@@ -6,14 +6,15 @@
 //!     --seed 0 --out runs/distill-kl [--compare-losses] [--final-fit kl]
 //! ```
 //! Writes `student.dsr`, `metrics.jsonl`, `config.toml` and `report.md` into `--out` (with
-//! a final fit also `student_dagger.dsr` and `student_final_fit.dsr`).
+//! a final fit also `student_dagger.dsr` and `student_final_fit.dsr`, with several candidates
+//! `student_final_fit_1.dsr`, …).
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 
 use super::config::{parse_student_spec, DistillConfig, FinalFit};
-use super::loss::DistillLoss;
+use super::loss::{DistillLoss, SampleWeighting};
 use super::run::{distill, read_teacher, DistillOptions};
 
 /// Arguments of `distill`; flags override the config file.
@@ -62,6 +63,17 @@ pub struct DistillArgs {
     /// Epochs of the final fit (overrides `final_fit.epochs`; needs a final fit).
     #[arg(long)]
     pub final_fit_epochs: Option<u32>,
+    /// Final-fit candidates, each with its own seed; the best on validation worlds ships
+    /// (overrides `final_fit.candidates`; needs a final fit).
+    #[arg(long)]
+    pub final_fit_candidates: Option<u32>,
+    /// Sample weighting of the final fit (overrides `final_fit.weighting`; needs a final fit).
+    #[arg(long, value_enum)]
+    pub final_fit_weighting: Option<SampleWeighting>,
+    /// Threads for the fits on the final dataset (final-fit candidates, loss comparison);
+    /// results do not depend on it. Default: the machine's cores.
+    #[arg(long)]
+    pub jobs: Option<usize>,
     /// Run seed (overrides `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -119,17 +131,26 @@ impl DistillArgs {
             cfg.final_fit.get_or_insert_with(FinalFit::default).loss = loss;
         }
         if let Some(epochs) = self.final_fit_epochs {
-            match cfg.final_fit.as_mut() {
-                Some(f) => f.epochs = epochs,
-                None => anyhow::bail!(
-                    "--final-fit-epochs needs a final fit: pass --final-fit <loss> or set \
-                     [final_fit] in the config"
-                ),
-            }
+            final_fit_of(&mut cfg, "--final-fit-epochs")?.epochs = epochs;
+        }
+        if let Some(k) = self.final_fit_candidates {
+            final_fit_of(&mut cfg, "--final-fit-candidates")?.candidates = k;
+        }
+        if let Some(w) = self.final_fit_weighting {
+            final_fit_of(&mut cfg, "--final-fit-weighting")?.weighting = w;
         }
         cfg.validate()?;
         Ok(cfg)
     }
+}
+
+/// The config's final fit, for a `flag` that refines one (an error naming the flag without).
+fn final_fit_of<'a>(cfg: &'a mut DistillConfig, flag: &str) -> anyhow::Result<&'a mut FinalFit> {
+    cfg.final_fit.as_mut().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{flag} needs a final fit: pass --final-fit <loss> or set [final_fit] in the config"
+        )
+    })
 }
 
 /// Runs `distill`.
@@ -145,6 +166,9 @@ pub fn run(args: &DistillArgs) -> anyhow::Result<()> {
         progress: !args.quiet,
         compare_losses: args.compare_losses,
         teacher_name: args.teacher.display().to_string(),
+        jobs: args.jobs.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+        }),
     };
     let s = distill(&cfg, &teacher, &opts)?;
     println!(

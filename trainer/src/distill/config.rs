@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::loss::DistillLoss;
+use super::loss::{DistillLoss, SampleWeighting};
 use crate::config::{AgentNetConfig, Scenario};
 use crate::nn::DsrNetConfig;
 
@@ -60,15 +60,19 @@ pub struct DistillConfig {
     pub final_fit: Option<FinalFit>,
 }
 
-/// The `[final_fit]` table: after the DAgger rounds, a fresh student (the run's initial
-/// weights, its shuffling seed) trains on the whole aggregated dataset; both students then
-/// fly `selection_episodes` validation worlds (seeds from 900,000, never the benchmark's
-/// `0..E`) at every N, and the one with the higher worst-case success ratio to the teacher
-/// becomes `student.dsr` (the DAgger student on a tie).
+/// The `[final_fit]` table: after the DAgger rounds, `candidates` fresh students train on
+/// the whole aggregated dataset (candidate 0 from the run's initial weights and shuffling
+/// seed, candidate k from those of [`candidate_seed`]`(seed, k)`); all of them and the DAgger
+/// student then fly `selection_episodes` validation worlds (seeds from 900,000, never the
+/// benchmark's `0..E`) at every N, and the one with the highest worst-case success ratio to
+/// the teacher becomes `student.dsr` (the earliest on a tie, the DAgger student first).
 ///
 /// Why: the DAgger student is trained on a dataset that changes under it (early rounds'
 /// epochs see only teacher-flown states); a fit from scratch sees the final mixture for
-/// every epoch (reports/tuning/README.md, distillation).
+/// every epoch (reports/tuning/README.md, distillation). Why several: two fits on the same
+/// data that differ only in their seeds fly differently by up to 0.04 success ratio per N
+/// (measured, same report), as much as the gap to the target; the validation worlds pick
+/// among them, the benchmark's worlds stay unseen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FinalFit {
@@ -83,6 +87,22 @@ pub struct FinalFit {
     /// Learning rate of the last epoch, reached linearly from `lr` over the epochs (default:
     /// none, a constant `lr`).
     pub lr_end: Option<f32>,
+    /// Fits trained, each with its own initial weights and shuffling seed (default 1).
+    pub candidates: u32,
+    /// How the fit weights its samples (default `uniform`; `q-range`: by the spread of the
+    /// teacher's Q-values, see [`SampleWeighting`]).
+    pub weighting: SampleWeighting,
+}
+
+/// The seed of final-fit candidate `k` in a run with seed `run_seed`: the run's own for
+/// candidate 0 (so a one-candidate fit is the loss comparison's run and is reused), a
+/// scrambled one for the others (so candidate 1 of seed 1 is not candidate 0 of seed 2).
+pub fn candidate_seed(run_seed: u64, k: u32) -> u64 {
+    if k == 0 {
+        run_seed
+    } else {
+        run_seed ^ u64::from(k).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    }
 }
 
 impl Default for FinalFit {
@@ -93,30 +113,49 @@ impl Default for FinalFit {
             selection_episodes: 100,
             start: FitStart::Fresh,
             lr_end: None,
+            candidates: 1,
+            weighting: SampleWeighting::Uniform,
         }
     }
 }
 
 impl FinalFit {
-    /// True when this fit is exactly the loss comparison's fresh run of `loss` for `epochs`
-    /// (same initial weights, seed and constant learning rate), so that run can be reused.
+    /// True when this fit's candidate 0 is exactly the loss comparison's fresh run of `loss`
+    /// for `epochs` (same initial weights, seed and constant learning rate), so that run can
+    /// be reused.
     pub fn is_plain_fit(&self, loss: DistillLoss, epochs: u32) -> bool {
         self.loss == loss
             && self.epochs == epochs
             && self.start == FitStart::Fresh
             && self.lr_end.is_none()
+            && self.weighting == SampleWeighting::Uniform
     }
 
     /// One phrase for reports, e.g. "a fresh kl fit for 48 epochs" or "12 more epochs of the
     /// DAgger student with the nll loss, lr falling to 1e-5".
     pub fn describe(&self) -> String {
-        let lr = self.lr_end.map_or(String::new(), |end| {
+        let mut lr = self.lr_end.map_or(String::new(), |end| {
             format!(", lr falling linearly to {end}")
         });
-        match self.start {
-            FitStart::Fresh => format!("a fresh {} fit for {} epochs{lr}", self.loss, self.epochs),
-            FitStart::Dagger => format!(
+        if self.weighting == SampleWeighting::QRange {
+            lr.push_str(", samples weighted by the spread of the teacher's Q-values");
+        }
+        match (self.start, self.candidates) {
+            (FitStart::Fresh, 1) => {
+                format!("a fresh {} fit for {} epochs{lr}", self.loss, self.epochs)
+            }
+            (FitStart::Fresh, k) => format!(
+                "{k} fresh {} fits (each its own initial weights and shuffling seed) for {} \
+                 epochs{lr}",
+                self.loss, self.epochs
+            ),
+            (FitStart::Dagger, 1) => format!(
                 "{} more epochs of the DAgger student with the {} loss{lr}",
+                self.epochs, self.loss
+            ),
+            (FitStart::Dagger, k) => format!(
+                "{} more epochs of the DAgger student with the {} loss{lr} ({k} candidates, \
+                 each its own shuffling seed)",
                 self.epochs, self.loss
             ),
         }
@@ -134,6 +173,9 @@ impl FinalFit {
         }
     }
 }
+
+/// Most final-fit candidates a run may train (each is a full fit; more is a config typo).
+pub const MAX_FINAL_FIT_CANDIDATES: u32 = 64;
 
 /// The weights a final fit starts from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -290,6 +332,12 @@ impl DistillConfig {
                     f.epochs, f.selection_episodes
                 ));
             }
+            if !(1..=MAX_FINAL_FIT_CANDIDATES).contains(&f.candidates) {
+                return bad(format!(
+                    "final_fit.candidates must be 1 to {MAX_FINAL_FIT_CANDIDATES}, got {}",
+                    f.candidates
+                ));
+            }
         }
         self.student_net()
             .validate()
@@ -329,6 +377,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn candidate_zero_keeps_the_run_seed_and_the_others_do_not_collide() {
+        assert_eq!(candidate_seed(7, 0), 7);
+        let mut seeds: Vec<u64> = (0..4u64)
+            .flat_map(|run| (0..8).map(move |k| candidate_seed(run, k)))
+            .collect();
+        seeds.sort_unstable();
+        seeds.dedup();
+        assert_eq!(
+            seeds.len(),
+            32,
+            "two (run seed, candidate) pairs share a seed"
+        );
+    }
+
+    #[test]
     fn defaults_round_trip_and_validate() {
         let c = DistillConfig::default();
         c.validate().unwrap();
@@ -362,6 +425,29 @@ mod tests {
             ..DistillConfig::default()
         };
         assert!(no_episodes.validate().is_err());
+        for candidates in [0, MAX_FINAL_FIT_CANDIDATES + 1] {
+            let c = DistillConfig {
+                final_fit: Some(FinalFit {
+                    candidates,
+                    ..FinalFit::default()
+                }),
+                ..DistillConfig::default()
+            };
+            let err = c.validate().unwrap_err().to_string();
+            assert!(err.contains("final_fit.candidates"), "{err}");
+        }
+        let several = DistillConfig::from_toml_str("[final_fit]\ncandidates = 4\n").unwrap();
+        assert_eq!(several.final_fit.map(|f| f.candidates), Some(4));
+        assert!(FinalFit::default().describe().starts_with("a fresh kl fit"));
+        let four = FinalFit {
+            candidates: 4,
+            ..FinalFit::default()
+        };
+        assert!(
+            four.describe().starts_with("4 fresh kl fits"),
+            "{}",
+            four.describe()
+        );
         let annealed = FinalFit {
             epochs: 5,
             lr_end: Some(1e-5),

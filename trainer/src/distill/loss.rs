@@ -26,12 +26,77 @@
 //!   ```
 //!
 //! A batch's loss is the mean over its samples ([`batch_loss_and_grad`]), so its gradient is
-//! the per-sample gradient divided by the batch size.
+//! the per-sample gradient divided by the batch size — or, with a [`SampleWeighting`], the
+//! weighted mean ([`weighted_batch_loss_and_grad`]).
 
 use dsrnet_runtime::N_ACTIONS;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::argmax;
+
+/// How the samples of a batch are weighted in its mean loss.
+///
+/// Why weight: most decisions in `pathway-v1` barely matter (open space: every action keeps
+/// the UAV safe, the teacher's Q-values lie close together), a few decide a collision (next
+/// to an obstacle, in a dense swarm: the Q-values spread far apart). A uniform mean spends
+/// the student's small capacity on both alike; its failures at N = 16 and 32 are obstacle
+/// hits (reports/tuning/README.md).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum SampleWeighting {
+    /// Every sample counts the same.
+    #[default]
+    Uniform,
+    /// Sample i counts `r_i / mean_batch(r)` with `r_i = max_a q_T,a − min_a q_T,a`, the
+    /// spread of the teacher's Q-values: how much the choice matters to the teacher. The
+    /// weights average 1 over the batch, so the learning rate keeps its meaning; a batch whose
+    /// spreads are all 0 (or not finite) falls back to uniform.
+    QRange,
+}
+
+impl SampleWeighting {
+    /// The lower-case name used in configs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            SampleWeighting::Uniform => "uniform",
+            SampleWeighting::QRange => "q-range",
+        }
+    }
+
+    /// The weight of every row of `q_t` (rows of `N_ACTIONS`) into `out` (overwritten).
+    pub fn weights(self, q_t: &[f32], out: &mut Vec<f32>) {
+        out.clear();
+        let rows = q_t.chunks_exact(N_ACTIONS);
+        match self {
+            SampleWeighting::Uniform => out.extend(rows.map(|_| 1.0)),
+            SampleWeighting::QRange => {
+                out.extend(rows.map(|r| {
+                    let (lo, hi) = r
+                        .iter()
+                        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &q| {
+                            (lo.min(q), hi.max(q))
+                        });
+                    hi - lo
+                }));
+                let mean = out.iter().map(|&r| f64::from(r)).sum::<f64>() / out.len().max(1) as f64;
+                if mean.is_finite() && mean > 0.0 {
+                    let inv = (1.0 / mean) as f32;
+                    out.iter_mut().for_each(|w| *w *= inv);
+                } else {
+                    out.iter_mut().for_each(|w| *w = 1.0);
+                }
+            }
+        }
+    }
+}
+
+impl core::fmt::Display for SampleWeighting {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// Which distillation loss trains the student.
 #[derive(
@@ -154,6 +219,34 @@ pub fn batch_loss_and_grad(
     q_t: &[f32],
     dq: &mut [f32],
 ) -> f64 {
+    let mut weights = Vec::new();
+    weighted_batch_loss_and_grad(
+        loss,
+        tau,
+        SampleWeighting::Uniform,
+        q_s,
+        q_t,
+        dq,
+        &mut weights,
+    )
+}
+
+/// The weighted mean loss of a batch, `Σ_i w_i L_i / n`, and its gradient (row i is
+/// `w_i / n` times the per-sample gradient) into `dq`; `weights` is scratch space for the
+/// per-row weights of `weighting`. With [`SampleWeighting::Uniform`] this is exactly
+/// [`batch_loss_and_grad`].
+///
+/// # Panics
+/// As [`batch_loss_and_grad`].
+pub fn weighted_batch_loss_and_grad(
+    loss: DistillLoss,
+    tau: f32,
+    weighting: SampleWeighting,
+    q_s: &[f32],
+    q_t: &[f32],
+    dq: &mut [f32],
+    weights: &mut Vec<f32>,
+) -> f64 {
     assert_eq!(q_s.len(), q_t.len(), "student/teacher batch length");
     assert_eq!(q_s.len(), dq.len(), "gradient batch length");
     assert_eq!(
@@ -165,16 +258,18 @@ pub fn batch_loss_and_grad(
     if n == 0 {
         return 0.0;
     }
+    weighting.weights(q_t, weights);
     let mut total = 0.0;
-    for ((s, t), g) in q_s
+    for (((s, t), g), &w) in q_s
         .chunks_exact(N_ACTIONS)
         .zip(q_t.chunks_exact(N_ACTIONS))
         .zip(dq.chunks_exact_mut(N_ACTIONS))
+        .zip(weights.iter())
     {
-        total += loss.loss_and_grad(tau, s, t, g);
+        total += f64::from(w) * loss.loss_and_grad(tau, s, t, g);
+        let scale = w / n as f32;
+        g.iter_mut().for_each(|x| *x *= scale);
     }
-    let inv = 1.0 / n as f32;
-    dq.iter_mut().for_each(|g| *g *= inv);
     total / n as f64
 }
 
@@ -214,5 +309,77 @@ mod tests {
         let want = (9.0 * 0.125 + 8.0 * 0.125 + 0.5 * 2.25) / 2.0;
         assert!((l - want).abs() < 1e-9, "{l} vs {want}");
         assert!((g[N_ACTIONS] - (-1.5 / 2.0)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn q_range_weights_average_one_and_follow_the_teachers_spread() {
+        let mut q_t = vec![0.0f32; 3 * N_ACTIONS];
+        q_t[1] = 2.0; // row 0: spread 2
+        q_t[N_ACTIONS] = -1.0; // row 1: spread 1 (row 2: spread 0)
+        let mut w = Vec::new();
+        SampleWeighting::QRange.weights(&q_t, &mut w);
+        assert_eq!(w, vec![2.0, 1.0, 0.0]);
+        SampleWeighting::Uniform.weights(&q_t, &mut w);
+        assert_eq!(w, vec![1.0; 3]);
+        // No spread anywhere (or a non-finite one): uniform.
+        SampleWeighting::QRange.weights(&[0.5; 2 * N_ACTIONS], &mut w);
+        assert_eq!(w, vec![1.0; 2]);
+        let mut bad = vec![0.0f32; N_ACTIONS];
+        bad[0] = f32::INFINITY;
+        SampleWeighting::QRange.weights(&bad, &mut w);
+        assert_eq!(w, vec![1.0]);
+    }
+
+    #[test]
+    fn weighted_batch_gradient_matches_finite_differences() {
+        let q_s: Vec<f32> = (0..2 * N_ACTIONS)
+            .map(|i| (i as f32 * 0.37).sin())
+            .collect();
+        let q_t: Vec<f32> = (0..2 * N_ACTIONS)
+            .map(|i| (i as f32 * 0.91).cos() * if i < N_ACTIONS { 3.0 } else { 0.5 })
+            .collect();
+        let mut w = Vec::new();
+        for loss in DistillLoss::ALL {
+            let f = |q: &[f32]| {
+                let mut g = vec![0.0; q.len()];
+                let mut w = Vec::new();
+                weighted_batch_loss_and_grad(
+                    loss,
+                    0.5,
+                    SampleWeighting::QRange,
+                    q,
+                    &q_t,
+                    &mut g,
+                    &mut w,
+                )
+            };
+            let mut g = vec![0.0; q_s.len()];
+            weighted_batch_loss_and_grad(
+                loss,
+                0.5,
+                SampleWeighting::QRange,
+                &q_s,
+                &q_t,
+                &mut g,
+                &mut w,
+            );
+            for i in 0..q_s.len() {
+                let h = 1e-3f32;
+                let (mut up, mut down) = (q_s.clone(), q_s.clone());
+                up[i] += h;
+                down[i] -= h;
+                let fd = (f(&up) - f(&down)) / (2.0 * f64::from(h));
+                assert!(
+                    (fd - f64::from(g[i])).abs() < 2e-3,
+                    "{loss} component {i}: finite difference {fd}, analytic {}",
+                    g[i]
+                );
+            }
+            // The row with the larger teacher spread pulls harder than uniform weighting.
+            let mut u = vec![0.0; q_s.len()];
+            batch_loss_and_grad(loss, 0.5, &q_s, &q_t, &mut u);
+            let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+            assert!(norm(&g[..N_ACTIONS]) > norm(&u[..N_ACTIONS]), "{loss}");
+        }
     }
 }

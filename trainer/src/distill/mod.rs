@@ -8,8 +8,8 @@
 //! 2. [`dataset`]: aggregate everything in a bounded reservoir, held-out split by episode.
 //! 3. [`train`]: minibatch Adam on one of the [`loss`]es — KL on the τ-sharpened teacher
 //!    distribution (default), NLL on the teacher's argmax, or MSE on the Q-values.
-//! 4. Optionally a final fresh fit on the whole dataset, and [`select`] between it and the
-//!    DAgger student on validation worlds.
+//! 4. Optionally final fresh fits on the whole dataset ([`fit`], several seeds on parallel
+//!    threads), and [`select`] among them and the DAgger student on validation worlds.
 //! 5. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
 //!    student through `Model::decide` and [`report`]; [`cli`] is `dsrnet distill`.
 //!
@@ -21,6 +21,7 @@
 //!     progress: true,
 //!     compare_losses: false,
 //!     teacher_name: "teacher.dsr".into(),
+//!     jobs: 2,
 //! };
 //! let summary = distill(&DistillConfig::default(), &teacher, &opts)?;
 //! println!("agreement {:.3}", summary.held_out.agreement);
@@ -32,6 +33,7 @@ pub mod collect;
 pub mod config;
 pub mod dataset;
 pub mod eval;
+pub mod fit;
 pub mod log;
 pub mod loss;
 pub mod report;
@@ -40,9 +42,11 @@ pub mod select;
 pub mod train;
 
 pub use collect::{Behaviour, CollectPlan, CollectStats, Teacher};
-pub use config::{parse_student_spec, DistillConfig, DistillConfigError, FinalFit, FitStart};
+pub use config::{
+    candidate_seed, parse_student_spec, DistillConfig, DistillConfigError, FinalFit, FitStart,
+};
 pub use dataset::{Dataset, Sample, StratifiedReservoir};
-pub use loss::{batch_loss_and_grad, DistillLoss};
+pub use loss::{batch_loss_and_grad, weighted_batch_loss_and_grad, DistillLoss, SampleWeighting};
 pub use run::{distill, DistillOptions, DistillSummary};
 pub use select::Selection;
 pub use train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};

@@ -103,23 +103,44 @@ fn ratio_cell(r: Option<f64>) -> String {
     }
 }
 
-/// The final-fit section: validation success of the teacher and both candidates per N.
+/// The final-fit section: validation success of the teacher and every candidate per N.
 fn write_selection(s: &mut String, sel: &Selection, ff: &FinalFit, lr: f32) {
-    let start = match ff.start {
-        FitStart::Fresh => "a fresh student (same initial weights and shuffling seed)",
-        FitStart::Dagger => "the DAgger student, with a fresh Adam state,",
+    let start = match (ff.start, ff.candidates) {
+        (FitStart::Fresh, 1) => {
+            "a fresh student (same initial weights and shuffling seed)".to_owned()
+        }
+        (FitStart::Fresh, k) => format!(
+            "{k} fresh students (#0 the run's initial weights and shuffling seed, #k those of \
+             seed `candidate_seed(seed, k)`)"
+        ),
+        (FitStart::Dagger, 1) => "the DAgger student, with a fresh Adam state,".to_owned(),
+        (FitStart::Dagger, k) => format!(
+            "{k} copies of the DAgger student (fresh Adam states, #k shuffling with seed \
+             `candidate_seed(seed, k)`)"
+        ),
     };
-    let schedule = match ff.lr_end {
+    let mut schedule = match ff.lr_end {
         Some(end) => format!("the learning rate falling linearly from {lr} to {end}"),
         None => format!("learning rate {lr}"),
+    };
+    if ff.weighting == super::loss::SampleWeighting::QRange {
+        schedule.push_str(
+            ", each sample weighted by the spread of the teacher's Q-values (max − min over \
+             the actions, normalised to mean 1 per batch)",
+        );
+    }
+    let every = if ff.candidates == 1 {
+        "Both"
+    } else {
+        "They and the DAgger student"
     };
     let _ = writeln!(
         s,
         "\n## Final fit and the choice of the student\n\nAfter the rounds, {start} trained \
-         for {} epochs on the final training set with the {} loss, {schedule}. Both flew {} \
-         validation worlds per N (seeds from {}, never the benchmark's); the one with the \
-         higher worst success ratio to the teacher is `student.dsr`. Cells: validation \
-         success (ratio to the teacher).\n",
+         for {} epochs on the final training set with the {} loss, {schedule}. {every} flew \
+         {} validation worlds per N (seeds from {}, never the benchmark's); the one with the \
+         highest worst success ratio to the teacher is `student.dsr` (the earliest on a \
+         tie). Cells: validation success (ratio to the teacher).\n",
         ff.epochs,
         ff.loss,
         sel.episodes,

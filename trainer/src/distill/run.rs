@@ -12,9 +12,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::collect::{collect, Behaviour, CollectPlan, CollectStats, Teacher};
-use super::config::{DistillConfig, FinalFit, FitStart};
-use super::dataset::{Dataset, Sample};
+use super::config::{candidate_seed, DistillConfig, FinalFit, FitStart};
+use super::dataset::Dataset;
 use super::eval::evaluate_dsr;
+use super::fit::{eval_split, run_fits, Fit};
 use super::log::JsonlLog;
 use super::loss::DistillLoss;
 use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
@@ -28,8 +29,30 @@ use crate::rng::{stream_rng, Stream};
 pub const STUDENT_FILE: &str = "student.dsr";
 /// With a final fit: the DAgger student, kept beside the shipped one.
 pub const DAGGER_STUDENT_FILE: &str = "student_dagger.dsr";
-/// With a final fit: the fresh fit, kept beside the shipped one.
+/// With a final fit: its candidate 0, kept beside the shipped one (candidate k > 0:
+/// [`final_fit_file`]).
 pub const FINAL_FIT_STUDENT_FILE: &str = "student_final_fit.dsr";
+
+/// The file of final-fit candidate `k`: `student_final_fit.dsr`, `student_final_fit_1.dsr`, …
+pub fn final_fit_file(k: u32) -> String {
+    match k {
+        0 => FINAL_FIT_STUDENT_FILE.to_owned(),
+        k => format!("student_final_fit_{k}.dsr"),
+    }
+}
+
+/// A candidate's name in the selection table.
+fn candidate_name(ff: &FinalFit, k: u32) -> String {
+    let base = match ff.start {
+        FitStart::Fresh => format!("final fit ({})", ff.loss),
+        FitStart::Dagger => format!("DAgger + {} epochs ({})", ff.epochs, ff.loss),
+    };
+    if ff.candidates == 1 {
+        base
+    } else {
+        format!("{base} #{k}")
+    }
+}
 /// The metrics log.
 pub const LOG_FILE: &str = "metrics.jsonl";
 /// The report.
@@ -52,6 +75,9 @@ pub struct DistillOptions {
     pub compare_losses: bool,
     /// Name of the teacher shown in the report (e.g. its path).
     pub teacher_name: String,
+    /// Threads for the fits on the final dataset (final-fit candidates, loss comparison);
+    /// the results do not depend on it.
+    pub jobs: usize,
 }
 
 /// What a run produced.
@@ -100,6 +126,7 @@ pub fn distill(
         batch_size: cfg.batch_size,
         lr: cfg.lr,
         grad_clip_norm: cfg.grad_clip_norm,
+        weighting: super::loss::SampleWeighting::Uniform,
     };
     let mut trainer =
         StudentTrainer::new(init.clone(), settings, stream_rng(cfg.seed, Stream::Replay));
@@ -118,8 +145,10 @@ pub fn distill(
     let mut beta_rng = stream_rng(cfg.seed, Stream::Explore);
 
     let n_compare = if opts.compare_losses { 3 } else { 0 };
-    let final_fit_units = cfg.final_fit.as_ref().map_or(0, |f| u64::from(f.epochs))
-        + cfg.final_fit.as_ref().map_or(0, |_| cfg.uavs.len() as u64);
+    // Final-fit epochs of every candidate, then one unit per size for the selection.
+    let final_fit_units = cfg.final_fit.as_ref().map_or(0, |f| {
+        u64::from(f.candidates) * u64::from(f.epochs) + cfg.uavs.len() as u64
+    });
     let units = u64::from(cfg.rounds) * (cfg.uavs.len() as u64 + u64::from(cfg.epochs_per_round))
         + n_compare * u64::from(cfg.rounds * cfg.epochs_per_round)
         + final_fit_units
@@ -230,68 +259,83 @@ pub fn distill(
     )?;
     let dagger_bytes = export_checked(&trainer.net)?;
 
-    // 4. Optional final fit on the whole final dataset (from scratch, or more epochs of the
-    //    DAgger student).
-    let fit = |start: &DsrNet, loss: DistillLoss, epochs: u32, schedule: Option<&FinalFit>| Fit {
-        start: start.clone(),
-        settings: TrainSettings { loss, ..settings },
-        seed: cfg.seed,
-        epochs,
-        tau: cfg.tau,
-        schedule: schedule.copied(),
-    };
-    let final_fit = match &cfg.final_fit {
-        Some(ff) => {
-            let start = match ff.start {
-                FitStart::Fresh => &init,
-                FitStart::Dagger => &trainer.net,
+    // 4. Fits on the final dataset, run together on `opts.jobs` threads: the final-fit
+    //    candidates (from scratch, or more epochs of the DAgger student) and the loss
+    //    comparison's fresh students (the final fit's candidate 0 is reused where it is the
+    //    same run).
+    let mut fits = Vec::new();
+    if let Some(ff) = &cfg.final_fit {
+        for k in 0..ff.candidates {
+            let seed = candidate_seed(cfg.seed, k);
+            let start = match (ff.start, k) {
+                (FitStart::Fresh, 0) => init.clone(),
+                (FitStart::Fresh, _) => {
+                    DsrNet::init(&cfg.student_net(), &mut stream_rng(seed, Stream::Init))?
+                }
+                (FitStart::Dagger, _) => trainer.net.clone(),
             };
-            let (net, held_out) = fit(start, ff.loss, ff.epochs, Some(ff)).run(
-                &dataset,
-                "final_fit",
-                &mut log,
-                &bar,
-            )?;
-            Some((ff, net, held_out))
+            fits.push(Fit {
+                start,
+                settings: TrainSettings {
+                    loss: ff.loss,
+                    weighting: ff.weighting,
+                    ..settings
+                },
+                seed,
+                epochs: ff.epochs,
+                schedule: Some(*ff),
+                kind: "final_fit",
+                candidate: Some(k),
+            });
         }
-        None => None,
-    };
-
-    // 5. Optional loss comparison: fresh students from the same init on the same data (the
-    //    final fit is reused where it is the same run).
-    let mut compare_nets = Vec::new();
+    }
+    let compare_epochs = cfg.rounds * cfg.epochs_per_round;
+    // Per compared loss: the index of its fit in `fits`.
+    let mut compare_fit = Vec::new();
     if opts.compare_losses {
-        let epochs = cfg.rounds * cfg.epochs_per_round;
         for loss in DistillLoss::ALL {
-            let (net, h) = match &final_fit {
-                Some((ff, net, h)) if ff.is_plain_fit(loss, epochs) => (net.clone(), h.clone()),
-                _ => fit(&init, loss, epochs, None).run(&dataset, "compare", &mut log, &bar)?,
-            };
-            let bytes = export_checked(&net)?;
-            crate::checkpoint::write_atomic(&out.join(format!("student_{loss}.dsr")), &bytes)?;
-            compare_nets.push((loss, bytes, h));
+            let reused = cfg
+                .final_fit
+                .as_ref()
+                .is_some_and(|ff| ff.is_plain_fit(loss, compare_epochs));
+            if reused {
+                compare_fit.push((loss, 0));
+            } else {
+                compare_fit.push((loss, fits.len()));
+                fits.push(Fit {
+                    start: init.clone(),
+                    settings: TrainSettings { loss, ..settings },
+                    seed: cfg.seed,
+                    epochs: compare_epochs,
+                    schedule: None,
+                    kind: "compare",
+                    candidate: None,
+                });
+            }
         }
-        log.flush()?;
+    }
+    let outputs = run_fits(&fits, &dataset, opts.jobs, &mut log, &bar)?;
+    let mut compare_nets = Vec::new();
+    for &(loss, i) in &compare_fit {
+        let bytes = export_checked(&outputs[i].net)?;
+        crate::checkpoint::write_atomic(&out.join(format!("student_{loss}.dsr")), &bytes)?;
+        compare_nets.push((loss, bytes, outputs[i].held_out.clone()));
     }
 
-    // 6. The shipped student: the DAgger student, or the final fit when it flies better on
-    //    validation worlds.
+    // 5. The shipped student: the DAgger student, or the final-fit candidate that flies best
+    //    on validation worlds.
     let eval_scenario = scenario_config(cfg.scenario, ScenarioConfig::pathway_v1().max_steps);
     let mut selection = None;
-    let (student_net, student_bytes) = match final_fit {
-        Some((ff, fit_net, _)) => {
-            let fit_bytes = export_checked(&fit_net)?;
+    let (student_net, student_bytes) = match &cfg.final_fit {
+        Some(ff) => {
             crate::checkpoint::write_atomic(&out.join(DAGGER_STUDENT_FILE), &dagger_bytes)?;
-            crate::checkpoint::write_atomic(&out.join(FINAL_FIT_STUDENT_FILE), &fit_bytes)?;
+            let mut candidates = vec![(format!("DAgger ({})", cfg.loss), dagger_bytes.clone())];
+            for (k, output) in (0..ff.candidates).zip(&outputs) {
+                let bytes = export_checked(&output.net)?;
+                crate::checkpoint::write_atomic(&out.join(final_fit_file(k)), &bytes)?;
+                candidates.push((candidate_name(ff, k), bytes));
+            }
             bar.set_message("choosing the student on validation worlds");
-            let fit_name = match ff.start {
-                FitStart::Fresh => format!("final fit ({})", ff.loss),
-                FitStart::Dagger => format!("DAgger + {} epochs ({})", ff.epochs, ff.loss),
-            };
-            let candidates = [
-                (format!("DAgger ({})", cfg.loss), dagger_bytes.clone()),
-                (fit_name, fit_bytes.clone()),
-            ];
             let sel = select(
                 teacher_bytes,
                 &candidates,
@@ -301,22 +345,30 @@ pub fn distill(
                 || bar.tick(),
             )?;
             for row in &sel.rows {
-                let values = [
-                    ("n_uavs", row.n_uavs as f64),
-                    ("teacher", row.teacher),
-                    ("dagger", row.candidates[0]),
-                    ("final_fit", row.candidates[1]),
+                let mut values = vec![
+                    ("n_uavs".to_owned(), row.n_uavs as f64),
+                    ("teacher".to_owned(), row.teacher),
+                    ("dagger".to_owned(), row.candidates[0]),
                 ];
+                for (k, &succ) in row.candidates[1..].iter().enumerate() {
+                    let key = match k {
+                        0 => "final_fit".to_owned(),
+                        k => format!("final_fit_{k}"),
+                    };
+                    values.push((key, succ));
+                }
+                let values: Vec<(&str, f64)> =
+                    values.iter().map(|(k, v)| (k.as_str(), *v)).collect();
                 log.record(&[("kind", "selection")], &values)?;
             }
             bar.inc(cfg.uavs.len() as u64);
-            let fit_chosen = sel.chosen == 1;
+            let chosen = sel.chosen;
             selection = Some(sel);
-            if fit_chosen {
-                (fit_net, fit_bytes)
-            } else {
-                (trainer.net.clone(), dagger_bytes)
-            }
+            let student = match chosen {
+                0 => trainer.net.clone(),
+                c => outputs[c - 1].net.clone(),
+            };
+            (student, candidates.swap_remove(chosen).1)
         }
         None => (trainer.net.clone(), dagger_bytes),
     };
@@ -327,7 +379,7 @@ pub fn distill(
     crate::checkpoint::write_atomic(&student_path, &student_bytes)
         .with_context(|| format!("writing {}", student_path.display()))?;
 
-    // 7. Teacher and students in the sim, every UAV through the runtime's decide.
+    // 6. Teacher and students in the sim, every UAV through the runtime's decide.
     let mut eval = Vec::new();
     let mut compare: Vec<CompareRow> = compare_nets
         .iter()
@@ -374,7 +426,7 @@ pub fn distill(
     bar.finish_and_clear();
     log.flush()?;
 
-    // 8. The report.
+    // 7. The report.
     let params = (teacher.model().param_count(), student_net.n_params());
     let report_path = out.join(REPORT_FILE);
     let input = ReportInput {
@@ -415,72 +467,9 @@ fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// A student trained from `start` with a fresh Adam state and the run's shuffling seed on
-/// the final dataset (the final fit and the loss comparison).
-struct Fit {
-    start: DsrNet,
-    settings: TrainSettings,
-    seed: u64,
-    epochs: u32,
-    tau: f32,
-    /// The final fit's learning-rate schedule (`None`: constant `settings.lr`).
-    schedule: Option<FinalFit>,
-}
-
-impl Fit {
-    /// Trains for `epochs` passes, logging each under `kind`; the net and its held-out figures.
-    fn run(
-        self,
-        dataset: &Dataset,
-        kind: &str,
-        log: &mut JsonlLog,
-        bar: &ProgressBar,
-    ) -> anyhow::Result<(DsrNet, HeldOutStats)> {
-        let loss = self.settings.loss;
-        let mut t = StudentTrainer::new(
-            self.start,
-            self.settings,
-            stream_rng(self.seed, Stream::Replay),
-        );
-        for epoch in 0..self.epochs {
-            if let Some(schedule) = &self.schedule {
-                t.set_lr(schedule.lr_at_epoch(self.settings.lr, epoch));
-            }
-            let e = t.epoch(dataset.train.items());
-            let h = held_out_stats(&t.net, loss, self.tau, eval_split(dataset));
-            log.record(
-                &[("kind", kind), ("loss", loss.name())],
-                &[
-                    ("epoch", f64::from(epoch)),
-                    ("updates", t.updates() as f64),
-                    ("distill/loss", e.loss),
-                    ("distill/agreement", h.agreement),
-                ],
-            )?;
-            bar.set_message(format!(
-                "{kind} {loss} epoch {epoch}: agreement {:.3}",
-                h.agreement
-            ));
-            bar.inc(1);
-        }
-        log.flush()?;
-        let h = held_out_stats(&t.net, loss, self.tau, eval_split(dataset));
-        Ok((t.net, h))
-    }
-}
-
 /// Student success over teacher success (`None` when the teacher never succeeds).
 pub fn ratio(student: &Metrics, teacher: &Metrics) -> Option<f64> {
     (teacher.success.value > 0.0).then(|| student.success.value / teacher.success.value)
-}
-
-/// The held-out samples, or the training samples when nothing was held out (tiny runs).
-fn eval_split(d: &Dataset) -> &[Sample] {
-    if d.holdout.is_empty() {
-        d.train.items()
-    } else {
-        d.holdout.items()
-    }
 }
 
 fn progress_bar(len: u64, show: bool) -> ProgressBar {

@@ -7,7 +7,9 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use super::dataset::Sample;
-use super::loss::{batch_loss_and_grad, DistillLoss};
+use super::loss::{
+    batch_loss_and_grad, weighted_batch_loss_and_grad, DistillLoss, SampleWeighting,
+};
 use crate::controller::argmax;
 use crate::nn::{AgentBatch, DsrCache, DsrNet, ParametersExt};
 use crate::optim::{clip_grad_norm, Adam, AdamConfig};
@@ -25,6 +27,8 @@ pub struct TrainSettings {
     pub lr: f32,
     /// Global gradient-norm clip.
     pub grad_clip_norm: f32,
+    /// How a batch's samples are weighted in its loss.
+    pub weighting: SampleWeighting,
 }
 
 /// One minibatch update's figures.
@@ -75,6 +79,7 @@ pub struct StudentTrainer {
     batch: AgentBatch,
     q_t: Vec<f32>,
     dq: Vec<f32>,
+    weights: Vec<f32>,
     updates: u64,
 }
 
@@ -98,6 +103,7 @@ impl StudentTrainer {
             batch: AgentBatch::default(),
             q_t: Vec::new(),
             dq: Vec::new(),
+            weights: Vec::new(),
             updates: 0,
         }
     }
@@ -132,12 +138,14 @@ impl StudentTrainer {
         let q_s = self.net.forward_with(&self.batch, &mut self.cache);
         // 2. The loss and ∂L/∂q_S, then back through the network.
         self.dq.resize(q_s.len(), 0.0);
-        let loss = batch_loss_and_grad(
+        let loss = weighted_batch_loss_and_grad(
             self.settings.loss,
             self.settings.tau,
+            self.settings.weighting,
             q_s,
             &self.q_t,
             &mut self.dq,
+            &mut self.weights,
         );
         self.grads.fill(0.0);
         self.net.backward(&self.cache, &self.dq, &mut self.grads);
