@@ -236,6 +236,34 @@ fn cli_flags_override_the_config() {
     );
     let err = parse(&["--final-fit-epochs", "9"]).unwrap_err().to_string();
     assert!(err.contains("--final-fit"), "{err}");
+    let several = parse(&[
+        "--final-fit",
+        "kl",
+        "--final-fit-candidates",
+        "3",
+        "--final-fit-weighting",
+        "q-range",
+    ])
+    .unwrap()
+    .final_fit
+    .unwrap();
+    assert_eq!(
+        (several.candidates, several.weighting),
+        (3, dsrnet_trainer::distill::SampleWeighting::QRange)
+    );
+    for flag in ["--final-fit-candidates", "--final-fit-weighting"] {
+        let value = if flag.ends_with("candidates") {
+            "3"
+        } else {
+            "q-range"
+        };
+        let err = parse(&[flag, value]).unwrap_err().to_string();
+        assert!(err.contains(flag), "{err}");
+    }
+    let err = parse(&["--final-fit", "kl", "--final-fit-candidates", "0"])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("final_fit.candidates"), "{err}");
 }
 
 #[test]
