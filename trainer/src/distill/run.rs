@@ -17,7 +17,7 @@ use super::dataset::Dataset;
 use super::eval::evaluate_dsr;
 use super::fit::{eval_split, run_fits, Fit};
 use super::log::JsonlLog;
-use super::loss::DistillLoss;
+use super::loss::{DistillLoss, SampleWeighting};
 use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
 use super::select::{select, Selection};
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
@@ -33,12 +33,19 @@ pub const DAGGER_STUDENT_FILE: &str = "student_dagger.dsr";
 /// [`final_fit_file`]).
 pub const FINAL_FIT_STUDENT_FILE: &str = "student_final_fit.dsr";
 
-/// The file of final-fit candidate `k`: `student_final_fit.dsr`, `student_final_fit_1.dsr`, …
-pub fn final_fit_file(k: u32) -> String {
+/// The tag of final-fit candidate `k` in file names and selection log records:
+/// `final_fit`, `final_fit_1`, …
+fn final_fit_tag(k: u32) -> String {
     match k {
-        0 => FINAL_FIT_STUDENT_FILE.to_owned(),
-        k => format!("student_final_fit_{k}.dsr"),
+        0 => "final_fit".to_owned(),
+        k => format!("final_fit_{k}"),
     }
+}
+
+/// The file of final-fit candidate `k`: `student_final_fit.dsr` ([`FINAL_FIT_STUDENT_FILE`]),
+/// `student_final_fit_1.dsr`, …
+pub fn final_fit_file(k: u32) -> String {
+    format!("student_{}.dsr", final_fit_tag(k))
 }
 
 /// A candidate's name in the selection table.
@@ -126,7 +133,7 @@ pub fn distill(
         batch_size: cfg.batch_size,
         lr: cfg.lr,
         grad_clip_norm: cfg.grad_clip_norm,
-        weighting: super::loss::SampleWeighting::Uniform,
+        weighting: SampleWeighting::Uniform,
     };
     let mut trainer =
         StudentTrainer::new(init.clone(), settings, stream_rng(cfg.seed, Stream::Replay));
@@ -350,12 +357,8 @@ pub fn distill(
                     ("teacher".to_owned(), row.teacher),
                     ("dagger".to_owned(), row.candidates[0]),
                 ];
-                for (k, &succ) in row.candidates[1..].iter().enumerate() {
-                    let key = match k {
-                        0 => "final_fit".to_owned(),
-                        k => format!("final_fit_{k}"),
-                    };
-                    values.push((key, succ));
+                for (k, &succ) in (0..ff.candidates).zip(&row.candidates[1..]) {
+                    values.push((final_fit_tag(k), succ));
                 }
                 let values: Vec<(&str, f64)> =
                     values.iter().map(|(k, v)| (k.as_str(), *v)).collect();
