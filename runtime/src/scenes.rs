@@ -1,5 +1,6 @@
-//! Deterministic example scenes for benchmarks and examples (feature `alloc`), so every
-//! latency figure in BENCHMARKS.md is measured on the same input.
+//! Deterministic example scenes for benchmarks and examples (feature `alloc`), so the
+//! runtime's latency figures in BENCHMARKS.md (`decide_loop`, the `decide` bench) are
+//! measured on the same input.
 
 use alloc::vec::Vec;
 

@@ -3,7 +3,8 @@
 //! Layout: a fixed little-endian [header](mod@header) (magic, version, flags, section lengths,
 //! CRC-32 over everything after it), the postcard-encoded [`ModelSpec`], zero padding to a
 //! 16-byte file offset, then every tensor as little-endian f32, row-major (`W[out][in]`),
-//! in the order of [`crate::Architecture::expected_tensors`].
+//! in the order of [`crate::Architecture::expected_tensors`]. `docs/FORMAT.md` describes every
+//! byte, the spec's postcard encoding field by field, and the checks a file must pass.
 
 pub(crate) mod crc32;
 mod error;
