@@ -6,16 +6,19 @@
 //!   eight chains do not wait on each other. The horizontal sums, which dominate short rows
 //!   when done one row at a time, are then one 4×4 transpose-and-add per four outputs.
 //! - `Mᵀ x` is four fused axpys per pass over `y` (already vertical).
-//! - Several rows through one affine layer (the entity embedding: rows = entities, a
-//!   `n × 10` by `10 × d` product) is a small GEMM with the **rows in the SIMD lanes**: the
-//!   input rows are transposed onto the stack (at most 16 columns × 8 rows), each weight is
-//!   broadcast once per eight rows, and a register tile of 4 outputs × 8 rows accumulates
-//!   with vertical multiply-adds only. The weights are read in place, in the file's
-//!   row-major layout; nothing is transposed per model.
+//! - Several rows through one affine layer (the entity embedding: rows = entities, an
+//!   `n × 10` by `10 × d` product) is a small GEMM in column-broadcast form: for each slab of
+//!   32 outputs (16 for narrow layers) the slab's weights are transposed onto the stack by
+//!   4×4 shuffles, then every row accumulates `Σ_k x[k] · Wᵀ[k]` into the slab's output
+//!   lanes: one broadcast per input value, vertical multiply-adds only. The transpose is per
+//!   call and on the stack; the file's row-major layout is read as it is.
+//! - Bare-metal targets (`target_os = "none"`, no SIMD unit) run the same sums one row at a
+//!   time, bit-identical to the four-row and GEMM forms (tested).
 //!
 //! No intrinsics, no `unsafe`, no target features beyond the baseline: array-typed chunks
-//! (`chunks_exact` viewed as arrays) give LLVM fixed trip counts, so the inner loops unroll fully and bounds
-//! checks disappear. Results differ from plain loops only by float reassociation.
+//! (`chunks_exact` viewed as arrays) give LLVM fixed trip counts, so the inner loops unroll
+//! fully and bounds checks disappear. Results differ from plain loops only by float
+//! reassociation.
 
 use super::{relu_in_place, Kernels};
 
