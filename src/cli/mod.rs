@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 
 mod demo;
 pub mod eval;
+mod export_onnx;
 
 /// dsrnet: train collision-avoidance policies for UAV swarms, transfer them to larger swarms,
 /// distill them into tiny students and fly them with an allocation-free runtime.
@@ -24,6 +25,8 @@ pub enum Command {
     /// The method end to end from one config: teacher, transfer study, distillation,
     /// benchmark evaluation, and a report folder.
     Pipeline(crate::pipeline::PipelineArgs),
+    /// Export a `.dsr` model as an ONNX graph (features + mask in, Q-values out).
+    ExportOnnx(export_onnx::ExportOnnxArgs),
     /// Training, export and inspection (`train`, `export`, `inspect`).
     #[command(flatten)]
     Trainer(dsrnet_trainer::cli::TrainerCommand),
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Pipeline(args) => crate::pipeline::run(&args),
+        Command::ExportOnnx(args) => export_onnx::run(&args),
         Command::Trainer(cmd) => dsrnet_trainer::cli::run(cmd),
     }
 }
