@@ -7,7 +7,9 @@
 
 use dsrnet_runtime::{featurize, Action, EntityKind, Features, N_ACTIONS};
 use dsrnet_sim::render::Trajectory;
-use dsrnet_sim::{Env, EpisodeStats, ScenarioConfig, UavStatus, GLOBAL_STATE_DIM};
+use dsrnet_sim::{
+    Env, EpisodeStats, ScenarioConfig, UavEvent, UavOutcome, UavStatus, GLOBAL_STATE_DIM,
+};
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -15,6 +17,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::batch::FeatureBatch;
+
+/// A named per-UAV yes/no read off a sim record, returned as one bool array per name.
+type Flag<T> = (&'static str, fn(&T) -> bool);
 
 /// The scenario names the bindings accept, and their configs.
 pub fn scenario_config(name: &str) -> PyResult<ScenarioConfig> {
@@ -147,18 +152,14 @@ impl PyEnv {
             "rewards",
             PyArray1::from_iter(py, events.iter().map(|e| e.reward)),
         )?;
-        d.set_item(
-            "arrived",
-            PyArray1::from_iter(py, events.iter().map(|e| e.arrived)),
-        )?;
-        d.set_item(
-            "uav_collision",
-            PyArray1::from_iter(py, events.iter().map(|e| e.uav_collision)),
-        )?;
-        d.set_item(
-            "obstacle_collision",
-            PyArray1::from_iter(py, events.iter().map(|e| e.obstacle_collision)),
-        )?;
+        let flags: [Flag<UavEvent>; 3] = [
+            ("arrived", |e| e.arrived),
+            ("uav_collision", |e| e.uav_collision),
+            ("obstacle_collision", |e| e.obstacle_collision),
+        ];
+        for (key, flag) in flags {
+            d.set_item(key, PyArray1::from_iter(py, events.iter().map(flag)))?;
+        }
         d.set_item("team_reward", out.team_reward)?;
         d.set_item("done", out.done)?;
         d.set_item("timed_out", out.timed_out)?;
@@ -264,14 +265,13 @@ impl PyEnv {
             .collect();
         d.set_item("status", status)?;
         let u = &stats.uavs;
-        d.set_item(
-            "uav_collision",
-            PyArray1::from_iter(py, u.iter().map(|o| o.uav_collision)),
-        )?;
-        d.set_item(
-            "obstacle_collision",
-            PyArray1::from_iter(py, u.iter().map(|o| o.obstacle_collision)),
-        )?;
+        let flags: [Flag<UavOutcome>; 2] = [
+            ("uav_collision", |o| o.uav_collision),
+            ("obstacle_collision", |o| o.obstacle_collision),
+        ];
+        for (key, flag) in flags {
+            d.set_item(key, PyArray1::from_iter(py, u.iter().map(flag)))?;
+        }
         d.set_item(
             "time_to_goal_s",
             PyArray1::from_iter(py, u.iter().map(|o| o.time_to_goal_s.unwrap_or(f32::NAN))),
