@@ -5,7 +5,8 @@
 # pyo3 extension against the workspace crates) plus the test tools, builds the `dsrnet`
 # binary for the Rust-side cross-checks, runs pytest (PettingZoo's parallel_api_test, same
 # episode in Python and Rust, Python decisions equal the runtime's, ONNX checker and ONNX
-# Runtime parity), then the example script. Exits non-zero on any failure.
+# Runtime parity), mypy (stubtest of the .pyi against the extension), then the example
+# script. Exits non-zero on any failure.
 #
 # Environment (optional): DSRNET_VENV (default: target/python-venv), CARGO_TARGET_DIR.
 set -euo pipefail
@@ -32,7 +33,7 @@ PY=$VENV/bin/python
 
 step "pip install ./python[test] (maturin builds the extension)"
 "$PY" -m pip install -q "./python[test]" || fail "pip install ./python[test]"
-"$PY" -m pip list 2>/dev/null | grep -i -E "^(dsrnet|numpy|gymnasium|pettingzoo|onnx|onnxruntime|pytest) "
+"$PY" -m pip list 2>/dev/null | grep -i -E "^(dsrnet|numpy|gymnasium|pettingzoo|onnx|onnxruntime|pytest|mypy) "
 
 step "dsrnet binary for the Rust-side cross-checks"
 cargo build -q --bin dsrnet || fail "cargo build --bin dsrnet"
@@ -41,6 +42,11 @@ export DSRNET_BIN=$TARGET_DIR/debug/dsrnet
 step "pytest"
 # From the repository root, so `import dsrnet` is the installed package, not python/dsrnet.
 "$PY" -m pytest -q -rs -p no:cacheprovider python/tests || fail "pytest"
+
+step "mypy: the .pyi stub against the built extension, and the package's type hints"
+export MYPY_CACHE_DIR=$VENV/mypy-cache  # not in the work tree
+"$PY" -m mypy.stubtest dsrnet._dsrnet || fail "stubtest dsrnet._dsrnet"
+"$PY" -m mypy --ignore-missing-imports python/dsrnet python/tests python/examples || fail "mypy"
 
 step "example: python/examples/fly_student.py"
 "$PY" python/examples/fly_student.py --uavs 2,4 --episodes 5 || fail "example"

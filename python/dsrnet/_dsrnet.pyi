@@ -1,11 +1,26 @@
 """Type stub of the Rust extension ``dsrnet._dsrnet`` (python/src/*.rs)."""
 
 from os import PathLike
-from typing import Any, Mapping, Optional, Union
+from typing import Any, Mapping, Optional, Union, final
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "ACTION_NAMES",
+    "D_ENT",
+    "D_OWN",
+    "Env",
+    "GLOBAL_STATE_DIM",
+    "MAX_ENTITIES",
+    "MAX_UAVS",
+    "N_ACTIONS",
+    "Policy",
+    "__version__",
+    "evaluate",
+    "export_onnx",
+    "featurize",
+]
 __version__: str
 N_ACTIONS: int
 MAX_ENTITIES: int
@@ -15,13 +30,14 @@ GLOBAL_STATE_DIM: int
 MAX_UAVS: int
 ACTION_NAMES: list[str]
 
-ObsBatch = Mapping[str, npt.ArrayLike]
+_ObsBatch = Mapping[str, npt.ArrayLike]
 _Path = Union[str, PathLike[str]]
 
+@final
 class Env:
     """The Rust sim's ``Env`` with arrays for every UAV at once."""
 
-    def __init__(self, n_uavs: int, scenario: str = "pathway-v1", record: bool = False) -> None: ...
+    def __new__(cls, n_uavs: int, scenario: str = "pathway-v1", record: bool = False) -> Env: ...
     def reset(self, seed: int) -> None: ...
     def step(self, actions: npt.ArrayLike) -> dict[str, Any]:
         """``rewards``, ``arrived``, ``uav_collision``, ``obstacle_collision`` (N,) arrays and
@@ -47,6 +63,7 @@ class Env:
     @property
     def scenario(self) -> str: ...
 
+@final
 class Policy:
     """A validated ``.dsr`` policy deciding through the Rust runtime."""
 
@@ -54,9 +71,9 @@ class Policy:
     def load(path: _Path) -> Policy: ...
     @staticmethod
     def from_bytes(data: bytes) -> Policy: ...
-    def q_values(self, obs: ObsBatch) -> npt.NDArray[np.float32]:
+    def q_values(self, obs: _ObsBatch) -> npt.NDArray[np.float32]:
         """``(B, 9)`` Q-values of a batch (``own``, ``entities``, ``kind``, ``mask``)."""
-    def decide(self, obs: ObsBatch) -> npt.NDArray[np.int64]:
+    def decide(self, obs: _ObsBatch) -> npt.NDArray[np.int64]:
         """``(B,)`` action indices, as the runtime decides them."""
     def to_onnx(self, path: Optional[_Path] = None) -> bytes: ...
     def to_bytes(self) -> bytes: ...
@@ -80,5 +97,5 @@ def evaluate(
     name: Optional[str] = None,
 ) -> dict[str, Any]: ...
 def export_onnx(model_path: _Path, out_path: Optional[_Path] = None) -> bytes: ...
-def featurize(own: ObsBatch, entities: ObsBatch) -> dict[str, npt.NDArray[np.float32]]:
+def featurize(own: _ObsBatch, entities: _ObsBatch) -> dict[str, npt.NDArray[np.float32]]:
     """Raw observations (``Env.own_states()`` / ``Env.raw_entities()`` format) to features."""

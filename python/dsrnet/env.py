@@ -140,7 +140,7 @@ class PathwayEnv(ParallelEnv):
         rewards: dict[str, float] = {}
         terminated: dict[str, bool] = {}
         truncated: dict[str, bool] = {}
-        for i in np.flatnonzero(was_flying):
+        for i in np.flatnonzero(was_flying).tolist():
             agent = self.possible_agents[i]
             rewards[agent] = float(out["rewards"][i])
             left = not now_flying[i]
@@ -168,7 +168,7 @@ class PathwayEnv(ParallelEnv):
         f = self._env.features()
         return {
             self.possible_agents[i]: {k: f[k][i] for k in ("own", "entities", "kind", "mask")}
-            for i in np.flatnonzero(which)
+            for i in np.flatnonzero(which).tolist()
         }
 
     def _infos(self, which: np.ndarray, step: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -178,7 +178,7 @@ class PathwayEnv(ParallelEnv):
         ends = np.cumsum(raw["counts"])
         starts = ends - raw["counts"]
         infos: dict[str, dict[str, Any]] = {}
-        for i in np.flatnonzero(which):
+        for i in np.flatnonzero(which).tolist():
             s, e = starts[i], ends[i]
             info: dict[str, Any] = {
                 "own": {k: v[i] for k, v in own.items()},

@@ -103,14 +103,16 @@ def test_render_gives_the_sims_svg_and_json() -> None:
     env.reset()
     for _ in range(3):
         env.step({a: 1 for a in env.agents})
-    trajectory = json.loads(env.render())
+    rendered = env.render()
+    assert rendered is not None
+    trajectory = json.loads(rendered)
     assert trajectory["seed"] == 0 and trajectory["n_uavs"] == 2
     assert len(trajectory["frames"]) == 4
     svg_env = dsrnet.PathwayEnv(2, seed=0, render_mode="svg")
     svg_env.reset()
     svg_env.step({a: 1 for a in svg_env.agents})
     svg = svg_env.render()
-    assert svg.lstrip().startswith("<svg") and "pathway-v1" in svg
+    assert svg is not None and svg.lstrip().startswith("<svg") and "pathway-v1" in svg
     assert dsrnet.PathwayEnv(2).render() is None
 
 

@@ -69,7 +69,7 @@ def recorded_batch(policy: dsrnet.Policy, n_uavs: int, seed: int) -> dict[str, n
     """Every observation of one episode flown by `policy`."""
     env = dsrnet.PathwayEnv(n_uavs, seed=seed)
     obs, _ = env.reset()
-    seen = []
+    seen: list[dict[str, np.ndarray]] = []
     while env.agents:
         seen.extend(obs[a] for a in env.agents)
         batch = dsrnet.stack(obs[a] for a in env.agents)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 import pytest
@@ -116,7 +117,7 @@ def test_evaluate_rejects_what_it_cannot_fly(student_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown baseline 'rvo'"):
         dsrnet.evaluate("rvo", 2, 1)
     with pytest.raises(TypeError, match="controller must be"):
-        dsrnet.evaluate(42, 2, 1)
+        dsrnet.evaluate(42, 2, 1)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="unsupported swarm size 0"):
         dsrnet.evaluate("orca", 0, 1)
     with pytest.raises(ValueError, match="episodes must be at least 1"):
@@ -124,7 +125,7 @@ def test_evaluate_rejects_what_it_cannot_fly(student_path: Path) -> None:
     with pytest.raises(ValueError, match="got 1 actions for 2 UAVs|for 2 flying UAVs"):
         dsrnet.evaluate(lambda obs: [1], 2, 1)
 
-    def boom(obs: dict) -> None:
+    def boom(obs: Mapping[str, np.ndarray]) -> np.ndarray:
         raise ZeroDivisionError("inside the controller")
 
     with pytest.raises(ZeroDivisionError, match="inside the controller"):

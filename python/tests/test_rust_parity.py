@@ -50,7 +50,9 @@ def test_python_episodes_and_metrics_equal_rusts(
     while env.agents:
         actions = policy.decide(dsrnet.stack(obs[a] for a in env.agents))
         obs, *_ = env.step(dict(zip(env.agents, actions.tolist())))
-    python_traj = json.loads(env.render())
+    rendered = env.render()
+    assert rendered is not None
+    python_traj = json.loads(rendered)
     rust_traj = json.loads((tmp_path / f"student_n{N_UAVS}_seed0.json").read_text())
     assert len(python_traj["frames"]) == len(rust_traj["frames"]) > 1
     assert python_traj == rust_traj
