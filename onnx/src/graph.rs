@@ -22,7 +22,7 @@
 //! The same reassociation as the runtime (`W_{k,h}ᵀ q_h` instead of a key per token), so the
 //! graph computes what `Model::q_values` computes, in a different summation order.
 
-use dsrnet_runtime::{Architecture, Model, D_ENT, D_OWN, MAX_ENTITIES, N_ACTIONS};
+use dsrnet_runtime::{Architecture, EntityKind, Model, D_ENT, D_OWN, MAX_ENTITIES, N_ACTIONS};
 
 use crate::proto::{float_tensor, float_value_info, int64_tensor, node, Attr, Dim, Msg};
 use crate::{ExportError, INPUT_ENTITIES, INPUT_KIND, INPUT_MASK, INPUT_OWN, OUTPUT_Q};
@@ -108,13 +108,13 @@ fn dense(
 fn embed_entities(
     g: &mut Builder,
     model: &Model<'_>,
-    kind: &'static str,
+    kind: EntityKind,
     x: &str,
     d: usize,
 ) -> Result<String, ExportError> {
-    let (w_name, b_name) = match kind {
-        "uav" => ("ent.uav.w", "ent.uav.b"),
-        _ => ("ent.obstacle.w", "ent.obstacle.b"),
+    let (kind, w_name, b_name) = match kind {
+        EntityKind::Uav => ("uav", "ent.uav.w", "ent.uav.b"),
+        EntityKind::Obstacle => ("obstacle", "ent.obstacle.w", "ent.obstacle.b"),
     };
     let wt = format!("{w_name}.T");
     g.floats(
@@ -171,8 +171,8 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     // 2. Tokens: the own embedding, then every entity row through its kind's embedding
     //    (both computed, one selected: a select, not an interpolation, keeps the bits).
     let e0 = dense(&mut g, model, "own", "own.w", "own.b", INPUT_OWN, true)?;
-    let uav = embed_entities(&mut g, model, "uav", "entities.clean", d)?;
-    let obstacle = embed_entities(&mut g, model, "obstacle", "entities.clean", d)?;
+    let uav = embed_entities(&mut g, model, EntityKind::Uav, "entities.clean", d)?;
+    let obstacle = embed_entities(&mut g, model, EntityKind::Obstacle, "entities.clean", d)?;
     g.op("Greater", &[INPUT_KIND, "half"], "is_obstacle", &[]);
     g.op(
         "Unsqueeze",
