@@ -1,10 +1,15 @@
 //! The pipeline's one config: the teacher run, the transfer study, the distillation and the
 //! final evaluation, with every budget and seed (`configs/pipeline.toml`; `--quick` uses the
 //! built-in [`QUICK_TOML`]).
+//!
+//! `[teacher]` is either a whole `dsrnet train` config inline or a reference to one,
+//! `teacher = { config = "teacher-4.toml" }`, resolved relative to the pipeline config's
+//! folder; any other keys beside `config` override the file's values (tables key by key), so
+//! the teacher's settings have one definition.
 
 use std::path::Path;
 
-use anyhow::{bail, Context};
+use anyhow::{anyhow, bail, Context};
 use dsrnet_trainer::config::TrainConfig;
 use dsrnet_trainer::distill::DistillConfig;
 use serde::{Deserialize, Serialize};
@@ -17,8 +22,8 @@ pub const QUICK_TOML: &str = include_str!("../../configs/pipeline-quick.toml");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PipelineConfig {
-    /// The teacher's training run (a full `dsrnet train` config; its `n_uavs` is the
-    /// curriculum's first size).
+    /// The teacher's training run (a full `dsrnet train` config, after resolving a
+    /// `config = "…"` reference; its `n_uavs` is the curriculum's first size).
     pub teacher: TrainConfig,
     /// The transfer study.
     pub transfer: TransferStudy,
@@ -78,18 +83,28 @@ pub struct FinalEval {
 }
 
 impl PipelineConfig {
-    /// Parses and checks TOML text.
+    /// Parses and checks TOML text whose `[teacher]` is inline (a `config = "…"` reference
+    /// needs a folder to resolve it in: [`PipelineConfig::from_toml_file`]).
     pub fn from_toml_str(text: &str) -> anyhow::Result<Self> {
-        let cfg: PipelineConfig = toml::from_str(text).context("invalid pipeline config")?;
-        cfg.validate()?;
-        Ok(cfg)
+        Self::parse(text, None)
     }
 
-    /// Reads and checks a TOML file.
+    /// Reads and checks a TOML file; a teacher `config = "…"` is relative to its folder.
     pub fn from_toml_file(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading pipeline config {}", path.display()))?;
-        Self::from_toml_str(&text).with_context(|| format!("in {}", path.display()))
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::parse(&text, Some(dir)).with_context(|| format!("in {}", path.display()))
+    }
+
+    fn parse(text: &str, dir: Option<&Path>) -> anyhow::Result<Self> {
+        let mut doc: toml::Table = toml::from_str(text).context("invalid pipeline config")?;
+        resolve_teacher(&mut doc, dir)?;
+        let cfg: PipelineConfig = toml::Value::Table(doc)
+            .try_into()
+            .context("invalid pipeline config")?;
+        cfg.validate()?;
+        Ok(cfg)
     }
 
     /// The config as TOML (written into the report folder).
@@ -147,18 +162,92 @@ impl PipelineConfig {
     }
 }
 
+/// Replaces a `[teacher]` that names a config file by that file's table with the other keys
+/// of `[teacher]` merged over it; an inline teacher is left as it is.
+fn resolve_teacher(doc: &mut toml::Table, dir: Option<&Path>) -> anyhow::Result<()> {
+    let Some(toml::Value::Table(teacher)) = doc.get_mut("teacher") else {
+        // Missing or not a table: deserialising reports it.
+        return Ok(());
+    };
+    let Some(reference) = teacher.remove("config") else {
+        return Ok(());
+    };
+    let toml::Value::String(file) = reference else {
+        bail!("teacher.config must be a file name in quotes, found `{reference}`");
+    };
+    let dir = dir.ok_or_else(|| {
+        anyhow!(
+            "teacher.config = \"{file}\" names a file, which is resolved relative to the \
+             pipeline config: read the config from a file"
+        )
+    })?;
+    let path = dir.join(&file);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("reading the teacher config {}", path.display()))?;
+    let mut base: toml::Table =
+        toml::from_str(&text).with_context(|| format!("invalid TOML in {}", path.display()))?;
+    merge(&mut base, std::mem::take(teacher));
+    *teacher = base;
+    Ok(())
+}
+
+/// Writes `over` into `base`: values replace values, tables merge key by key.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn shipped_configs_parse_and_the_full_one_matches_the_teacher_config() {
+    fn shipped_configs_parse_and_the_full_one_reads_the_teacher_config() {
         PipelineConfig::from_toml_str(QUICK_TOML).unwrap();
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let full = PipelineConfig::from_toml_file(&root.join("configs/pipeline.toml")).unwrap();
-        // The pipeline's teacher is the documented teacher run, not a drifted copy of it.
         let teacher = TrainConfig::from_toml_file(&root.join("configs/teacher-4.toml")).unwrap();
         assert_eq!(full.teacher, teacher);
+        // What the report folder keeps is self-contained: the teacher inline.
+        let written = full.to_toml_string().unwrap();
+        assert_eq!(PipelineConfig::from_toml_str(&written).unwrap(), full);
+    }
+
+    #[test]
+    fn teacher_overrides_replace_values_and_merge_tables() {
+        let dir = tempfile::tempdir().unwrap();
+        let quick = PipelineConfig::from_toml_str(QUICK_TOML).unwrap();
+        let teacher = toml::to_string(&quick.teacher).unwrap();
+        std::fs::write(dir.path().join("t.toml"), teacher).unwrap();
+        let mut doc: toml::Table = toml::from_str(QUICK_TOML).unwrap();
+        let mut reference = toml::Table::new();
+        reference.insert("config".into(), "t.toml".into());
+        reference.insert("seed".into(), 7.into());
+        let mut agent = toml::Table::new();
+        agent.insert("d_model".into(), 12.into());
+        reference.insert("agent".into(), agent.into());
+        doc.insert("teacher".into(), reference.into());
+        let path = dir.path().join("pipeline.toml");
+        std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+        let cfg = PipelineConfig::from_toml_file(&path).unwrap();
+        assert_eq!(cfg.teacher.seed, 7);
+        assert_eq!(cfg.teacher.agent.d_model, 12);
+        // The file's other agent keys survive the override of one of them.
+        assert_eq!(cfg.teacher.agent.n_heads, quick.teacher.agent.n_heads);
+        assert_eq!(cfg.teacher.n_uavs, quick.teacher.n_uavs);
+        // Without a folder to resolve it in, a reference is an error, not a default teacher.
+        let text = std::fs::read_to_string(&path).unwrap();
+        let err = PipelineConfig::from_toml_str(&text).unwrap_err();
+        assert!(format!("{err:#}").contains("names a file"), "{err:#}");
+        std::fs::remove_file(dir.path().join("t.toml")).unwrap();
+        let err = PipelineConfig::from_toml_file(&path).unwrap_err();
+        assert!(format!("{err:#}").contains("t.toml"), "{err:#}");
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Learning curves of the transfer study: greedy validation success against env steps, read
-//! from each run's `eval.csv`, summarised over seeds (jumpstart, env steps to a threshold,
-//! final success) and drawn as one SVG per swarm size, transfer against scratch.
+//! from each run's `eval.csv`, with one run's figures (jumpstart, env steps to a threshold,
+//! final success; [`super::summary`] reduces them over seeds) and drawn as one SVG per swarm
+//! size, transfer against scratch.
 
 use std::path::Path;
 

@@ -20,6 +20,7 @@ mod config;
 pub mod curves;
 mod report;
 mod runs;
+mod summary;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

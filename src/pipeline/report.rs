@@ -1,15 +1,16 @@
-//! The pipeline's `report.md`: teacher, transfer study (jumpstart, env steps to the
-//! threshold, final success, curves), distillation (student/teacher success ratio per N) and
-//! the benchmark table, with the wall time of every task.
+//! The pipeline's `report.md` and curve plots, rendered from a [`Summary`]: teacher,
+//! transfer study (jumpstart, env steps to the threshold, final success, curves),
+//! distillation (student/teacher success ratio per N) and the benchmark table, with the wall
+//! time of every task. Nothing here reads a run: [`Summary::build`] did that once.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use dsrnet_sim::Metrics;
-use dsrnet_trainer::best::BestSnapshot;
 
-use super::curves::{plot_curves, Curve, Spread};
+use super::curves::{plot_curves, Spread};
+use super::summary::{ArmSettings, SizeSummary, Summary, TeacherSummary};
 use super::{PipelineConfig, Plan};
 
 /// What the report is made of.
@@ -30,6 +31,56 @@ pub struct Input<'a> {
     pub quick: bool,
 }
 
+/// Writes `out/report.md` (and the curve plots); returns its path.
+pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
+    let s = Summary::build(r.cfg, r.plan, r.results)?;
+    plot_teacher(r.out, &s)?;
+    for size in &s.sizes {
+        plot_size(r.out, size, s.threshold).context("drawing the learning curves")?;
+    }
+    let mut md = header(r);
+    md += &teacher_section(&s.teacher, s.threshold);
+    md += &transfer_section(&s);
+    md += &distill_section(r.cfg, &s);
+    md += &benchmark_section(r.cfg, r.results);
+    md += &tasks_section(&r.task_times);
+    let path = r.out.join("report.md");
+    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+/// `curves_teacher.svg`.
+fn plot_teacher(out: &Path, s: &Summary) -> anyhow::Result<()> {
+    let t = &s.teacher;
+    plot_curves(
+        &out.join("curves_teacher.svg"),
+        &format!("pathway-v1: {}-UAV teacher", t.n_uavs),
+        &[("teacher", std::slice::from_ref(&t.curve))],
+        t.eval_every_steps,
+        s.threshold,
+    )
+}
+
+/// `curves_n<N>.svg`: transfer against scratch at one size.
+fn plot_size(out: &Path, size: &SizeSummary, threshold: f64) -> anyhow::Result<()> {
+    let n = size.n_uavs;
+    plot_curves(
+        &out.join(format!("curves_n{n}.svg")),
+        &format!(
+            "pathway-v1, {n} UAVs: transfer from {} vs scratch ({} / {} seeds)",
+            size.from_n_uavs,
+            size.transfer.curves.len(),
+            size.scratch.curves.len()
+        ),
+        &[
+            ("transfer", &size.transfer.curves),
+            ("scratch", &size.scratch.curves),
+        ],
+        size.eval_every_steps,
+        threshold,
+    )
+}
+
 fn spread(s: Option<Spread>) -> String {
     s.map_or("–".into(), |s| {
         format!("{:.3} [{:.3}, {:.3}]", s.mean, s.min, s.max)
@@ -46,38 +97,19 @@ fn steps(n: u64) -> String {
 }
 
 /// Env steps to the threshold per seed, e.g. `12.0k, 30.5k, >50.0k`.
-fn steps_list(curves: &[Curve], threshold: f64, budget: u64) -> String {
-    curves
+fn steps_list(per_seed: &[Option<u64>], budget: u64) -> String {
+    per_seed
         .iter()
-        .map(|c| match c.steps_to(threshold) {
-            Some(t) => steps(t),
+        .map(|t| match t {
+            Some(t) => steps(*t),
             None => format!(">{}", steps(budget)),
         })
         .collect::<Vec<_>>()
         .join(", ")
 }
 
-/// Mean env steps to the threshold, when every seed reached it.
-fn mean_steps(curves: &[Curve], threshold: f64) -> Option<f64> {
-    let v: Option<Vec<f64>> = curves
-        .iter()
-        .map(|c| c.steps_to(threshold).map(|t| t as f64))
-        .collect();
-    v.filter(|v| !v.is_empty())
-        .map(|v| v.iter().sum::<f64>() / v.len() as f64)
-}
-
-fn find<'a>(results: &'a [(String, Metrics)], name: &str, n: usize) -> Option<&'a Metrics> {
-    results
-        .iter()
-        .find(|(p, m)| p == name && m.n_uavs == n)
-        .map(|(_, m)| m)
-}
-
-/// Writes `out/report.md` (and the curve plots); returns its path.
-pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
-    let cfg = r.cfg;
-    let t = &cfg.transfer;
+/// Title, the `--quick` warning and how this invocation ran.
+fn header(r: &Input<'_>) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# dsrnet pipeline report (pathway-v1)\n");
     if r.quick {
@@ -94,29 +126,19 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
         r.wall_s,
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
+    md
+}
 
-    // Teacher.
-    let teacher = &r.plan.teacher;
-    let tcurve = Curve::read(&teacher.dir)?;
-    let best = BestSnapshot::load(&teacher.dir)?;
-    let _ = writeln!(md, "## Teacher ({} UAVs)\n", teacher.cfg.n_uavs);
+fn teacher_section(t: &TeacherSummary, threshold: f64) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "## Teacher ({} UAVs)\n", t.n_uavs);
     let _ = writeln!(
         md,
         "{:?} learner, {} env steps, seed {}. Greedy validation success (seeds 900,000+, {} \
          episodes per point) over training: ![teacher curve](curves_teacher.svg)\n",
-        teacher.cfg.learner,
-        teacher.cfg.total_env_steps,
-        teacher.cfg.seed,
-        teacher.cfg.eval_episodes
+        t.learner, t.total_env_steps, t.seed, t.eval_episodes
     );
-    plot_curves(
-        &r.out.join("curves_teacher.svg"),
-        &format!("pathway-v1: {}-UAV teacher", teacher.cfg.n_uavs),
-        &[("teacher", std::slice::from_ref(&tcurve))],
-        teacher.cfg.eval_every_steps,
-        t.threshold,
-    )?;
-    if let Some(b) = best {
+    if let Some(b) = t.best {
         let _ = writeln!(
             md,
             "Shipped snapshot (`models/teacher.dsr`): the best validation success, {:.3} \
@@ -125,52 +147,52 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
             b.success_lo,
             b.success_hi,
             b.env_steps,
-            tcurve.final_success(),
-            t.threshold,
-            tcurve
-                .steps_to(t.threshold)
+            t.final_success,
+            threshold,
+            t.steps_to_threshold
                 .map_or("not reached".into(), |s| s.to_string())
         );
     }
+    md
+}
 
-    // Transfer study.
-    let _ = writeln!(md, "## Transfer vs scratch\n");
-    let first = r
-        .plan
-        .study
-        .first()
-        .and_then(|(_, _, tr, sc)| tr.first().zip(sc.first()));
-    let (explore, warmup) = first.map_or((String::new(), 0), |(tr, sc)| {
-        let (tr, sc) = (&tr.cfg, &sc.cfg);
-        let explore = if tr.epsilon_start == sc.epsilon_start {
-            String::new()
-        } else {
-            format!(
-                ", except that the transfer run's exploration starts at ε = {} instead of the \
-                 scratch run's {} (its policy already flies; both anneal to {} over the same \
-                 steps)",
-                tr.epsilon_start, sc.epsilon_start, sc.epsilon_end
-            )
-        };
-        let explore = if tr.freeze_agent_updates > 0 {
-            format!(
-                "{explore}; in its first {} updates only the mixer learns (the agent network \
-                 is held at the transferred weights)",
-                tr.freeze_agent_updates
-            )
-        } else {
-            explore
-        };
-        (explore, sc.lr_warmup_updates)
-    });
-    let warmup = if warmup == 0 {
+/// What differs between the arms, as clauses of the study's description.
+fn arm_clauses(arms: Option<ArmSettings>) -> (String, String) {
+    let Some(a) = arms else {
+        return (String::new(), String::new());
+    };
+    let mut explore = if a.transfer_epsilon_start == a.scratch_epsilon_start {
         String::new()
     } else {
         format!(
-            " Both arms ramp the learning rate up over their first {warmup} updates (a fresh \
-             RMSprop state would otherwise take steps of up to 10× lr)."
+            ", except that the transfer run's exploration starts at ε = {} instead of the \
+             scratch run's {} (its policy already flies; both anneal to {} over the same \
+             steps)",
+            a.transfer_epsilon_start, a.scratch_epsilon_start, a.epsilon_end
         )
     };
+    if a.transfer_freeze_agent_updates > 0 {
+        explore = format!(
+            "{explore}; in its first {} updates only the mixer learns (the agent network \
+             is held at the transferred weights)",
+            a.transfer_freeze_agent_updates
+        );
+    }
+    let warmup = match a.lr_warmup_updates {
+        0 => String::new(),
+        w => format!(
+            " Both arms ramp the learning rate up over their first {w} updates (a fresh \
+             RMSprop state would otherwise take steps of up to 10× lr)."
+        ),
+    };
+    (explore, warmup)
+}
+
+fn transfer_section(s: &Summary) -> String {
+    let th = s.threshold;
+    let (explore, warmup) = arm_clauses(s.arms);
+    let mut md = String::new();
+    let _ = writeln!(md, "## Transfer vs scratch\n");
     let _ = writeln!(
         md,
         "Each transfer run starts from the agent and mixer of the best validation snapshot \
@@ -178,126 +200,111 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
          fresh optimizer, replay and ε schedule; its scratch twin has the same config and seed \
          and random weights{explore}.{warmup} Jumpstart = validation success at step 0. Steps \
          to {th} = env steps of the first validation evaluation at ≥ {th} (`>budget` when never \
-         reached).\n",
-        th = t.threshold
+         reached).\n"
     );
     let _ = writeln!(
         md,
-        "| N | arm | seeds | jumpstart | env steps to {} | final success |\n|---|---|---|---|---|---|",
-        t.threshold
+        "| N | arm | seeds | jumpstart | env steps to {th} | final success |\n|---|---|---|---|---|---|"
     );
-    let mut ratios = Vec::new();
-    for (k, (n, from_n, transfer, scratch)) in r.plan.study.iter().enumerate() {
-        let tc: Vec<Curve> = transfer
-            .iter()
-            .map(|s| Curve::read(&s.dir))
-            .collect::<anyhow::Result<_>>()?;
-        let sc: Vec<Curve> = scratch
-            .iter()
-            .map(|s| Curve::read(&s.dir))
-            .collect::<anyhow::Result<_>>()?;
-        for (arm, curves) in [("transfer", &tc), ("scratch", &sc)] {
-            let js: Vec<f64> = curves.iter().map(Curve::jumpstart).collect();
-            let fin: Vec<f64> = curves.iter().map(Curve::final_success).collect();
+    for size in &s.sizes {
+        let from = format!(" from {}", size.from_n_uavs);
+        for (arm, label, a) in [
+            ("transfer", from.as_str(), &size.transfer),
+            ("scratch", "", &size.scratch),
+        ] {
             let _ = writeln!(
                 md,
-                "| {n} | {arm}{} | {} | {} | {} | {} |",
-                if arm == "transfer" {
-                    format!(" from {from_n}")
-                } else {
-                    String::new()
-                },
-                curves.len(),
-                spread(Spread::of(&js)),
-                steps_list(curves, t.threshold, t.steps[k]),
-                spread(Spread::of(&fin))
+                "| {} | {arm}{label} | {} | {} | {} | {} |",
+                size.n_uavs,
+                a.curves.len(),
+                spread(a.jumpstart),
+                steps_list(&a.steps_to_threshold, size.budget_env_steps),
+                spread(a.final_success)
             );
         }
-        ratios.push((
-            *n,
-            mean_steps(&tc, t.threshold),
-            mean_steps(&sc, t.threshold),
-            t.steps[k],
-        ));
-        plot_curves(
-            &r.out.join(format!("curves_n{n}.svg")),
-            &format!(
-                "pathway-v1, {n} UAVs: transfer from {from_n} vs scratch ({} / {} seeds)",
-                tc.len(),
-                sc.len()
-            ),
-            &[("transfer", &tc), ("scratch", &sc)],
-            t.eval_every_steps[k],
-            t.threshold,
-        )
-        .context("drawing the learning curves")?;
     }
     let _ = writeln!(md);
-    for (n, tr, sc, budget) in &ratios {
-        let line = match (tr, sc) {
-            (Some(a), Some(b)) if *b > 0.0 => format!(
-                "N = {n}: transfer needed {:.0} env steps to {}, scratch {:.0}: ratio {:.2}.",
-                a,
-                t.threshold,
-                b,
-                a / b
-            ),
-            (Some(a), None) if *a == 0.0 => format!(
-                "N = {n}: transfer started at or above {} (its jumpstart) on every seed; \
-                 scratch did not reach it within {budget} env steps on every seed.",
-                t.threshold
-            ),
-            (Some(a), None) => format!(
-                "N = {n}: transfer reached {} after {:.0} env steps (mean over seeds); scratch \
-                 did not within {budget} on every seed, so the ratio is below {:.2}.",
-                t.threshold,
-                a,
-                a / *budget as f64
-            ),
-            (None, _) => format!(
-                "N = {n}: transfer did not reach {} within {budget} env steps on every seed.",
-                t.threshold
-            ),
-            (Some(a), Some(_)) => format!("N = {n}: both reached it at once ({a:.0})."),
-        };
-        let _ = writeln!(md, "- {line}");
+    for size in &s.sizes {
+        let _ = writeln!(md, "- {}", ratio_line(size, th));
     }
-    let th = t.threshold;
-    let measured = match ratios.iter().find(|(n, ..)| *n == 16) {
-        Some((_, Some(a), Some(b), _)) if *b > 0.0 => format!(
+    let _ = writeln!(
+        md,
+        "\nThe paper's claim at 16 UAVs: transfer reached 0.8 in 20 % of the steps scratch \
+         needed; {}. Curves: {}.\n",
+        paper_claim(s.sizes.iter().find(|z| z.n_uavs == 16), th),
+        s.sizes
+            .iter()
+            .map(|z| format!("![N = {n}](curves_n{n}.svg)", n = z.n_uavs))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    md
+}
+
+/// Transfer's mean env steps to θ against scratch's at one size.
+fn ratio_line(size: &SizeSummary, th: f64) -> String {
+    let (n, budget) = (size.n_uavs, size.budget_env_steps);
+    match (
+        size.transfer.mean_steps_to_threshold,
+        size.scratch.mean_steps_to_threshold,
+    ) {
+        (Some(a), Some(b)) if b > 0.0 => format!(
+            "N = {n}: transfer needed {a:.0} env steps to {th}, scratch {b:.0}: ratio {:.2}.",
+            a / b
+        ),
+        (Some(0.0), None) => format!(
+            "N = {n}: transfer started at or above {th} (its jumpstart) on every seed; \
+             scratch did not reach it within {budget} env steps on every seed."
+        ),
+        (Some(a), None) => format!(
+            "N = {n}: transfer reached {th} after {a:.0} env steps (mean over seeds); scratch \
+             did not within {budget} on every seed, so the ratio is below {:.2}.",
+            a / budget as f64
+        ),
+        (None, _) => {
+            format!("N = {n}: transfer did not reach {th} within {budget} env steps on every seed.")
+        }
+        (Some(a), Some(_)) => format!("N = {n}: both reached it at once ({a:.0})."),
+    }
+}
+
+/// What this study says about the paper's 16-UAV claim (`size`: the 16-UAV stage).
+fn paper_claim(size: Option<&SizeSummary>, th: f64) -> String {
+    let Some(size) = size else {
+        return "not measured here (no 16-UAV stage)".into();
+    };
+    let budget = size.budget_env_steps;
+    match (
+        size.transfer.mean_steps_to_threshold,
+        size.scratch.mean_steps_to_threshold,
+    ) {
+        (Some(a), Some(b)) if b > 0.0 => format!(
             "measured here: transfer needed {:.0} % of scratch's env steps to {th}",
             100.0 * a / b
         ),
-        Some((_, Some(a), None, budget)) if *a == 0.0 => format!(
+        (Some(0.0), None) => format!(
             "measured here: transfer started at or above {th} (0 env steps) and scratch did not \
              reach it within its {budget}, so the claim holds or is exceeded, but the scratch \
              figure it is a share of lies beyond this budget"
         ),
-        Some((_, Some(a), None, budget)) => format!(
+        (Some(a), None) => format!(
             "measured here: transfer {a:.0} env steps, scratch not within its {budget}, so the \
              share is below {:.0} % — the claim holds or is exceeded, but the scratch figure it \
              is a share of lies beyond this budget",
-            100.0 * a / *budget as f64
+            100.0 * a / budget as f64
         ),
-        Some((_, None, _, budget)) => format!(
+        (None, _) => format!(
             "measured here: transfer did not reach {th} within {budget} env steps, so the claim \
              is not reproduced"
         ),
-        _ => "not measured here (no 16-UAV stage)".into(),
-    };
-    let _ = writeln!(
-        md,
-        "\nThe paper's claim at 16 UAVs: transfer reached 0.8 in 20 % of the steps scratch \
-         needed; {measured}. Curves: {}.\n",
-        r.plan
-            .study
-            .iter()
-            .map(|(n, ..)| format!("![N = {n}](curves_n{n}.svg)"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
+        // Scratch reached θ at step 0: no share to state.
+        (Some(_), Some(_)) => "not measured here (no 16-UAV stage)".into(),
+    }
+}
 
-    // Distillation.
+fn distill_section(cfg: &PipelineConfig, s: &Summary) -> String {
+    let d = &cfg.distill;
+    let mut md = String::new();
     let _ = writeln!(md, "## Distillation\n");
     let _ = writeln!(
         md,
@@ -305,43 +312,38 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
          {:?} UAVs{}; loss comparison, action agreement and DAgger details in \
          [distill/report.md](distill/report.md). Success kept, from the benchmark evaluation \
          below (target ≥ 0.98 at every N):\n",
-        cfg.distill.student.d_model,
-        cfg.distill.student.n_heads,
-        cfg.distill.student.mlp_hidden,
-        cfg.distill.loss.name(),
-        cfg.distill.tau,
-        cfg.distill.uavs,
-        cfg.distill
-            .final_fit
-            .as_ref()
-            .map_or(String::new(), |f| format!(
-                ", then {} on the final dataset, the best of the fits and the DAgger student on \
+        d.student.d_model,
+        d.student.n_heads,
+        d.student.mlp_hidden,
+        d.loss.name(),
+        d.tau,
+        d.uavs,
+        d.final_fit.as_ref().map_or(String::new(), |f| format!(
+            ", then {} on the final dataset, the best of the fits and the DAgger student on \
              {} validation worlds per N shipped (its table in the distillation report)",
-                f.describe(),
-                f.selection_episodes
-            ))
+            f.describe(),
+            f.selection_episodes
+        ))
     );
     let _ = writeln!(
         md,
         "| N | teacher success | student success | ratio |\n|---|---|---|---|"
     );
-    for &n in &cfg.eval.uavs {
-        if let (Some(tm), Some(sm)) = (find(r.results, "teacher", n), find(r.results, "student", n))
-        {
-            let ratio = if tm.success.value > 0.0 {
-                format!("{:.3}", sm.success.value / tm.success.value)
-            } else {
-                "–".into()
-            };
-            let _ = writeln!(
-                md,
-                "| {n} | {:.3} | {:.3} | {ratio} |",
-                tm.success.value, sm.success.value
-            );
-        }
+    for row in &s.distill {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.3} | {} |",
+            row.n_uavs,
+            row.teacher_success,
+            row.student_success,
+            row.ratio().map_or("–".into(), |r| format!("{r:.3}"))
+        );
     }
+    md
+}
 
-    // Benchmark.
+fn benchmark_section(cfg: &PipelineConfig, results: &[(String, Metrics)]) -> String {
+    let mut md = String::new();
     let _ = writeln!(
         md,
         "\n## Benchmark: {} episodes per N (evaluation seeds 0 to {}), learned policies \
@@ -352,23 +354,25 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     let _ = writeln!(
         md,
         "```text\n{}\n```\n",
-        crate::cli::eval::table("pathway-v1", r.results)
+        crate::cli::eval::table("pathway-v1", results)
     );
     let _ = writeln!(
         md,
         "![success](eval/success.svg) ![uav_uav_safe](eval/uav_uav_safe.svg) \
          ![uav_obstacle_safe](eval/uav_obstacle_safe.svg)\n\nCSV: `eval/metrics.csv`.\n"
     );
+    md
+}
 
+fn tasks_section(task_times: &[(String, Option<f64>)]) -> String {
+    let mut md = String::new();
     let _ = writeln!(md, "## Tasks\n\n| task | wall time |\n|---|---|");
-    for (name, time) in &r.task_times {
+    for (name, time) in task_times {
         let _ = writeln!(
             md,
             "| {name} | {} |",
             time.map_or("reused".into(), |s| format!("{s:.0} s"))
         );
     }
-    let path = r.out.join("report.md");
-    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
-    Ok(path)
+    md
 }
