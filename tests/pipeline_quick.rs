@@ -1,7 +1,9 @@
 //! The whole method end to end with tiny budgets, through the real binary:
 //! `dsrnet pipeline --quick` trains a teacher, runs the transfer study, distills, exports and
-//! evaluates through the runtime. Checks every stage's output exists and is sane, and that a
-//! second invocation on the same folder reuses the finished runs instead of redoing them.
+//! evaluates through the runtime. Checks every stage's output exists and is sane, that a
+//! second invocation on the same folder reuses the finished runs instead of redoing them, and
+//! that the planned path (`--plan`, each step its own `--step` process, `--report-only`)
+//! writes the local executor's folder but for wall times.
 
 use std::path::Path;
 use std::process::Command;
@@ -140,4 +142,135 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
     let report = read(&out.join("report.md"));
     let tasks = report.split("## Tasks").nth(1).unwrap();
     assert_eq!(tasks.matches(" s |").count(), 8, "{tasks}");
+}
+
+/// Every file under `root` (relative paths) but the wall-time records, which depend on the
+/// executor and the machine's load: `task_times.json` and `steps/`.
+fn report_files(root: &Path) -> Vec<std::path::PathBuf> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_path_buf();
+            if rel == Path::new("task_times.json") || rel.starts_with("steps") {
+                continue;
+            }
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(rel);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(root, root, &mut out);
+    out.sort();
+    out
+}
+
+/// A report file as the executors must agree on it: wall times masked (the report's
+/// invocation line and task-table times, the model cards' "Wall time … on" phrases), and
+/// `distill/metrics.jsonl` sorted (the distillation's parallel fits append their lines in
+/// the order they finish, which varies from run to run with either executor).
+fn comparable(rel: &Path, bytes: Vec<u8>) -> Vec<u8> {
+    let name = rel.to_string_lossy();
+    if rel == Path::new("distill/metrics.jsonl") {
+        let text = String::from_utf8(bytes).unwrap();
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines.sort_unstable();
+        return lines.join("\n").into_bytes();
+    }
+    if name != "report.md" && !name.ends_with(".MODEL_CARD.md") {
+        return bytes;
+    }
+    let text = String::from_utf8(bytes).unwrap();
+    let mut in_tasks = false;
+    let mut out = String::new();
+    for line in text.lines() {
+        in_tasks |= line.starts_with("## Tasks");
+        let masked = if line.contains("This invocation took") {
+            "<invocation wall time>".to_string()
+        } else if in_tasks && line.ends_with(" s |") {
+            // `| task | 12 s |`: keep the task's name.
+            let cut = line[..line.len() - 2].rfind("| ").unwrap();
+            format!("{}<wall time>", &line[..cut])
+        } else if let Some(start) = line.find("Wall time ") {
+            let end = line[start..].find(" on ").map_or(line.len(), |e| start + e);
+            format!("{}<wall time>{}", &line[..start], &line[end..])
+        } else {
+            line.to_string()
+        };
+        out.push_str(&masked);
+        out.push('\n');
+    }
+    out.into_bytes()
+}
+
+fn dsrnet(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dsrnet"))
+        .args(args)
+        .output()
+        .expect("running dsrnet")
+}
+
+#[test]
+fn planned_steps_and_report_only_write_the_local_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let local = dir.path().join("local");
+    let planned = dir.path().join("planned");
+    let plan_dir = dir.path().join("plan");
+    let run = pipeline(&local);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+
+    let (p, o) = (plan_dir.to_str().unwrap(), planned.to_str().unwrap());
+    let planning = dsrnet(&["pipeline", "--quick", "--out", o, "--plan", p]);
+    assert!(planning.status.success(), "{planning:?}");
+    let plan: serde_json::Value = serde_json::from_str(&read(&plan_dir.join("plan.json"))).unwrap();
+    assert_eq!(plan["format"], "dsrnet-pipeline-plan/1");
+    let steps = plan["steps"].as_array().unwrap();
+    // 7 training runs, the distillation, the report.
+    assert_eq!(steps.len(), 9);
+    assert!(read(&plan_dir.join("slurm.sh")).contains("--step"));
+
+    // Before the steps have run, the report refuses and names what is missing.
+    let early = dsrnet(&["pipeline", "--quick", "--out", o, "--report-only"]);
+    assert!(!early.status.success());
+    assert!(String::from_utf8_lossy(&early.stderr).contains("teacher_n2"));
+    // A step whose dependency has not run says so.
+    let early = dsrnet(&["pipeline", "--quick", "--out", o, "--step", "distill"]);
+    assert!(!early.status.success());
+
+    // Each step as its own process, in the plan's order, as a cluster engine would run them.
+    for step in steps {
+        let argv: Vec<&str> = step["argv"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        assert_eq!(argv[0], "dsrnet");
+        let r = dsrnet(&argv[1..]);
+        assert!(
+            r.status.success(),
+            "{}: {}",
+            step["id"],
+            String::from_utf8_lossy(&r.stderr)
+        );
+    }
+    // Every step that ran recorded its time, and the report shows it.
+    let report = read(&planned.join("report.md"));
+    let tasks = report.split("## Tasks").nth(1).unwrap();
+    assert_eq!(tasks.matches(" s |").count(), 8, "{tasks}");
+
+    let files = report_files(&local);
+    assert_eq!(files, report_files(&planned));
+    assert!(files.len() > 50, "{files:?}");
+    for rel in &files {
+        let a = comparable(rel, std::fs::read(local.join(rel)).unwrap());
+        let b = comparable(rel, std::fs::read(planned.join(rel)).unwrap());
+        assert!(a == b, "{} differs", rel.display());
+    }
 }

@@ -34,9 +34,18 @@ pub struct PipelineConfig {
     /// Training runs executed at once (each is single-threaded; default 2 for 2 cores).
     #[serde(default = "default_jobs")]
     pub jobs: usize,
+    /// Cores a cluster reserves for each training run of a planned pipeline (`--plan`;
+    /// default 2: a trainer computes gradients on 2 fixed shards, on one thread each once a
+    /// batch holds 2,048 agents or more). The distillation reserves `jobs`, the report 1.
+    #[serde(default = "default_cpus_per_run")]
+    pub cpus_per_run: u32,
 }
 
 fn default_jobs() -> usize {
+    2
+}
+
+fn default_cpus_per_run() -> u32 {
     2
 }
 
@@ -157,6 +166,9 @@ impl PipelineConfig {
         }
         if self.jobs == 0 {
             bail!("jobs must be at least 1");
+        }
+        if self.cpus_per_run == 0 {
+            bail!("cpus_per_run must be at least 1");
         }
         Ok(())
     }

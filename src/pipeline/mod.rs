@@ -11,27 +11,35 @@
 //! <out>/curves_n<N>.svg      transfer vs scratch learning curves per swarm size
 //! <out>/eval/…               benchmark table (CSV) and Figure-8 plots
 //! <out>/report.md            everything above in one page
+//! <out>/task_times.json      wall time of every step when it ran
+//! <out>/steps/<id>.json      (planned runs only) a step's wall time, written by `--step`
 //! ```
 //!
 //! Restartable: finished runs are skipped and interrupted ones resumed (see [`runs`]).
+//!
+//! The work is a graph of steps ([`dag`]) that runs here on `jobs` threads, or elsewhere:
+//! `--plan <dir>` writes it as `plan.json` and `slurm.sh` ([`planfile`]), another engine
+//! runs each step as `dsrnet pipeline --step <id>` ([`step`]) on machines sharing the report
+//! folder, and `--report-only` evaluates and writes the same report as the local run.
 
 mod card;
 mod config;
 pub mod curves;
+mod dag;
+mod planfile;
 mod report;
 mod runs;
+mod step;
 mod summary;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use dsrnet_trainer::best::BEST_MODEL_FILE;
 use dsrnet_trainer::config::TrainConfig;
-use dsrnet_trainer::distill::{distill, DistillOptions};
 
 pub use config::{PipelineConfig, QUICK_TOML};
-use runs::{run_all, run_training, RunSpec, Task};
+use runs::{run_all, RunSpec, Task};
 
 use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs, ScenarioArg};
 
@@ -69,6 +77,21 @@ pub struct PipelineArgs {
     /// Training runs at once (overrides the config's `jobs`).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Write the pipeline as a graph of steps into this folder and run nothing: `plan.json`
+    /// (each step one `dsrnet pipeline --step` command with its dependencies, cores, inputs
+    /// and outputs; `tools/ray_pipeline.py` runs it on Ray) and `slurm.sh` (Slurm array
+    /// jobs). The steps write into --out, made absolute.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["step", "report_only"])]
+    pub plan: Option<PathBuf>,
+    /// Run one step of the plan by its id (`teacher_n4`, `transfer_n8_seed0`,
+    /// `scratch_n8_seed0`, `distill`): skipped when finished, resumed from its checkpoint
+    /// when interrupted. Its dependencies must have finished.
+    #[arg(long, value_name = "ID", conflicts_with = "report_only")]
+    pub step: Option<String>,
+    /// Train nothing: check that every step has finished, then run the benchmark
+    /// evaluation and write the model cards and report.md exactly as the local pipeline.
+    #[arg(long)]
+    pub report_only: bool,
 }
 
 /// The run directories of one pipeline, by role.
@@ -146,7 +169,9 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
     Plan { teacher, study }
 }
 
-/// Runs `dsrnet pipeline`.
+/// Runs `dsrnet pipeline`: the whole pipeline here, or (`--plan`) writes its step graph,
+/// or (`--step`) runs one step of it, or (`--report-only`) writes the report of finished
+/// steps.
 pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let mut cfg = if args.quick {
         PipelineConfig::from_toml_str(QUICK_TOML)?
@@ -157,87 +182,28 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         cfg.jobs = j;
     }
     cfg.validate()?;
+    if let Some(dir) = &args.plan {
+        return write_plan(&cfg, args, dir);
+    }
     let out = &args.out;
+    let plan = plan(&cfg, out);
+    let steps = dag::steps(&plan);
+    if let Some(id) = &args.step {
+        return step::run_one(&cfg, out, &steps, id);
+    }
     std::fs::create_dir_all(out.join("models"))
         .with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join("pipeline.toml"), cfg.to_toml_string()?)?;
     let t0 = Instant::now();
-    let plan = plan(&cfg, out);
-
-    // The task graph: teacher first; transfer chains before scratch runs (they are the
-    // longest paths); the distillation as soon as the teacher is done.
-    let teacher_model = out.join("models/teacher.dsr");
-    let student_model = out.join("models/student.dsr");
-    let distill_dir = out.join("distill");
-    let mut tasks: Vec<Task<'_>> = vec![Task {
-        name: plan.teacher.name.clone(),
-        deps: vec![],
-        run: Box::new(|| {
-            let t = run_training(&plan.teacher)?;
-            // The shipped teacher is the best validation snapshot.
-            copy(&plan.teacher.dir.join(BEST_MODEL_FILE), &teacher_model)?;
-            Ok(t)
-        }),
-    }];
-    tasks.push(Task {
-        name: "distill".into(),
-        deps: vec![0],
-        run: Box::new(|| {
-            if student_model.exists() {
-                return Ok(None);
-            }
-            let t = Instant::now();
-            let bytes = dsrnet_trainer::distill::run::read_teacher(&teacher_model)?;
-            let summary = distill(
-                &cfg.distill,
-                &bytes,
-                &DistillOptions {
-                    out_dir: distill_dir.clone(),
-                    progress: false,
-                    compare_losses: true,
-                    teacher_name: "models/teacher.dsr".into(),
-                    jobs: cfg.jobs,
-                },
-            )?;
-            copy(&summary.student_path, &student_model)?;
-            Ok(Some(t.elapsed().as_secs_f64()))
-        }),
-    });
-    let mut index_of_transfer = std::collections::HashMap::new();
-    for (_, _, transfer, _) in &plan.study {
-        for spec in transfer {
-            let deps = match index_of_transfer.get(&spec.from.as_ref().and_then(|p| p.parent())) {
-                Some(&i) => vec![i],
-                None => vec![0],
-            };
-            index_of_transfer.insert(Some(spec.dir.as_path()), tasks.len());
-            tasks.push(Task {
-                name: spec.name.clone(),
-                deps,
-                run: Box::new(move || run_training(spec)),
-            });
-        }
-    }
-    for (_, _, _, scratch) in &plan.study {
-        for spec in scratch {
-            tasks.push(Task {
-                name: spec.name.clone(),
-                deps: vec![],
-                run: Box::new(move || run_training(spec)),
-            });
-        }
-    }
-    eprintln!(
-        "pipeline: {} tasks on {} threads, report in {}",
-        tasks.len(),
-        cfg.jobs,
-        out.display()
-    );
-    let times = run_all(&tasks, cfg.jobs)?;
-    let names: Vec<String> = tasks.iter().map(|t| t.name.clone()).collect();
-    drop(tasks);
+    let teacher_model = dag::teacher_model(out);
+    let student_model = dag::student_model(out);
+    let now = if args.report_only {
+        step::recorded_times(out, &steps)?
+    } else {
+        run_locally(&cfg, out, &steps)?
+    };
     // Wall times survive restarts: a task reused now keeps the time it took when it ran.
-    let task_times = remember_times(out, names.into_iter().zip(times).collect())?;
+    let task_times = remember_times(out, now)?;
 
     // The benchmark evaluation, every learned policy through the runtime.
     let eval_args = EvalArgs {
@@ -263,6 +229,51 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         quick: args.quick,
     })?;
     println!("wrote {}", report.display());
+    Ok(())
+}
+
+/// Runs every step on `cfg.jobs` threads: (step name, wall time or `None` when reused).
+fn run_locally(
+    cfg: &PipelineConfig,
+    out: &Path,
+    steps: &[dag::Step<'_>],
+) -> anyhow::Result<Vec<(String, Option<f64>)>> {
+    let tasks: Vec<Task<'_>> = steps
+        .iter()
+        .map(|s| Task {
+            name: s.name.clone(),
+            deps: s.deps.clone(),
+            run: Box::new(move || step::execute(cfg, out, s)),
+        })
+        .collect();
+    eprintln!(
+        "pipeline: {} tasks on {} threads, report in {}",
+        tasks.len(),
+        cfg.jobs,
+        out.display()
+    );
+    let times = run_all(&tasks, cfg.jobs)?;
+    Ok(steps.iter().map(|s| s.name.clone()).zip(times).collect())
+}
+
+/// `--plan <dir>`: the config next to the runs (the steps read it) and the step graph.
+fn write_plan(cfg: &PipelineConfig, args: &PipelineArgs, dir: &Path) -> anyhow::Result<()> {
+    // Every machine runs its steps from its own working directory: absolute paths only.
+    let out = std::path::absolute(&args.out)
+        .with_context(|| format!("resolving {}", args.out.display()))?;
+    std::fs::create_dir_all(out.join("models"))
+        .with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join("pipeline.toml"), cfg.to_toml_string()?)?;
+    let plan = plan(cfg, &out);
+    let steps = dag::steps(&plan);
+    let inv = planfile::Invocation {
+        cfg,
+        quick: args.quick,
+        out: &out,
+    };
+    for path in planfile::write(&inv, &steps, dir)? {
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 
@@ -387,12 +398,6 @@ fn write_cards(
             uavs: &cfg.eval.uavs,
         },
     )
-}
-
-fn copy(from: &Path, to: &Path) -> anyhow::Result<()> {
-    std::fs::copy(from, to)
-        .map(|_| ())
-        .with_context(|| format!("copying {} to {}", from.display(), to.display()))
 }
 
 #[cfg(test)]
