@@ -218,11 +218,13 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let controllers = controllers_for(&eval_args)?;
     let results = run_controllers(&eval_args, &controllers)?;
 
-    write_cards(&cfg, &plan, out, &task_times, &results)?;
+    // Every run is read once, for the cards and the report alike.
+    let summary = summary::Summary::build(&cfg, &plan, &results)?;
+    write_cards(&cfg, &plan, &summary, out, &task_times, &results)?;
     let report = report::write(&report::Input {
         cfg: &cfg,
         out,
-        plan: &plan,
+        summary: &summary,
         task_times,
         results: &results,
         wall_s: t0.elapsed().as_secs_f64(),
@@ -309,6 +311,7 @@ fn remember_times(
 fn write_cards(
     cfg: &PipelineConfig,
     plan: &Plan,
+    summary: &summary::Summary,
     out: &Path,
     task_times: &[(String, Option<f64>)],
     results: &[(String, dsrnet_sim::Metrics)],
@@ -324,7 +327,7 @@ fn write_cards(
     };
     let machine = card::machine();
     let t = &plan.teacher.cfg;
-    let best = dsrnet_trainer::best::BestSnapshot::load(&plan.teacher.dir)?;
+    let best = summary.teacher.best;
     let teacher_prov = format!(
         "`cargo run --release -- pipeline --config configs/pipeline.toml` (its `[teacher]` \
          table is `configs/teacher-4.toml`): {:?} with the N-invariant mixer, {} UAVs, seed \

@@ -1,7 +1,8 @@
 //! The pipeline's `report.md` and curve plots, rendered from a [`Summary`]: teacher,
 //! transfer study (jumpstart, env steps to the threshold, final success, curves),
 //! distillation (student/teacher success ratio per N) and the benchmark table, with the wall
-//! time of every task. Nothing here reads a run: [`Summary::build`] did that once.
+//! time of every task. Nothing here reads a run: [`Summary::build`] did that once (the
+//! model cards use the same summary).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -11,7 +12,7 @@ use dsrnet_sim::Metrics;
 
 use super::curves::{plot_curves, Spread};
 use super::summary::{ArmSettings, SizeSummary, Summary, TeacherSummary};
-use super::{PipelineConfig, Plan};
+use super::PipelineConfig;
 
 /// What the report is made of.
 pub struct Input<'a> {
@@ -19,8 +20,8 @@ pub struct Input<'a> {
     pub cfg: &'a PipelineConfig,
     /// Report folder.
     pub out: &'a Path,
-    /// The runs.
-    pub plan: &'a Plan,
+    /// The runs, reduced.
+    pub summary: &'a Summary,
     /// (task, wall seconds or `None` when it was already done).
     pub task_times: Vec<(String, Option<f64>)>,
     /// (policy, metrics) per policy × N from the final evaluation.
@@ -33,15 +34,15 @@ pub struct Input<'a> {
 
 /// Writes `out/report.md` (and the curve plots); returns its path.
 pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
-    let s = Summary::build(r.cfg, r.plan, r.results)?;
-    plot_teacher(r.out, &s)?;
+    let s = r.summary;
+    plot_teacher(r.out, s)?;
     for size in &s.sizes {
         plot_size(r.out, size, s.threshold).context("drawing the learning curves")?;
     }
     let mut md = header(r);
     md += &teacher_section(&s.teacher, s.threshold);
-    md += &transfer_section(&s);
-    md += &distill_section(r.cfg, &s);
+    md += &transfer_section(s);
+    md += &distill_section(r.cfg, s);
     md += &benchmark_section(r.cfg, r.results);
     md += &tasks_section(&r.task_times);
     let path = r.out.join("report.md");
