@@ -2,7 +2,8 @@
 # The planned pipeline on Ray gives the local pipeline's report: `dsrnet pipeline --quick`
 # on this machine's threads, then the same pipeline as `--plan`, run by tools/ray_pipeline.py
 # on a local Ray instance (ray.init() on this machine), compared file by file
-# (tools/compare_reports.py: everything but the wall-clock times). Then the fault path: the
+# (tools/compare_reports.py: everything but the wall-clock times); the plan's slurm.sh too,
+# with a stand-in sbatch that runs each array here. Then the fault path: the
 # teacher's Ray worker is killed once (tools/ray_pipeline.py --lose-worker), Ray must run the
 # task again, the step must resume from its checkpoint (or find itself done) and the pipeline
 # finish; its numbers are not compared (a resumed run refills its replay). Exits non-zero on
@@ -36,6 +37,25 @@ t1=$(ms)
 t2=$(ms)
 echo "pipeline --quick wall time: local executor $((t1 - t0)) ms; plan + Ray driver (Ray's start included) $((t2 - t1)) ms"
 "$py" tools/compare_reports.py "$work/local" "$work/ray"
+
+# The Slurm script of the same plan, with a stand-in `sbatch` that runs every task of each
+# array here, one after the other (the waves' order is the script's submission order).
+mkdir -p "$work/bin"
+cat >"$work/bin/sbatch" <<'SH'
+#!/usr/bin/env bash
+set -euo pipefail
+for a in "$@"; do
+  case "$a" in --array=0-*) last=${a#--array=0-} ;; --wrap=*) wrap=${a#--wrap=} ;; esac
+done
+for i in $(seq 0 "$last"); do SLURM_ARRAY_TASK_ID=$i bash -c "$wrap" >&2; done
+echo "$RANDOM"
+SH
+chmod +x "$work/bin/sbatch"
+"$dsrnet" pipeline --quick --out "$work/slurm" --plan "$work/plan-slurm"
+PATH="$work/bin:$PATH" DSRNET="$dsrnet" bash "$work/plan-slurm/slurm.sh" >"$work/slurm.log" 2>&1 \
+  || { cat "$work/slurm.log"; exit 1; }
+echo "slurm.sh (stand-in sbatch):"
+"$py" tools/compare_reports.py "$work/local" "$work/slurm"
 
 "$dsrnet" pipeline --quick --out "$work/lost" --plan "$work/plan-lost"
 "$py" tools/ray_pipeline.py "$work/plan-lost/plan.json" --dsrnet "$dsrnet" --lose-worker teacher_n2 \
