@@ -3,6 +3,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+mod benchmark;
 mod cli;
 mod figures;
 mod pipeline;

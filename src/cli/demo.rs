@@ -13,7 +13,10 @@ use dsrnet_runtime::{Architecture, Model, Scratch};
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{run_episode, DiscreteController, Env, ScenarioConfig};
 
-use super::eval::{self, ControllerArg, EvalArgs, ScenarioArg};
+use dsrnet_sim::baselines::Baseline;
+
+use super::progress::{Bar, EPISODES_TEMPLATE};
+use crate::benchmark::{self, Benchmark};
 use crate::policy::RuntimePolicy;
 
 /// Where the shipped student lives, relative to the repository root.
@@ -69,17 +72,18 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let label = model_path
         .file_stem()
         .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
-    let eval_args = EvalArgs {
-        controllers: vec![ControllerArg::Straight, ControllerArg::Orca],
-        models: vec![model_path.clone()],
+    let controllers = benchmark::contenders(
+        &[Baseline::Straight, Baseline::Orca],
+        std::slice::from_ref(&model_path),
+    )?;
+    let plan = Benchmark {
+        scenario: ScenarioConfig::pathway_v1(),
         uavs: args.uavs.clone(),
         episodes: args.episodes,
         out: args.out.clone(),
         render: false,
-        scenario: ScenarioArg::PathwayV1,
     };
-    let controllers = eval::controllers_for(&eval_args)?;
-    eval::run_controllers(&eval_args, &controllers)?;
+    benchmark::run(&plan, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 
     let render_n = 8.min(*args.uavs.iter().max().unwrap_or(&8));
     let svg = render_episode(
@@ -121,7 +125,7 @@ fn decision_latency_ns(model: &Model<'_>) -> anyhow::Result<f64> {
     let mut env = Env::new(ScenarioConfig::pathway_v1(), 32)?;
     // Step a few times with everyone flying straight, then take the most crowded UAV.
     env.reset(0);
-    let mut straight = dsrnet_sim::baselines::Baseline::Straight.controller();
+    let mut straight = Baseline::Straight.controller();
     let mut cmds = vec![[0.0f32; 3]; env.n_uavs()];
     for _ in 0..40 {
         dsrnet_sim::Controller::commands(&mut straight, &env, &mut cmds);

@@ -1,8 +1,15 @@
-//! Command-line definition and dispatch.
+//! Command-line definition and dispatch: every flag of `dsrnet` is parsed here and every
+//! progress bar drawn here ([`progress`]); the commands call plain functions of the library
+//! crates and of [`crate::benchmark`].
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod distill;
 pub mod eval;
+mod export;
+mod inspect;
+pub mod progress;
+mod train;
 
 /// dsrnet: train collision-avoidance policies for UAV swarms, transfer them to larger swarms,
 /// distill them into tiny students and fly them with an allocation-free runtime.
@@ -24,9 +31,17 @@ pub enum Command {
     /// The method end to end from one config: teacher, transfer study, distillation,
     /// benchmark evaluation, and a report folder.
     Pipeline(crate::pipeline::PipelineArgs),
-    /// Training, export and inspection (`train`, `export`, `inspect`).
-    #[command(flatten)]
-    Trainer(dsrnet_trainer::cli::TrainerCommand),
+    /// Train a DSRNet policy (QMIX or independent Double DQN) on a pathway scenario.
+    Train(train::TrainArgs),
+    /// Train at a new swarm size starting from another run's agent and mixer weights
+    /// (fresh optimizer, replay and counters); the method's 4 → 8 → 16 → 32 curriculum step.
+    Transfer(train::TransferArgs),
+    /// Export the agent network of a training checkpoint to a runtime `.dsr` model file.
+    Export(export::ExportArgs),
+    /// Print what a `.dsr` model or a training checkpoint holds.
+    Inspect(inspect::InspectArgs),
+    /// Distill a `.dsr` teacher into a small student (KL, NLL or MSE; DAgger collection).
+    Distill(distill::DistillArgs),
 }
 
 /// Runs one parsed command line.
@@ -35,6 +50,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Pipeline(args) => crate::pipeline::run(&args),
-        Command::Trainer(cmd) => dsrnet_trainer::cli::run(cmd),
+        Command::Train(args) => train::run(&args),
+        Command::Transfer(args) => train::run_transfer(&args),
+        Command::Export(args) => export::run(&args),
+        Command::Inspect(args) => inspect::run(&args),
+        Command::Distill(args) => distill::run(&args),
     }
 }

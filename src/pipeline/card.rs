@@ -66,7 +66,7 @@ pub fn write_card(dir: &Path, card: &Card<'_>) -> anyhow::Result<()> {
         md,
         "`dsrnet inspect {}.dsr`:\n\n```text\n{}```\n",
         card.name,
-        dsrnet_trainer::cli::describe(&bytes)?
+        dsrnet_trainer::inspect::describe(&bytes)?
     );
     let _ = writeln!(md, "## How it was made\n\n{}\n", card.provenance);
     let rows: Vec<(String, Metrics)> = card
@@ -90,7 +90,7 @@ pub fn write_card(dir: &Path, card: &Card<'_>) -> anyhow::Result<()> {
             .collect::<Vec<_>>()
             .join(","),
         card.episodes,
-        crate::cli::eval::table("pathway-v1", &rows)
+        crate::benchmark::table("pathway-v1", &rows)
     );
     let _ = writeln!(
         md,

@@ -32,7 +32,12 @@ use dsrnet_trainer::distill::{distill, DistillOptions};
 pub use config::{PipelineConfig, QUICK_TOML};
 use runs::{run_all, run_training, RunSpec, Task};
 
-use crate::cli::eval::{controllers_for, run_controllers, ControllerArg, EvalArgs, ScenarioArg};
+use dsrnet_sim::baselines::Baseline;
+use dsrnet_sim::ScenarioConfig;
+use dsrnet_trainer::progress::Silent;
+
+use crate::benchmark::{self, Benchmark};
+use crate::cli::progress::{Bar, EPISODES_TEMPLATE};
 
 /// How the final fit entered the shipped student, for the card ("" without one).
 fn final_fit_sentence(d: &dsrnet_trainer::distill::DistillConfig) -> String {
@@ -192,11 +197,11 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
                 &bytes,
                 &DistillOptions {
                     out_dir: distill_dir.clone(),
-                    progress: false,
                     compare_losses: true,
                     teacher_name: "models/teacher.dsr".into(),
                     jobs: cfg.jobs,
                 },
+                &Silent,
             )?;
             copy(&summary.student_path, &student_model)?;
             Ok(Some(t.elapsed().as_secs_f64()))
@@ -239,17 +244,18 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let task_times = remember_times(out, names.into_iter().zip(times).collect())?;
 
     // The benchmark evaluation, every learned policy through the runtime.
-    let eval_args = EvalArgs {
-        controllers: vec![ControllerArg::Orca, ControllerArg::Straight],
-        models: vec![teacher_model.clone(), student_model.clone()],
+    let controllers = benchmark::contenders(
+        &[Baseline::Orca, Baseline::Straight],
+        &[teacher_model.clone(), student_model.clone()],
+    )?;
+    let bench = Benchmark {
+        scenario: ScenarioConfig::pathway_v1(),
         uavs: cfg.eval.uavs.clone(),
         episodes: cfg.eval.episodes,
         out: out.join("eval"),
         render: true,
-        scenario: ScenarioArg::PathwayV1,
     };
-    let controllers = controllers_for(&eval_args)?;
-    let results = run_controllers(&eval_args, &controllers)?;
+    let results = benchmark::run(&bench, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 
     write_cards(&cfg, &plan, out, &task_times, &results)?;
     let report = report::write(&report::Input {

@@ -352,7 +352,7 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
     let _ = writeln!(
         md,
         "```text\n{}\n```\n",
-        crate::cli::eval::table("pathway-v1", r.results)
+        crate::benchmark::table("pathway-v1", r.results)
     );
     let _ = writeln!(
         md,

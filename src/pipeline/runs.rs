@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use anyhow::{anyhow, Context};
 use dsrnet_trainer::config::TrainConfig;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, transfer, TrainOptions, CHECKPOINT_FILE, MODEL_FILE};
 
 /// One training run of the pipeline.
@@ -125,11 +126,11 @@ pub fn run_training(spec: &RunSpec) -> anyhow::Result<Option<f64>> {
     let opts = TrainOptions {
         out_dir: spec.dir.clone(),
         resume,
-        progress: false,
     };
+    // Several runs train at once: one bar each would garble the terminal.
     match (resume, &spec.from) {
-        (false, Some(from)) => transfer(spec.cfg.clone(), from, &opts, None),
-        _ => train(spec.cfg.clone(), &opts, None),
+        (false, Some(from)) => transfer(spec.cfg.clone(), from, &opts, None, &Silent),
+        _ => train(spec.cfg.clone(), &opts, None, &Silent),
     }
     .with_context(|| format!("training in {}", spec.dir.display()))?;
     Ok(Some(t0.elapsed().as_secs_f64()))

@@ -33,7 +33,8 @@ impl Scenario {
 }
 
 /// Which learning algorithm.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum LearnerKind {
     /// QMIX with the N-invariant monotonic mixer and double-Q targets.

@@ -19,6 +19,7 @@ use crate::learner::{Learner, UpdateStats};
 use crate::logger::{MetricsLog, RecordKind};
 use crate::nn::ParametersExt;
 use crate::optim::Optimizer;
+use crate::progress::Progress;
 use crate::replay::ReplayBuffer;
 use crate::rng::{stream_rng, RngState, Stream};
 use crate::runner::Runner;
@@ -36,8 +37,6 @@ pub struct TrainOptions {
     pub out_dir: PathBuf,
     /// Continue from `out_dir/checkpoint.bin` instead of starting fresh.
     pub resume: bool,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
 }
 
 /// Everything that changes while training; exactly what a checkpoint stores.
@@ -173,11 +172,12 @@ pub struct TrainSummary {
 
 /// Trains until `cfg.total_env_steps` (or the stored config's, when resuming, unless
 /// `total_env_steps_override` is given) and leaves a checkpoint and `model.dsr` in the run
-/// directory.
+/// directory. `progress` hears one stage, `training`, in env steps.
 pub fn train(
     cfg: TrainConfig,
     opts: &TrainOptions,
     total_env_steps_override: Option<u64>,
+    progress: &dyn Progress,
 ) -> anyhow::Result<TrainSummary> {
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
@@ -199,7 +199,7 @@ pub fn train(
         }
         TrainState::new(cfg)?
     };
-    run_to_end(state, opts)
+    run_to_end(state, opts, progress)
 }
 
 /// Transfer: a fresh run of `cfg` (typically at a larger swarm size) whose agent and mixer
@@ -209,12 +209,13 @@ pub fn train(
 /// what starts fresh is everything tied to the old run: optimizer state, replay, ε schedule,
 /// counters and random streams (seeded from `cfg.seed`, as in the matching from-scratch run,
 /// so transfer and scratch differ only in the initial weights). The target networks start
-/// as copies of the loaded online networks.
+/// as copies of the loaded online networks. `progress` as in [`train`].
 pub fn transfer(
     cfg: TrainConfig,
     from: &Path,
     opts: &TrainOptions,
     total_env_steps_override: Option<u64>,
+    progress: &dyn Progress,
 ) -> anyhow::Result<TrainSummary> {
     let ck = Checkpoint::load(from)
         .with_context(|| format!("loading the transfer source {}", from.display()))?;
@@ -263,18 +264,22 @@ pub fn transfer(
         resume: false,
         ..opts.clone()
     };
-    run_to_end(state, &opts)
+    run_to_end(state, &opts, progress)
 }
 
 /// Runs `state` to its step budget, then leaves the checkpoint and `model.dsr` in the run
 /// directory.
-fn run_to_end(mut state: TrainState, opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
+fn run_to_end(
+    mut state: TrainState,
+    opts: &TrainOptions,
+    progress: &dyn Progress,
+) -> anyhow::Result<TrainSummary> {
     std::fs::write(opts.out_dir.join("config.toml"), state.cfg.to_toml_string())?;
     let mut log = MetricsLog::open(
         &opts.out_dir,
         opts.resume.then_some(state.counters.env_steps),
     )?;
-    let last = run_loop(&mut state, &opts.out_dir, &mut log, opts.progress)?;
+    let last = run_loop(&mut state, &opts.out_dir, &mut log, progress)?;
     log.flush()?;
     state.save(&opts.out_dir)?;
     crate::export::export_dsr(&state.learner.agent, &opts.out_dir.join(MODEL_FILE))?;
@@ -283,22 +288,6 @@ fn run_to_end(mut state: TrainState, opts: &TrainOptions) -> anyhow::Result<Trai
         last_eval_success: last,
         out_dir: opts.out_dir.clone(),
     })
-}
-
-fn progress_bar(state: &TrainState, show: bool) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(state.cfg.total_env_steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} env steps ({per_sec}, eta {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_position(state.counters.env_steps);
-    bar
 }
 
 /// Learner updates owed after an episode that took the run from `steps_before` to
@@ -336,12 +325,15 @@ fn run_loop(
     state: &mut TrainState,
     out_dir: &Path,
     log: &mut MetricsLog,
-    progress: bool,
+    progress: &dyn Progress,
 ) -> anyhow::Result<Option<f64>> {
     let cfg = state.cfg.clone();
     let schedule = EpsilonSchedule::from_config(&cfg);
     let mut runner = Runner::new(make_env(&cfg)?);
-    let bar = progress_bar(state, progress);
+    progress.stage("training", cfg.total_env_steps);
+    // A resumed run starts where its checkpoint left off.
+    let mut reported_steps = state.counters.env_steps.min(cfg.total_env_steps);
+    progress.advance(reported_steps);
     let mut last_eval = None;
     let mut last_loss = f32::NAN;
     // A fresh run (or transfer) starts its own record; a resumed one continues the stored one.
@@ -429,12 +421,14 @@ fn run_loop(
             log.flush()?;
             state.save(out_dir)?;
         }
-        bar.set_position(c.env_steps.min(cfg.total_env_steps));
-        bar.set_message(format!(
+        let steps = c.env_steps.min(cfg.total_env_steps);
+        progress.advance(steps - reported_steps);
+        reported_steps = steps;
+        progress.status(&format!(
             "ε {epsilon:.3} | eval success {} | loss {last_loss:.4}",
             last_eval.map_or("-".into(), |s: f64| format!("{s:.3}"))
         ));
     }
-    bar.finish_and_clear();
+    progress.finish();
     Ok(last_eval)
 }

@@ -5,12 +5,12 @@
 use dsrnet_runtime::{random_model_bytes, Architecture, Model, Observation, OwnState, Scratch};
 use dsrnet_trainer::config::{AgentNetConfig, Scenario};
 use dsrnet_trainer::controller::argmax;
-use dsrnet_trainer::distill::cli::DistillArgs;
 use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
 use dsrnet_trainer::distill::{
     distill, Dataset, DistillConfig, DistillLoss, DistillOptions, FinalFit, FitStart, Teacher,
 };
 use dsrnet_trainer::nn::{DsrNet, DsrNetConfig};
+use dsrnet_trainer::progress::Silent;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -18,7 +18,6 @@ use rand_chacha::ChaCha8Rng;
 fn run_opts(dir: &std::path::Path, compare_losses: bool) -> DistillOptions {
     DistillOptions {
         out_dir: dir.join("run"),
-        progress: false,
         compare_losses,
         teacher_name: "random teacher (seed 3)".into(),
         jobs: 2,
@@ -53,7 +52,7 @@ fn distill_command_on_a_random_teacher() {
     let dir = tempfile::tempdir().unwrap();
     let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
     let opts = run_opts(dir.path(), true);
-    let s = distill(&tiny_cfg(), &teacher, &opts).unwrap();
+    let s = distill(&tiny_cfg(), &teacher, &opts, &Silent).unwrap();
     eprintln!(
         "samples {}, agreement held out {:.3} ({} samples), train {:.3} ({} samples), compare {:?}",
         s.collected.samples,
@@ -183,90 +182,6 @@ fn shipped_distill_configs_parse_and_validate() {
 }
 
 #[test]
-fn cli_flags_override_the_config() {
-    let dir = tempfile::tempdir().unwrap();
-    let student = dir.path().join("s.toml");
-    std::fs::write(&student, "d_model = 8\nn_heads = 2\nmlp_hidden = [8]\n").unwrap();
-    let cfg_path = dir.path().join("d.toml");
-    std::fs::write(&cfg_path, "rounds = 7\ntau = 0.5\n").unwrap();
-    #[derive(clap::Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: DistillArgs,
-    }
-    let cli = <Cli as clap::Parser>::try_parse_from([
-        "distill",
-        "--teacher",
-        "t.dsr",
-        "--config",
-        cfg_path.to_str().unwrap(),
-        "--student-config",
-        student.to_str().unwrap(),
-        "--loss",
-        "mse",
-        "--uavs",
-        "2,8",
-        "--tau",
-        "0.02",
-    ])
-    .unwrap();
-    let cfg = cli.args.resolve().unwrap();
-    assert_eq!(cfg.rounds, 7);
-    assert_eq!(cfg.tau, 0.02);
-    assert_eq!(cfg.uavs, vec![2, 8]);
-    assert_eq!(cfg.student.mlp_hidden, vec![8]);
-    assert_eq!(cfg.loss, dsrnet_trainer::distill::DistillLoss::Mse);
-    assert_eq!(cfg.final_fit, None);
-
-    let parse = |extra: &[&str]| {
-        let mut argv = vec!["distill", "--teacher", "t.dsr"];
-        argv.extend_from_slice(extra);
-        <Cli as clap::Parser>::try_parse_from(argv)
-            .unwrap()
-            .args
-            .resolve()
-    };
-    let fit = parse(&["--final-fit", "nll", "--final-fit-epochs", "9"])
-        .unwrap()
-        .final_fit
-        .unwrap();
-    assert_eq!(
-        (fit.loss, fit.epochs, fit.selection_episodes),
-        (dsrnet_trainer::distill::DistillLoss::Nll, 9, 100)
-    );
-    let err = parse(&["--final-fit-epochs", "9"]).unwrap_err().to_string();
-    assert!(err.contains("--final-fit"), "{err}");
-    let several = parse(&[
-        "--final-fit",
-        "kl",
-        "--final-fit-candidates",
-        "3",
-        "--final-fit-weighting",
-        "q-range",
-    ])
-    .unwrap()
-    .final_fit
-    .unwrap();
-    assert_eq!(
-        (several.candidates, several.weighting),
-        (3, dsrnet_trainer::distill::SampleWeighting::QRange)
-    );
-    for flag in ["--final-fit-candidates", "--final-fit-weighting"] {
-        let value = if flag.ends_with("candidates") {
-            "3"
-        } else {
-            "q-range"
-        };
-        let err = parse(&[flag, value]).unwrap_err().to_string();
-        assert!(err.contains(flag), "{err}");
-    }
-    let err = parse(&["--final-fit", "kl", "--final-fit-candidates", "0"])
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("final_fit.candidates"), "{err}");
-}
-
-#[test]
 fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
     let dir = tempfile::tempdir().unwrap();
     let teacher = random_model_bytes(&Architecture::teacher(), 3).unwrap();
@@ -280,7 +195,7 @@ fn final_fit_is_chosen_on_validation_worlds_and_reuses_the_comparison_run() {
         ..FinalFit::default()
     });
     let opts = run_opts(dir.path(), true);
-    let s = distill(&cfg, &teacher, &opts).unwrap();
+    let s = distill(&cfg, &teacher, &opts, &Silent).unwrap();
     let run = dir.path().join("run");
     let read = |f: &str| std::fs::read(run.join(f)).unwrap();
     assert_eq!(read("student_final_fit.dsr"), read("student_kl.dsr"));
@@ -316,7 +231,7 @@ fn final_fit_from_the_dagger_student_continues_its_weights() {
         ..FinalFit::default()
     });
     let opts = run_opts(dir.path(), false);
-    let s = distill(&cfg, &teacher, &opts).unwrap();
+    let s = distill(&cfg, &teacher, &opts, &Silent).unwrap();
     let run = dir.path().join("run");
     let load = |f: &str| {
         let bytes = std::fs::read(run.join(f)).unwrap();
@@ -369,7 +284,7 @@ fn several_final_fit_candidates_compete_and_threads_change_no_byte() {
             jobs,
             ..run_opts(dir.path(), false)
         };
-        let s = distill(&cfg, &teacher, &opts).unwrap();
+        let s = distill(&cfg, &teacher, &opts, &Silent).unwrap();
         (dir, s)
     };
     let (one_dir, _) = run(1, 1);

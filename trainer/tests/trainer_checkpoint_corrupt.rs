@@ -4,6 +4,7 @@ mod common;
 
 use dsrnet_trainer::checkpoint::{Checkpoint, CheckpointError};
 use dsrnet_trainer::config::LearnerKind;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, CHECKPOINT_FILE};
 
 #[test]
@@ -12,9 +13,8 @@ fn truncated_flipped_and_foreign_checkpoints_are_rejected() {
     let opts = TrainOptions {
         out_dir: dir.path().to_path_buf(),
         resume: false,
-        progress: false,
     };
-    train(common::tiny(LearnerKind::Qmix, 250), &opts, None).unwrap();
+    train(common::tiny(LearnerKind::Qmix, 250), &opts, None, &Silent).unwrap();
     let path = dir.path().join(CHECKPOINT_FILE);
     let good = std::fs::read(&path).unwrap();
     assert!(Checkpoint::from_bytes(&good).is_ok());
@@ -52,7 +52,7 @@ fn truncated_flipped_and_foreign_checkpoints_are_rejected() {
     let msg = Checkpoint::from_bytes(&bad).unwrap_err().to_string();
     assert!(msg.contains("corrupt") && msg.contains("CRC-32"), "{msg}");
 
-    // Resuming from a truncated checkpoint fails with that message, through the CLI path.
+    // Resuming from a truncated checkpoint fails with that message.
     std::fs::write(&path, &good[..n / 2]).unwrap();
     let err = train(
         common::tiny(LearnerKind::Qmix, 500),
@@ -61,6 +61,7 @@ fn truncated_flipped_and_foreign_checkpoints_are_rejected() {
             ..opts
         },
         None,
+        &Silent,
     )
     .unwrap_err();
     let msg = format!("{err:#}");

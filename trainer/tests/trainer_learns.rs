@@ -6,6 +6,7 @@ use dsrnet_sim::DiscreteController;
 use dsrnet_trainer::config::{AgentNetConfig, LearnerKind, MixerNetConfig, Scenario, TrainConfig};
 use dsrnet_trainer::env::scenario_config;
 use dsrnet_trainer::eval::evaluate_greedy;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, TrainState, CHECKPOINT_FILE};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -52,9 +53,8 @@ fn qmix_beats_random_on_the_open_corridor() {
     let opts = TrainOptions {
         out_dir: dir.path().to_path_buf(),
         resume: false,
-        progress: false,
     };
-    train(cfg.clone(), &opts, None).unwrap();
+    train(cfg.clone(), &opts, None, &Silent).unwrap();
     let ck =
         dsrnet_trainer::checkpoint::Checkpoint::load(&dir.path().join(CHECKPOINT_FILE)).unwrap();
     let state = TrainState::from_checkpoint(&ck, None).unwrap();

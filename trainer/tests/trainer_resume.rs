@@ -5,15 +5,15 @@ mod common;
 
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::LearnerKind;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, CHECKPOINT_FILE};
 
 fn run(dir: &std::path::Path, cfg: &dsrnet_trainer::config::TrainConfig, resume: bool, steps: u64) {
     let opts = TrainOptions {
         out_dir: dir.to_path_buf(),
         resume,
-        progress: false,
     };
-    train(cfg.clone(), &opts, Some(steps)).unwrap();
+    train(cfg.clone(), &opts, Some(steps), &Silent).unwrap();
 }
 
 fn resume_is_bit_identical(learner: LearnerKind) {

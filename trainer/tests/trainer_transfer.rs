@@ -6,13 +6,13 @@ mod common;
 
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::LearnerKind;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, transfer, TrainOptions, CHECKPOINT_FILE};
 
 fn opts(dir: &std::path::Path) -> TrainOptions {
     TrainOptions {
         out_dir: dir.to_path_buf(),
         resume: false,
-        progress: false,
     }
 }
 
@@ -20,7 +20,7 @@ fn opts(dir: &std::path::Path) -> TrainOptions {
 fn transfer_starts_from_the_source_weights_at_the_new_size() {
     let src_dir = tempfile::tempdir().unwrap();
     let src_cfg = common::tiny(LearnerKind::Qmix, 300);
-    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    train(src_cfg.clone(), &opts(src_dir.path()), None, &Silent).unwrap();
     let src = Checkpoint::load(&src_dir.path().join(CHECKPOINT_FILE)).unwrap();
     assert!(
         src.counters.updates > 0,
@@ -33,7 +33,14 @@ fn transfer_starts_from_the_source_weights_at_the_new_size() {
     cfg.learning_starts_episodes = 1_000;
     let dst_dir = tempfile::tempdir().unwrap();
     let from = src_dir.path().join(CHECKPOINT_FILE);
-    transfer(cfg.clone(), &from, &opts(dst_dir.path()), Some(120)).unwrap();
+    transfer(
+        cfg.clone(),
+        &from,
+        &opts(dst_dir.path()),
+        Some(120),
+        &Silent,
+    )
+    .unwrap();
     let dst = Checkpoint::load(&dst_dir.path().join(CHECKPOINT_FILE)).unwrap();
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&dst.agent.online), bits(&src.agent.online));
@@ -49,12 +56,18 @@ fn transfer_starts_from_the_source_weights_at_the_new_size() {
 
     // The matching from-scratch run (same config and seed) starts elsewhere.
     let scratch_dir = tempfile::tempdir().unwrap();
-    train(cfg, &opts(scratch_dir.path()), Some(120)).unwrap();
+    train(cfg, &opts(scratch_dir.path()), Some(120), &Silent).unwrap();
     let scratch = Checkpoint::load(&scratch_dir.path().join(CHECKPOINT_FILE)).unwrap();
     assert_ne!(bits(&scratch.agent.online), bits(&src.agent.online));
 
     // Transferring into an existing run directory is refused rather than overwriting it.
-    let again = transfer(src_cfg.clone(), &from, &opts(dst_dir.path()), Some(120));
+    let again = transfer(
+        src_cfg.clone(),
+        &from,
+        &opts(dst_dir.path()),
+        Some(120),
+        &Silent,
+    );
     assert!(again.is_err());
 }
 
@@ -62,7 +75,7 @@ fn transfer_starts_from_the_source_weights_at_the_new_size() {
 fn transfer_refuses_a_different_architecture() {
     let src_dir = tempfile::tempdir().unwrap();
     let src_cfg = common::tiny(LearnerKind::Qmix, 120);
-    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    train(src_cfg.clone(), &opts(src_dir.path()), None, &Silent).unwrap();
     let mut cfg = src_cfg;
     cfg.agent.d_model = 16;
     let dst_dir = tempfile::tempdir().unwrap();
@@ -71,6 +84,7 @@ fn transfer_refuses_a_different_architecture() {
         &src_dir.path().join(CHECKPOINT_FILE),
         &opts(dst_dir.path()),
         None,
+        &Silent,
     )
     .unwrap_err();
     assert!(format!("{err:#}").contains("mismatch"), "{err:#}");
@@ -80,7 +94,7 @@ fn transfer_refuses_a_different_architecture() {
 fn frozen_agent_updates_train_only_the_mixer() {
     let src_dir = tempfile::tempdir().unwrap();
     let src_cfg = common::tiny(LearnerKind::Qmix, 300);
-    train(src_cfg.clone(), &opts(src_dir.path()), None).unwrap();
+    train(src_cfg.clone(), &opts(src_dir.path()), None, &Silent).unwrap();
     let src = Checkpoint::load(&src_dir.path().join(CHECKPOINT_FILE)).unwrap();
     let from = src_dir.path().join(CHECKPOINT_FILE);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -91,7 +105,14 @@ fn frozen_agent_updates_train_only_the_mixer() {
     cfg.n_uavs = 4;
     cfg.freeze_agent_updates = 1_000_000;
     let frozen_dir = tempfile::tempdir().unwrap();
-    transfer(cfg.clone(), &from, &opts(frozen_dir.path()), Some(300)).unwrap();
+    transfer(
+        cfg.clone(),
+        &from,
+        &opts(frozen_dir.path()),
+        Some(300),
+        &Silent,
+    )
+    .unwrap();
     let frozen = Checkpoint::load(&frozen_dir.path().join(CHECKPOINT_FILE)).unwrap();
     assert!(frozen.counters.updates > 0, "no update ran");
     assert_eq!(bits(&frozen.agent.online), bits(&src.agent.online));
@@ -100,7 +121,7 @@ fn frozen_agent_updates_train_only_the_mixer() {
     // Frozen for the first update only: the agent learns afterwards.
     cfg.freeze_agent_updates = 1;
     let thawed_dir = tempfile::tempdir().unwrap();
-    transfer(cfg, &from, &opts(thawed_dir.path()), Some(300)).unwrap();
+    transfer(cfg, &from, &opts(thawed_dir.path()), Some(300), &Silent).unwrap();
     let thawed = Checkpoint::load(&thawed_dir.path().join(CHECKPOINT_FILE)).unwrap();
     assert!(thawed.counters.updates > 1);
     assert_ne!(bits(&thawed.agent.online), bits(&src.agent.online));

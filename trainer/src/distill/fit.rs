@@ -6,13 +6,12 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use indicatif::ProgressBar;
-
 use super::config::FinalFit;
 use super::dataset::{Dataset, Sample};
 use super::log::JsonlLog;
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
 use crate::nn::DsrNet;
+use crate::progress::Progress;
 use crate::rng::{stream_rng, Stream};
 
 /// A student trained from `start` with a fresh Adam state and the shuffling stream of
@@ -50,7 +49,7 @@ impl Fit {
         &self,
         dataset: &Dataset,
         log: &Mutex<&mut JsonlLog>,
-        bar: &ProgressBar,
+        progress: &dyn Progress,
     ) -> anyhow::Result<FitOutput> {
         let loss = self.settings.loss;
         let tau = self.settings.tau;
@@ -85,11 +84,11 @@ impl Fit {
                     log.flush()?;
                 }
             }
-            bar.set_message(format!(
+            progress.status(&format!(
                 "{label} {loss} epoch {epoch}: agreement {:.3}",
                 h.agreement
             ));
-            bar.inc(1);
+            progress.advance(1);
         }
         let held_out = held_out_stats(&t.net, loss, tau, eval_split(dataset));
         Ok(FitOutput {
@@ -100,13 +99,15 @@ impl Fit {
 }
 
 /// Runs every fit on up to `jobs` threads (at least one); the outputs in `fits` order.
+/// `progress` hears one stage, `fits`, in epochs.
 pub fn run_fits(
     fits: &[Fit],
     dataset: &Dataset,
     jobs: usize,
     log: &mut JsonlLog,
-    bar: &ProgressBar,
+    progress: &dyn Progress,
 ) -> anyhow::Result<Vec<FitOutput>> {
+    progress.stage("fits", fits.iter().map(|f| u64::from(f.epochs)).sum());
     let log = Mutex::new(log);
     let next = AtomicUsize::new(0);
     let outputs: Mutex<Vec<Option<anyhow::Result<FitOutput>>>> =
@@ -116,7 +117,7 @@ pub fn run_fits(
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(fit) = fits.get(i) else { return };
-                let out = fit.run(dataset, &log, bar);
+                let out = fit.run(dataset, &log, progress);
                 let failed = out.is_err();
                 outputs.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(out);
                 if failed {

@@ -41,9 +41,8 @@ use crate::controller::argmax;
 /// to an obstacle, in a dense swarm: the Q-values spread far apart). A uniform mean spends
 /// the student's small capacity on both alike; its failures at N = 16 and 32 are obstacle
 /// hits (reports/tuning/README.md).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum SampleWeighting {
     /// Every sample counts the same.
@@ -99,9 +98,8 @@ impl core::fmt::Display for SampleWeighting {
 }
 
 /// Which distillation loss trains the student.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum DistillLoss {
     /// KL(softmax(q_T/τ) ‖ softmax(q_S)): the teacher sharpened by τ, the student at

@@ -11,24 +11,24 @@
 //! 4. Optionally final fresh fits on the whole dataset ([`fit`], several seeds on parallel
 //!    threads), and [`select`] among them and the DAgger student on validation worlds.
 //! 5. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
-//!    student through `Model::decide` and [`report`]; [`cli`] is `dsrnet distill`.
+//!    student through `Model::decide` and [`report`] (the `dsrnet distill` command parses
+//!    its flags into a [`DistillConfig`] and calls [`distill`]).
 //!
 //! ```no_run
 //! use dsrnet_trainer::distill::{distill, DistillConfig, DistillOptions};
+//! use dsrnet_trainer::progress::Silent;
 //! let teacher = std::fs::read("models/pathway-v1/teacher.dsr")?;
 //! let opts = DistillOptions {
 //!     out_dir: "runs/distill".into(),
-//!     progress: true,
 //!     compare_losses: false,
 //!     teacher_name: "teacher.dsr".into(),
 //!     jobs: 2,
 //! };
-//! let summary = distill(&DistillConfig::default(), &teacher, &opts)?;
+//! let summary = distill(&DistillConfig::default(), &teacher, &opts, &Silent)?;
 //! println!("agreement {:.3}", summary.held_out.agreement);
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 
-pub mod cli;
 pub mod collect;
 pub mod config;
 pub mod dataset;

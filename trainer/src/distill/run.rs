@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use dsrnet_sim::{Metrics, ScenarioConfig};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -23,6 +22,7 @@ use super::select::{select, Selection};
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
 use crate::env::{scenario_config, training_episode_seed};
 use crate::nn::{DsrNet, ParametersExt};
+use crate::progress::Progress;
 use crate::rng::{stream_rng, Stream};
 
 /// Files a run writes into its directory.
@@ -76,8 +76,6 @@ const DATASET_STREAM: u64 = 17;
 pub struct DistillOptions {
     /// Run directory (created).
     pub out_dir: PathBuf,
-    /// Show a progress bar.
-    pub progress: bool,
     /// Also train one fresh student per loss on the final dataset and compare them.
     pub compare_losses: bool,
     /// Name of the teacher shown in the report (e.g. its path).
@@ -110,11 +108,14 @@ pub struct DistillSummary {
     pub selection: Option<Selection>,
 }
 
-/// Runs a distillation of the `.dsr` teacher in `teacher_bytes` with `cfg`.
+/// Runs a distillation of the `.dsr` teacher in `teacher_bytes` with `cfg`; `progress`
+/// hears the stages `dagger` (collection passes and epochs), `fits` (epochs), `selection`
+/// and `evaluation` (one unit per policy and swarm size).
 pub fn distill(
     cfg: &DistillConfig,
     teacher_bytes: &[u8],
     opts: &DistillOptions,
+    progress: &dyn Progress,
 ) -> anyhow::Result<DistillSummary> {
     cfg.validate()?;
     let mut teacher = Teacher::from_bytes(teacher_bytes)
@@ -151,16 +152,10 @@ pub fn distill(
     };
     let mut beta_rng = stream_rng(cfg.seed, Stream::Explore);
 
-    let n_compare = if opts.compare_losses { 3 } else { 0 };
-    // Final-fit epochs of every candidate, then one unit per size for the selection.
-    let final_fit_units = cfg.final_fit.as_ref().map_or(0, |f| {
-        u64::from(f.candidates) * u64::from(f.epochs) + cfg.uavs.len() as u64
-    });
-    let units = u64::from(cfg.rounds) * (cfg.uavs.len() as u64 + u64::from(cfg.epochs_per_round))
-        + n_compare * u64::from(cfg.rounds * cfg.epochs_per_round)
-        + final_fit_units
-        + (2 + n_compare) * cfg.uavs.len() as u64;
-    let bar = progress_bar(units, opts.progress);
+    progress.stage(
+        "dagger",
+        u64::from(cfg.rounds) * (cfg.uavs.len() as u64 + u64::from(cfg.epochs_per_round)),
+    );
 
     // 2. DAgger rounds: collect at every N, then train on everything kept so far.
     let mut episode_counter = 0u64;
@@ -179,7 +174,7 @@ pub fn distill(
         };
         let mut this_round = CollectStats::default();
         for &n in &cfg.uavs {
-            bar.set_message(format!("round {round}: collecting at N = {n}"));
+            progress.status(&format!("round {round}: collecting at N = {n}"));
             let plan = CollectPlan {
                 scenario: &collect_scenario,
                 n_uavs: n,
@@ -197,7 +192,7 @@ pub fn distill(
             .with_context(|| format!("collecting at {n} UAVs"))?;
             episode_counter += s.episodes;
             this_round += s;
-            bar.inc(1);
+            progress.advance(1);
         }
         collected += this_round;
         let decisions = (this_round.teacher_actions + this_round.student_actions).max(1);
@@ -236,11 +231,11 @@ pub fn distill(
                     ("distill/agreement", h.agreement),
                 ],
             )?;
-            bar.set_message(format!(
+            progress.status(&format!(
                 "round {round} epoch {epoch}: loss {:.4}, agreement {:.3}",
                 e.loss, h.agreement
             ));
-            bar.inc(1);
+            progress.advance(1);
             last = Some((e, h));
         }
         if let Some((e, h)) = last {
@@ -321,7 +316,7 @@ pub fn distill(
             }
         }
     }
-    let outputs = run_fits(&fits, &dataset, opts.jobs, &mut log, &bar)?;
+    let outputs = run_fits(&fits, &dataset, opts.jobs, &mut log, progress)?;
     let mut compare_nets = Vec::new();
     for &(loss, i) in &compare_fit {
         let bytes = export_checked(&outputs[i].net)?;
@@ -342,14 +337,15 @@ pub fn distill(
                 crate::checkpoint::write_atomic(&out.join(final_fit_file(k)), &bytes)?;
                 candidates.push((candidate_name(ff, k), bytes));
             }
-            bar.set_message("choosing the student on validation worlds");
+            progress.stage("selection", cfg.uavs.len() as u64);
+            progress.status("choosing the student on validation worlds");
             let sel = select(
                 teacher_bytes,
                 &candidates,
                 &eval_scenario,
                 &cfg.uavs,
                 ff.selection_episodes,
-                || bar.tick(),
+                || progress.tick(),
             )?;
             for row in &sel.rows {
                 let mut values = vec![
@@ -364,7 +360,7 @@ pub fn distill(
                     values.iter().map(|(k, v)| (k.as_str(), *v)).collect();
                 log.record(&[("kind", "selection")], &values)?;
             }
-            bar.inc(cfg.uavs.len() as u64);
+            progress.advance(cfg.uavs.len() as u64);
             let chosen = sel.chosen;
             selection = Some(sel);
             let student = match chosen {
@@ -393,20 +389,24 @@ pub fn distill(
         })
         .collect();
     if cfg.eval_episodes > 0 {
+        progress.stage(
+            "evaluation",
+            (2 + compare_nets.len() as u64) * cfg.uavs.len() as u64,
+        );
         for &n in &cfg.uavs {
-            bar.set_message(format!("evaluating at N = {n}"));
-            let tick = || bar.tick();
+            progress.status(&format!("evaluating at N = {n}"));
+            let tick = || progress.tick();
             let teacher_m =
                 evaluate_dsr(teacher_bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
-            bar.inc(1);
+            progress.advance(1);
             let student_m =
                 evaluate_dsr(&student_bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
-            bar.inc(1);
+            progress.advance(1);
             for (row, (_, bytes, _)) in compare.iter_mut().zip(&compare_nets) {
                 let m = evaluate_dsr(bytes, &eval_scenario, n, cfg.eval_episodes, tick)?;
                 row.success
                     .push((n, m.success.value, ratio(&m, &teacher_m)));
-                bar.inc(1);
+                progress.advance(1);
             }
             for (tag, m) in [("teacher", &teacher_m), ("student", &student_m)] {
                 log.record(
@@ -426,7 +426,7 @@ pub fn distill(
             });
         }
     }
-    bar.finish_and_clear();
+    progress.finish();
     log.flush()?;
 
     // 7. The report.
@@ -473,19 +473,6 @@ fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
 /// Student success over teacher success (`None` when the teacher never succeeds).
 pub fn ratio(student: &Metrics, teacher: &Metrics) -> Option<f64> {
     (teacher.success.value > 0.0).then(|| student.success.value / teacher.success.value)
-}
-
-fn progress_bar(len: u64, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar
 }
 
 /// Reads a teacher `.dsr` file.

@@ -1,27 +1,10 @@
-//! `dsrnet inspect`.
+//! What a `.dsr` model file or a training checkpoint holds, as text (`dsrnet inspect`
+//! prints it; the pipeline's model cards quote it).
 
-use std::path::PathBuf;
-
-use anyhow::Context;
 use dsrnet_runtime::Model;
 
 use crate::checkpoint::{looks_like_checkpoint, Checkpoint};
 use crate::config::TrainConfig;
-
-/// Arguments of `inspect`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct InspectArgs {
-    /// A `.dsr` model file or a training checkpoint.
-    pub file: PathBuf,
-}
-
-/// Runs `inspect`.
-pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
-    let bytes =
-        std::fs::read(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
-    print!("{}", describe(&bytes)?);
-    Ok(())
-}
 
 /// The human-readable description `inspect` prints.
 pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {

@@ -13,9 +13,13 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::config::{parse_student_spec, DistillConfig, FinalFit};
-use super::loss::{DistillLoss, SampleWeighting};
-use super::run::{distill, read_teacher, DistillOptions};
+use dsrnet_trainer::distill::run::read_teacher;
+use dsrnet_trainer::distill::{
+    distill, parse_student_spec, DistillConfig, DistillLoss, DistillOptions, FinalFit,
+    SampleWeighting,
+};
+
+use super::progress::{Bar, DISTILL_TEMPLATE};
 
 /// Arguments of `distill`; flags override the config file.
 #[derive(clap::Args, Debug, Clone)]
@@ -163,14 +167,14 @@ pub fn run(args: &DistillArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from("runs").join(cfg.run_name()));
     let opts = DistillOptions {
         out_dir,
-        progress: !args.quiet,
         compare_losses: args.compare_losses,
         teacher_name: args.teacher.display().to_string(),
         jobs: args.jobs.unwrap_or_else(|| {
             std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
         }),
     };
-    let s = distill(&cfg, &teacher, &opts)?;
+    let bar = Bar::new(!args.quiet, DISTILL_TEMPLATE);
+    let s = distill(&cfg, &teacher, &opts, &bar)?;
     println!(
         "distilled {} → {} parameters; agreement {:.1}% held out, {:.1}% training set; \
          student {}, report {}",
@@ -188,4 +192,94 @@ pub fn run(args: &DistillArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: DistillArgs,
+    }
+
+    #[test]
+    fn cli_flags_override_the_config() {
+        let dir = tempfile::tempdir().unwrap();
+        let student = dir.path().join("s.toml");
+        std::fs::write(&student, "d_model = 8\nn_heads = 2\nmlp_hidden = [8]\n").unwrap();
+        let cfg_path = dir.path().join("d.toml");
+        std::fs::write(&cfg_path, "rounds = 7\ntau = 0.5\n").unwrap();
+        let cli = <Cli as clap::Parser>::try_parse_from([
+            "distill",
+            "--teacher",
+            "t.dsr",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--student-config",
+            student.to_str().unwrap(),
+            "--loss",
+            "mse",
+            "--uavs",
+            "2,8",
+            "--tau",
+            "0.02",
+        ])
+        .unwrap();
+        let cfg = cli.args.resolve().unwrap();
+        assert_eq!(cfg.rounds, 7);
+        assert_eq!(cfg.tau, 0.02);
+        assert_eq!(cfg.uavs, vec![2, 8]);
+        assert_eq!(cfg.student.mlp_hidden, vec![8]);
+        assert_eq!(cfg.loss, DistillLoss::Mse);
+        assert_eq!(cfg.final_fit, None);
+
+        let parse = |extra: &[&str]| {
+            let mut argv = vec!["distill", "--teacher", "t.dsr"];
+            argv.extend_from_slice(extra);
+            <Cli as clap::Parser>::try_parse_from(argv)
+                .unwrap()
+                .args
+                .resolve()
+        };
+        let fit = parse(&["--final-fit", "nll", "--final-fit-epochs", "9"])
+            .unwrap()
+            .final_fit
+            .unwrap();
+        assert_eq!(
+            (fit.loss, fit.epochs, fit.selection_episodes),
+            (DistillLoss::Nll, 9, 100)
+        );
+        let err = parse(&["--final-fit-epochs", "9"]).unwrap_err().to_string();
+        assert!(err.contains("--final-fit"), "{err}");
+        let several = parse(&[
+            "--final-fit",
+            "kl",
+            "--final-fit-candidates",
+            "3",
+            "--final-fit-weighting",
+            "q-range",
+        ])
+        .unwrap()
+        .final_fit
+        .unwrap();
+        assert_eq!(
+            (several.candidates, several.weighting),
+            (3, SampleWeighting::QRange)
+        );
+        for flag in ["--final-fit-candidates", "--final-fit-weighting"] {
+            let value = if flag.ends_with("candidates") {
+                "3"
+            } else {
+                "q-range"
+            };
+            let err = parse(&[flag, value]).unwrap_err().to_string();
+            assert!(err.contains(flag), "{err}");
+        }
+        let err = parse(&["--final-fit", "kl", "--final-fit-candidates", "0"])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("final_fit.candidates"), "{err}");
+    }
 }

@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::checkpoint::Checkpoint;
-use crate::train::TrainState;
+use dsrnet_trainer::checkpoint::Checkpoint;
+use dsrnet_trainer::export::export_dsr;
+use dsrnet_trainer::train::TrainState;
 
 /// Arguments of `export`.
 #[derive(clap::Args, Debug, Clone)]
@@ -23,7 +24,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let ck = Checkpoint::load(&args.checkpoint)
         .with_context(|| format!("loading checkpoint {}", args.checkpoint.display()))?;
     let state = TrainState::from_checkpoint(&ck, None)?;
-    crate::export::export_dsr(&state.learner.agent, &args.out)?;
+    export_dsr(&state.learner.agent, &args.out)?;
     println!(
         "exported the online agent network ({} env steps) to {}",
         ck.counters.env_steps,

@@ -4,9 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::checkpoint::Checkpoint;
-use crate::config::{LearnerKind, TrainConfig};
-use crate::train::{train, transfer, TrainOptions, TrainSummary};
+use dsrnet_trainer::checkpoint::Checkpoint;
+use dsrnet_trainer::config::{LearnerKind, TrainConfig};
+use dsrnet_trainer::train::{train, transfer, TrainOptions, TrainSummary};
+
+use super::progress::{Bar, TRAIN_TEMPLATE};
 
 /// Arguments of `train`; flags override the config file.
 #[derive(clap::Args, Debug, Clone)]
@@ -60,7 +62,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         None => TrainConfig::default(),
     };
     let (cfg, opts) = resolve(args, cfg)?;
-    report(&train(cfg, &opts, args.steps)?);
+    let bar = Bar::new(!args.quiet, TRAIN_TEMPLATE);
+    let summary = train(cfg, &opts, args.steps, &bar)?;
+    report(&summary);
     Ok(())
 }
 
@@ -81,7 +85,9 @@ pub fn run_transfer(args: &TransferArgs) -> anyhow::Result<()> {
         }
     };
     let (cfg, opts) = resolve(&args.train, cfg)?;
-    report(&transfer(cfg, &args.from, &opts, args.train.steps)?);
+    let bar = Bar::new(!args.train.quiet, TRAIN_TEMPLATE);
+    let summary = transfer(cfg, &args.from, &opts, args.train.steps, &bar)?;
+    report(&summary);
     Ok(())
 }
 
@@ -104,7 +110,6 @@ fn resolve(args: &TrainArgs, mut cfg: TrainConfig) -> anyhow::Result<(TrainConfi
     let opts = TrainOptions {
         out_dir,
         resume: args.resume,
-        progress: !args.quiet,
     };
     Ok((cfg, opts))
 }

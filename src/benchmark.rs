@@ -1,0 +1,205 @@
+//! The benchmark evaluation: a set of controllers (baselines and `.dsr` models flown through
+//! the runtime) at every swarm size on the evaluation seeds `0..episodes`, the metrics table,
+//! its CSV, the Figure-8 plots and optional rendered episodes. `dsrnet eval`, `dsrnet demo`
+//! and the pipeline all run it through [`run`].
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+use dsrnet_sim::baselines::Baseline;
+use dsrnet_sim::render::Trajectory;
+use dsrnet_sim::{
+    evaluate_seeds, run_episode, Controller, DiscreteController, Env, Metrics, ScenarioConfig,
+};
+use dsrnet_trainer::progress::Progress;
+
+use crate::figures;
+use crate::policy::RuntimePolicy;
+
+/// What to evaluate on and where the files go.
+#[derive(Clone, Debug)]
+pub struct Benchmark {
+    /// The world.
+    pub scenario: ScenarioConfig,
+    /// Swarm sizes.
+    pub uavs: Vec<usize>,
+    /// Episodes per swarm size (evaluation seeds `0..episodes`).
+    pub episodes: u64,
+    /// Output directory (created).
+    pub out: PathBuf,
+    /// Also draw and export the first episode of each controller at the largest N.
+    pub render: bool,
+}
+
+/// A controller to evaluate: a report name and a factory (one fresh controller per N).
+pub struct NamedController {
+    /// Name in the table and the CSV.
+    pub name: String,
+    /// Builds a fresh controller.
+    pub make: Box<dyn Fn() -> anyhow::Result<Box<dyn Controller>>>,
+}
+
+/// The `baselines` (each once), then every `.dsr` file in `models` (named by its file stem,
+/// primed when two share one); each model is loaded now, so a bad file fails before anything
+/// runs.
+pub fn contenders(
+    baselines: &[Baseline],
+    models: &[PathBuf],
+) -> anyhow::Result<Vec<NamedController>> {
+    let mut out: Vec<NamedController> = Vec::new();
+    for &b in baselines {
+        if out.iter().any(|n| n.name == b.name()) {
+            continue;
+        }
+        out.push(NamedController {
+            name: b.name().to_string(),
+            make: Box::new(move || Ok(b.controller())),
+        });
+    }
+    for path in models {
+        // Fail now, not after the baselines have run, on a missing or corrupt file.
+        RuntimePolicy::load(path)?;
+        let mut name = path
+            .file_stem()
+            .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
+        while out.iter().any(|n| n.name == name) {
+            name.push('\'');
+        }
+        let path = path.clone();
+        out.push(NamedController {
+            name,
+            make: Box::new(move || {
+                Ok(
+                    Box::new(DiscreteController::new(RuntimePolicy::load(&path)?))
+                        as Box<dyn Controller>,
+                )
+            }),
+        });
+    }
+    Ok(out)
+}
+
+/// Evaluates `controllers` at every N of `b`, prints the table, writes the CSV, the plots
+/// (and the renders); returns `(name, metrics)` per controller × N. `progress` hears one
+/// stage, `benchmark`, in episodes.
+pub fn run(
+    b: &Benchmark,
+    controllers: &[NamedController],
+    progress: &dyn Progress,
+) -> anyhow::Result<Vec<(String, Metrics)>> {
+    if b.uavs.is_empty() {
+        bail!("--uavs needs at least one swarm size");
+    }
+    if b.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let config = &b.scenario;
+    for &n in &b.uavs {
+        Env::new(config.clone(), n).with_context(|| format!("swarm size {n}"))?;
+    }
+    std::fs::create_dir_all(&b.out).with_context(|| format!("creating {}", b.out.display()))?;
+
+    progress.stage(
+        "benchmark",
+        controllers.len() as u64 * b.uavs.len() as u64 * b.episodes,
+    );
+    let mut results = Vec::new();
+    for nc in controllers {
+        for &n in &b.uavs {
+            progress.status(&format!("{} N={n}", nc.name));
+            let mut ctl = (nc.make)()?;
+            let m = evaluate_seeds(&mut ctl, config, n, 0..b.episodes, |_| progress.advance(1))?;
+            results.push((nc.name.clone(), m));
+        }
+    }
+    progress.finish();
+
+    println!("{}", table(config.name, &results));
+    let csv_path = b.out.join("metrics.csv");
+    let mut csv = format!("scenario,{}\n", Metrics::CSV_HEADER);
+    for (name, m) in &results {
+        let _ = writeln!(csv, "{},{}", config.name, m.csv_row(name));
+    }
+    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    println!("wrote {}", csv_path.display());
+    if b.uavs.len() > 1 {
+        for p in figures::write_figure_8(&results, &b.out)? {
+            println!("wrote {p}");
+        }
+    }
+
+    if b.render {
+        let n = *b.uavs.iter().max().unwrap_or(&2);
+        for nc in controllers {
+            let mut env = Env::new(config.clone(), n)?;
+            let mut ctl = (nc.make)()?;
+            let mut traj = Trajectory::new(&env);
+            run_episode(&mut env, &mut ctl, 0, |e| traj.record(e));
+            let stem = b.out.join(format!("{}_n{n}_seed0", nc.name));
+            let svg = stem.with_extension("svg");
+            traj.write_svg(&svg)
+                .with_context(|| format!("drawing {}", svg.display()))?;
+            let json = stem.with_extension("json");
+            traj.write_json(&json)
+                .with_context(|| format!("writing {}", json.display()))?;
+            println!("wrote {} and {}", svg.display(), json.display());
+        }
+    }
+    Ok(results)
+}
+
+fn pct(p: &dsrnet_sim::Proportion) -> String {
+    format!(
+        "{:5.1} [{:5.1},{:5.1}]",
+        100.0 * p.value,
+        100.0 * p.low,
+        100.0 * p.high
+    )
+}
+
+/// The metrics as a fixed-width text table (percentages with Wilson 95 % intervals).
+pub fn table(scenario: &str, results: &[(String, Metrics)]) -> String {
+    let w = results
+        .iter()
+        .map(|(name, _)| name.len())
+        .max()
+        .unwrap_or(0)
+        .max("controller".len());
+    let mut s = format!(
+        "{scenario}: % of UAVs (episode_success: % of episodes), Wilson 95% intervals\n\
+         {:<w$} {:>3} {:>5}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:>7}  {:>7}\n",
+        "controller",
+        "N",
+        "eps",
+        "uav_uav_safe",
+        "uav_obstacle_safe",
+        "success",
+        "episode_success",
+        "arrived",
+        "timeout",
+        "ttg_s",
+        "minsep_m"
+    );
+    for (name, m) in results {
+        let ttg = m
+            .mean_time_to_goal_s
+            .map_or("-".to_string(), |t| format!("{t:.2}"));
+        let _ = writeln!(
+            s,
+            "{:<w$} {:>3} {:>5}  {}  {}  {}  {}  {}  {}  {:>7}  {:>7.3}",
+            name,
+            m.n_uavs,
+            m.episodes,
+            pct(&m.uav_uav_safe),
+            pct(&m.uav_obstacle_safe),
+            pct(&m.success),
+            pct(&m.episode_success),
+            pct(&m.arrived),
+            pct(&m.timeout),
+            ttg,
+            m.mean_min_separation_m
+        );
+    }
+    s
+}
