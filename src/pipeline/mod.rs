@@ -28,6 +28,7 @@ use anyhow::Context;
 use dsrnet_trainer::best::BEST_MODEL_FILE;
 use dsrnet_trainer::config::TrainConfig;
 use dsrnet_trainer::distill::{distill, DistillOptions};
+use dsrnet_trainer::env::FIRST_VALIDATION_SEED;
 
 pub use config::{PipelineConfig, QUICK_TOML};
 use runs::{run_all, run_training, RunSpec, Task};
@@ -39,15 +40,30 @@ use dsrnet_trainer::progress::Silent;
 use crate::benchmark::{self, Benchmark};
 use crate::cli::progress::{Bar, EPISODES_TEMPLATE};
 
+/// `n` with a comma between groups of three digits (900000 → "900,000"), as the cards write
+/// seeds.
+fn with_thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::with_capacity(digits.len() + digits.len() / 3);
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
 /// How the final fit entered the shipped student, for the card ("" without one).
 fn final_fit_sentence(d: &dsrnet_trainer::distill::DistillConfig) -> String {
     match &d.final_fit {
         Some(f) => format!(
             "Then {} on the final dataset; of the fits and the DAgger student, the one with \
              the highest worst success ratio to the teacher on {} validation worlds per N \
-             (seeds from 900,000) is this file (which one: `distill/report.md`). ",
+             (seeds from {}) is this file (which one: `distill/report.md`). ",
             f.describe(),
-            f.selection_episodes
+            f.selection_episodes,
+            with_thousands(FIRST_VALIDATION_SEED)
         ),
         None => String::new(),
     }
@@ -323,7 +339,7 @@ fn write_cards(
         "`cargo run --release -- pipeline --config configs/pipeline.toml` (its `[teacher]` \
          table is `configs/teacher-4.toml`): {:?} with the N-invariant mixer, {} UAVs, seed \
          {}, {} env steps, agent d_model {} / {} heads / MLP {:?}. This file is the \
-         best greedy validation snapshot (validation seeds 900,000..{}, never the benchmark's \
+         best greedy validation snapshot (validation seeds {}..{}, never the benchmark's \
          0..N){}. Wall time {} on {machine}, sharing the machine with the pipeline's other \
          runs ({} jobs, each trainer on up to 2 threads).",
         t.learner,
@@ -333,7 +349,8 @@ fn write_cards(
         t.agent.d_model,
         t.agent.n_heads,
         t.agent.mlp_hidden,
-        900_000 + u64::from(t.eval_episodes.max(1)) - 1,
+        with_thousands(FIRST_VALIDATION_SEED),
+        FIRST_VALIDATION_SEED + u64::from(t.eval_episodes.max(1)) - 1,
         best.map_or(String::new(), |b| format!(
             ": validation success {:.3} [{:.3}, {:.3}] at {} env steps ({} updates)",
             b.success, b.success_lo, b.success_hi, b.env_steps, b.updates

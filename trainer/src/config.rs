@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::nn::DsrNetConfig;
 use crate::optim::OptimizerKind;
 
 /// Which world the run trains in.
@@ -66,44 +67,6 @@ impl Default for TargetUpdate {
     }
 }
 
-/// Size of the DSRNet agent network (see `docs/NETWORK.md`).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AgentNetConfig {
-    /// Token width `d` (default 64, the teacher).
-    pub d_model: usize,
-    /// Attention heads; must divide `d_model` (default 4).
-    pub n_heads: usize,
-    /// MLP hidden sizes after the attention pooling (default [128, 128]).
-    pub mlp_hidden: Vec<usize>,
-}
-
-impl AgentNetConfig {
-    /// The reference teacher: d 64, 4 heads, MLP 128, 128.
-    pub fn teacher() -> Self {
-        AgentNetConfig {
-            d_model: 64,
-            n_heads: 4,
-            mlp_hidden: vec![128, 128],
-        }
-    }
-
-    /// The reference student: d 16, 2 heads, MLP 32, 32.
-    pub fn student() -> Self {
-        AgentNetConfig {
-            d_model: 16,
-            n_heads: 2,
-            mlp_hidden: vec![32, 32],
-        }
-    }
-}
-
-impl Default for AgentNetConfig {
-    fn default() -> Self {
-        AgentNetConfig::teacher()
-    }
-}
-
 /// Size of the N-invariant mixer.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -144,7 +107,7 @@ pub struct TrainConfig {
     /// Learning algorithm (default `qmix`).
     pub learner: LearnerKind,
     /// Agent network size (default: the teacher).
-    pub agent: AgentNetConfig,
+    pub agent: DsrNetConfig,
     /// Mixer size (default d_embed 32, d_mix 32; unused by `iddqn`).
     pub mixer: MixerNetConfig,
     /// Discount γ (default 0.99).
@@ -224,7 +187,7 @@ impl Default for TrainConfig {
             n_uavs: 4,
             total_env_steps: 500_000,
             learner: LearnerKind::default(),
-            agent: AgentNetConfig::default(),
+            agent: DsrNetConfig::default(),
             mixer: MixerNetConfig::default(),
             gamma: 0.99,
             n_step: 1,

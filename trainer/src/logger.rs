@@ -1,9 +1,64 @@
-//! Metrics logs of a run: `metrics.jsonl` (every record, namespaced keys) plus
-//! `train.csv` and `eval.csv` (fixed columns, for plotting).
+//! Metrics logs: [`JsonlLog`], the one JSON Lines writer (a training run's and a
+//! distillation's `metrics.jsonl`), and [`MetricsLog`], a training run's logs: its
+//! `metrics.jsonl` (every record, namespaced keys) plus `train.csv` and `eval.csv` (fixed
+//! columns, for plotting).
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+/// A JSON Lines file: one JSON object per record, keys sorted as `serde_json` sorts them.
+#[derive(Debug)]
+pub struct JsonlLog<W: Write = BufWriter<File>> {
+    out: W,
+}
+
+impl JsonlLog {
+    /// Creates (truncating) `path`, buffered.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        Ok(JsonlLog::new(BufWriter::new(File::create(path)?)))
+    }
+}
+
+impl<W: Write> JsonlLog<W> {
+    /// Records go to `out`.
+    pub fn new(out: W) -> Self {
+        JsonlLog { out }
+    }
+
+    /// Writes one record of string tags and numeric values.
+    pub fn record(&mut self, tags: &[(&str, &str)], values: &[(&str, f64)]) -> std::io::Result<()> {
+        self.record_counted(tags, &[], values)
+    }
+
+    /// Writes one record: string tags, integer counters (written as integers: `"env_steps":
+    /// 400`, not `400.0`), then numeric values; non-finite values are dropped, JSON has no NaN.
+    pub fn record_counted(
+        &mut self,
+        tags: &[(&str, &str)],
+        counters: &[(&str, u64)],
+        values: &[(&str, f64)],
+    ) -> std::io::Result<()> {
+        let mut obj = serde_json::Map::new();
+        for (k, v) in tags {
+            obj.insert((*k).to_owned(), serde_json::Value::String((*v).to_owned()));
+        }
+        for (k, v) in counters {
+            obj.insert((*k).to_owned(), (*v).into());
+        }
+        for (k, v) in values {
+            if let Some(n) = serde_json::Number::from_f64(*v) {
+                obj.insert((*k).to_owned(), serde_json::Value::Number(n));
+            }
+        }
+        writeln!(self.out, "{}", serde_json::Value::Object(obj))
+    }
+
+    /// Flushes to disk.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
 
 /// Columns of `train.csv` (after `env_steps,episodes,updates`).
 pub const TRAIN_KEYS: [&str; 8] = [
@@ -33,7 +88,7 @@ pub const EVAL_KEYS: [&str; 9] = [
 /// Appends metric records to a run directory.
 #[derive(Debug)]
 pub struct MetricsLog {
-    jsonl: File,
+    jsonl: JsonlLog<File>,
     train_csv: File,
     eval_csv: File,
 }
@@ -87,7 +142,7 @@ impl MetricsLog {
             )?;
         }
         Ok(MetricsLog {
-            jsonl: open(&jsonl_path)?,
+            jsonl: JsonlLog::new(open(&jsonl_path)?),
             train_csv,
             eval_csv,
         })
@@ -101,16 +156,15 @@ impl MetricsLog {
         values: &[(&str, f64)],
     ) -> std::io::Result<()> {
         let (env_steps, episodes, updates) = counters;
-        let mut obj = serde_json::Map::new();
-        obj.insert("env_steps".into(), env_steps.into());
-        obj.insert("episodes".into(), episodes.into());
-        obj.insert("updates".into(), updates.into());
-        for (k, v) in values {
-            if let Some(n) = serde_json::Number::from_f64(*v) {
-                obj.insert((*k).to_owned(), serde_json::Value::Number(n));
-            }
-        }
-        writeln!(self.jsonl, "{}", serde_json::Value::Object(obj))?;
+        self.jsonl.record_counted(
+            &[],
+            &[
+                ("env_steps", env_steps),
+                ("episodes", episodes),
+                ("updates", updates),
+            ],
+            values,
+        )?;
         let (keys, csv): (&[&str], &mut File) = match kind {
             RecordKind::Train => (&TRAIN_KEYS, &mut self.train_csv),
             RecordKind::Eval => (&EVAL_KEYS, &mut self.eval_csv),

@@ -49,6 +49,9 @@ pub enum Stream {
     Replay = 3,
     /// Training-episode seeds.
     EpisodeSeeds = 4,
+    /// Distillation: the dataset's held-out split by episode and its reservoirs. (17, not
+    /// 5: the number is part of every stored distillation's results.)
+    Dataset = 17,
 }
 
 /// The generator of `stream` for run seed `seed`.

@@ -3,7 +3,7 @@
 //! written, and the DAgger rounds label student-flown states with the teacher.
 
 use dsrnet_runtime::{random_model_bytes, Architecture, Model, Observation, OwnState, Scratch};
-use dsrnet_trainer::config::{AgentNetConfig, Scenario};
+use dsrnet_trainer::config::Scenario;
 use dsrnet_trainer::controller::argmax;
 use dsrnet_trainer::distill::collect::{collect, Behaviour, CollectPlan};
 use dsrnet_trainer::distill::{
@@ -38,7 +38,7 @@ fn tiny_cfg() -> DistillConfig {
         eval_episodes: 2,
         dataset_capacity: 2000,
         holdout_fraction: 0.3,
-        student: AgentNetConfig {
+        student: DsrNetConfig {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![16],

@@ -3,9 +3,10 @@
 
 use dsrnet_runtime::{Action, Observation};
 use dsrnet_sim::DiscreteController;
-use dsrnet_trainer::config::{AgentNetConfig, LearnerKind, MixerNetConfig, Scenario, TrainConfig};
+use dsrnet_trainer::config::{LearnerKind, MixerNetConfig, Scenario, TrainConfig};
 use dsrnet_trainer::env::scenario_config;
 use dsrnet_trainer::eval::evaluate_greedy;
+use dsrnet_trainer::nn::DsrNetConfig;
 use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, TrainState, CHECKPOINT_FILE};
 use rand::{Rng, SeedableRng};
@@ -20,7 +21,7 @@ fn easy() -> TrainConfig {
         n_uavs: 2,
         total_env_steps: 24_000,
         learner: LearnerKind::Qmix,
-        agent: AgentNetConfig {
+        agent: DsrNetConfig {
             d_model: 16,
             n_heads: 2,
             mlp_hidden: vec![32],

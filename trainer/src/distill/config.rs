@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::loss::{DistillLoss, SampleWeighting};
-use crate::config::{AgentNetConfig, Scenario};
+use crate::config::Scenario;
 use crate::nn::DsrNetConfig;
 
 /// A distillation run.
@@ -54,7 +54,7 @@ pub struct DistillConfig {
     /// Run seed: student init, shuffling, collection seeds, β draws (default 0).
     pub seed: u64,
     /// Student size (default the reference student: d 16, 2 heads, MLP 32, 32).
-    pub student: AgentNetConfig,
+    pub student: DsrNetConfig,
     /// A fresh fit on the final dataset after the DAgger rounds, shipped instead of the
     /// DAgger student when it does better on validation worlds (default none).
     pub final_fit: Option<FinalFit>,
@@ -210,7 +210,7 @@ impl Default for DistillConfig {
             grad_clip_norm: 10.0,
             eval_episodes: 100,
             seed: 0,
-            student: AgentNetConfig::student(),
+            student: DsrNetConfig::student(),
             final_fit: None,
         }
     }
@@ -253,11 +253,6 @@ impl DistillConfig {
     pub fn to_toml(&self) -> String {
         // A struct of plain fields always serialises.
         toml::to_string(self).unwrap_or_default()
-    }
-
-    /// The student's network sizes.
-    pub fn student_net(&self) -> DsrNetConfig {
-        agent_to_net(&self.student)
     }
 
     /// `{scenario}__{exp_name}-{loss}__{seed}`, the default run directory name.
@@ -339,27 +334,18 @@ impl DistillConfig {
                 ));
             }
         }
-        self.student_net()
+        self.student
             .validate()
             .map_err(|e| DistillConfigError::Invalid(format!("student: {e}")))
     }
 }
 
-/// The trainer's network config as the nn module's.
-pub fn agent_to_net(a: &AgentNetConfig) -> DsrNetConfig {
-    DsrNetConfig {
-        d_model: a.d_model,
-        n_heads: a.n_heads,
-        mlp_hidden: a.mlp_hidden.clone(),
-    }
-}
-
 /// A student size from a preset name (`student`, `teacher`) or a TOML file holding
 /// `d_model`, `n_heads` and `mlp_hidden`.
-pub fn parse_student_spec(spec: &str) -> anyhow::Result<AgentNetConfig> {
+pub fn parse_student_spec(spec: &str) -> anyhow::Result<DsrNetConfig> {
     match spec {
-        "student" => Ok(AgentNetConfig::student()),
-        "teacher" => Ok(AgentNetConfig::teacher()),
+        "student" => Ok(DsrNetConfig::student()),
+        "teacher" => Ok(DsrNetConfig::teacher()),
         path => {
             let text = std::fs::read_to_string(path).map_err(|e| {
                 anyhow::anyhow!(
@@ -471,7 +457,7 @@ mod tests {
         );
         assert_eq!(
             parse_student_spec("student").unwrap(),
-            AgentNetConfig::student()
+            DsrNetConfig::student()
         );
         assert!(parse_student_spec("/no/such/file.toml").is_err());
     }

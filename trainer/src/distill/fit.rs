@@ -8,8 +8,8 @@ use std::sync::Mutex;
 
 use super::config::FinalFit;
 use super::dataset::{Dataset, Sample};
-use super::log::JsonlLog;
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
+use crate::logger::JsonlLog;
 use crate::nn::DsrNet;
 use crate::progress::Progress;
 use crate::rng::{stream_rng, Stream};

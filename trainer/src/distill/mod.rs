@@ -34,7 +34,6 @@ pub mod config;
 pub mod dataset;
 pub mod eval;
 pub mod fit;
-pub mod log;
 pub mod loss;
 pub mod report;
 pub mod run;

@@ -7,20 +7,18 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use dsrnet_sim::{Metrics, ScenarioConfig};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 use super::collect::{collect, Behaviour, CollectPlan, CollectStats, Teacher};
 use super::config::{candidate_seed, DistillConfig, FinalFit, FitStart};
 use super::dataset::Dataset;
 use super::eval::evaluate_dsr;
 use super::fit::{eval_split, run_fits, Fit};
-use super::log::JsonlLog;
 use super::loss::{DistillLoss, SampleWeighting};
 use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
 use super::select::{select, Selection};
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
 use crate::env::{scenario_config, training_episode_seed};
+use crate::logger::JsonlLog;
 use crate::nn::{DsrNet, ParametersExt};
 use crate::progress::Progress;
 use crate::rng::{stream_rng, Stream};
@@ -60,16 +58,13 @@ fn candidate_name(ff: &FinalFit, k: u32) -> String {
         format!("{base} #{k}")
     }
 }
-/// The metrics log.
+/// The metrics log: one JSON object per line, metric names namespaced `distill/*`, plus the
+/// counters (`round`, `epoch`, `updates`) and the `kind` and `loss` a record belongs to.
 pub const LOG_FILE: &str = "metrics.jsonl";
 /// The report.
 pub const REPORT_FILE: &str = "report.md";
 /// The resolved config.
 pub const CONFIG_FILE: &str = "config.toml";
-
-/// Random stream of the dataset's episode split and reservoirs (the learner's streams are
-/// 1..=4; this one is distillation's own).
-const DATASET_STREAM: u64 = 17;
 
 /// How to run (not part of the experiment's config).
 #[derive(Clone, Debug)]
@@ -127,7 +122,7 @@ pub fn distill(
     let collect_scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
 
     // 1. The student, its trainer and the (empty) dataset, each on its own seeded stream.
-    let init = DsrNet::init(&cfg.student_net(), &mut stream_rng(cfg.seed, Stream::Init))?;
+    let init = DsrNet::init(&cfg.student, &mut stream_rng(cfg.seed, Stream::Init))?;
     let settings = TrainSettings {
         loss: cfg.loss,
         tau: cfg.tau,
@@ -138,8 +133,7 @@ pub fn distill(
     };
     let mut trainer =
         StudentTrainer::new(init.clone(), settings, stream_rng(cfg.seed, Stream::Replay));
-    let mut dataset_rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    dataset_rng.set_stream(DATASET_STREAM);
+    let dataset_rng = stream_rng(cfg.seed, Stream::Dataset);
     let mut dataset = if cfg.per_size_capacity {
         Dataset::per_size(
             cfg.dataset_capacity,
@@ -272,7 +266,7 @@ pub fn distill(
             let start = match (ff.start, k) {
                 (FitStart::Fresh, 0) => init.clone(),
                 (FitStart::Fresh, _) => {
-                    DsrNet::init(&cfg.student_net(), &mut stream_rng(seed, Stream::Init))?
+                    DsrNet::init(&cfg.student, &mut stream_rng(seed, Stream::Init))?
                 }
                 (FitStart::Dagger, _) => trainer.net.clone(),
             };
@@ -464,7 +458,7 @@ pub fn distill(
 
 /// Exports `net` as `.dsr` bytes and checks that they load in the runtime.
 fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
-    let bytes = crate::export::dsr_bytes(net)?;
+    let bytes = net.export_dsr().context("exporting the student")?;
     dsrnet_runtime::Model::from_bytes_owned(&bytes)
         .map_err(|e| anyhow::anyhow!("the exported student does not load: {e}"))?;
     Ok(bytes)

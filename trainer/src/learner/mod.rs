@@ -16,7 +16,7 @@ pub use qmix::{qmix_td_loss, TdLoss};
 use rand::Rng;
 
 use crate::config::{LearnerKind, TargetUpdate, TrainConfig};
-use crate::nn::{DsrNet, DsrNetConfig, Mixer, MixerConfig, ParamError, ParametersExt};
+use crate::nn::{DsrNet, Mixer, MixerConfig, ParamError, ParametersExt};
 use crate::optim::{clip_grad_norm, Optimizer};
 use crate::replay::Episode;
 
@@ -32,15 +32,6 @@ pub struct UpdateStats {
     pub q_taken_mean: f32,
     /// Mean TD target.
     pub target_mean: f32,
-}
-
-/// The agent network's config in the nn module's terms.
-pub fn agent_net_config(cfg: &TrainConfig) -> DsrNetConfig {
-    DsrNetConfig {
-        d_model: cfg.agent.d_model,
-        n_heads: cfg.agent.n_heads,
-        mlp_hidden: cfg.agent.mlp_hidden.clone(),
-    }
 }
 
 /// The mixer's config in the nn module's terms.
@@ -78,7 +69,7 @@ pub struct Learner {
 impl Learner {
     /// Freshly initialised networks (targets equal to the online ones) for `cfg`.
     pub fn init<R: Rng>(cfg: &TrainConfig, rng: &mut R) -> anyhow::Result<Self> {
-        let agent = DsrNet::init(&agent_net_config(cfg), rng)?;
+        let agent = DsrNet::init(&cfg.agent, rng)?;
         let mixer = match cfg.learner {
             LearnerKind::Qmix => {
                 let m = Mixer::init(&mixer_net_config(cfg), rng)?;

@@ -17,8 +17,9 @@
 
 use std::cell::RefCell;
 
-use dsrnet_runtime::{D_ENT, D_OWN, N_ACTIONS};
+use dsrnet_runtime::{Architecture, D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use super::activation::relu_backward;
 use super::attention::{sized, AttentionCache, AttentionPool, AttentionScratch};
@@ -29,14 +30,16 @@ use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
 use super::params::{visit_prefixed, visit_prefixed_mut, Parameters, ParametersExt};
 
-/// Sizes of a DSRNet agent.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// Sizes of a DSRNet agent (see `docs/NETWORK.md`): the `[agent]` table of a training
+/// config and the `[student]` table of a distillation config.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DsrNetConfig {
-    /// Token size d (default teacher 64).
+    /// Token width d (default 64, the teacher).
     pub d_model: usize,
-    /// Attention heads H; must divide `d_model` (default teacher 4).
+    /// Attention heads H; must divide `d_model` (default 4).
     pub n_heads: usize,
-    /// MLP hidden sizes (default teacher [128, 128]).
+    /// MLP hidden sizes after the attention pooling (default [128, 128]).
     pub mlp_hidden: Vec<usize>,
 }
 
@@ -73,23 +76,21 @@ impl core::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl Default for DsrNetConfig {
+    fn default() -> Self {
+        DsrNetConfig::teacher()
+    }
+}
+
 impl DsrNetConfig {
-    /// The reference teacher: d 64, 4 heads, MLP 128, 128 (53,065 parameters).
+    /// The reference teacher, [`Architecture::teacher`]: d 64, 4 heads, MLP 128, 128.
     pub fn teacher() -> Self {
-        DsrNetConfig {
-            d_model: 64,
-            n_heads: 4,
-            mlp_hidden: vec![128, 128],
-        }
+        DsrNetConfig::from_architecture(&Architecture::teacher())
     }
 
-    /// The reference student: d 16, 2 heads, MLP 32, 32 (4,057 parameters).
+    /// The reference student, [`Architecture::student`]: d 16, 2 heads, MLP 32, 32.
     pub fn student() -> Self {
-        DsrNetConfig {
-            d_model: 16,
-            n_heads: 2,
-            mlp_hidden: vec![32, 32],
-        }
+        DsrNetConfig::from_architecture(&Architecture::student())
     }
 
     /// Checks the sizes.

@@ -1,7 +1,8 @@
 //! Tiny configurations shared by the trainer's integration tests.
 #![allow(dead_code)]
 
-use dsrnet_trainer::config::{AgentNetConfig, LearnerKind, MixerNetConfig, Scenario, TrainConfig};
+use dsrnet_trainer::config::{LearnerKind, MixerNetConfig, Scenario, TrainConfig};
+use dsrnet_trainer::nn::DsrNetConfig;
 
 /// A run small enough for a debug-build test: 2 UAVs in the open corridor, d 8 networks,
 /// 60-step episodes, batches of 4 episodes.
@@ -12,7 +13,7 @@ pub fn tiny(learner: LearnerKind, total_env_steps: u64) -> TrainConfig {
         n_uavs: 2,
         total_env_steps,
         learner,
-        agent: AgentNetConfig {
+        agent: DsrNetConfig {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![8],
