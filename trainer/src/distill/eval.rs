@@ -6,6 +6,11 @@ use std::ops::Range;
 use dsrnet_runtime::{Action, Model, Observation, Scratch};
 use dsrnet_sim::{evaluate_seeds, DiscreteController, Metrics, ScenarioConfig};
 
+/// Student success over teacher success (`None` when the teacher never succeeds).
+pub fn ratio(student: &Metrics, teacher: &Metrics) -> Option<f64> {
+    (teacher.success.value > 0.0).then(|| student.success.value / teacher.success.value)
+}
+
 /// The benchmark metrics of the model in `bytes` at `n_uavs` over the evaluation seeds
 /// `0..episodes`; `on_episode` is called after each episode (progress).
 pub fn evaluate_dsr(

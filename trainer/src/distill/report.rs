@@ -300,7 +300,7 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
             "| N | teacher success | student success | ratio | teacher uav_uav_safe | student uav_uav_safe | teacher uav_obstacle_safe | student uav_obstacle_safe |\n|---|---|---|---|---|---|---|---|"
         );
         for e in r.eval {
-            let ratio = super::run::ratio(&e.student, &e.teacher);
+            let ratio = super::eval::ratio(&e.student, &e.teacher);
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} |",

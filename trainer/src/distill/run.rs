@@ -6,12 +6,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dsrnet_sim::{Metrics, ScenarioConfig};
+use dsrnet_sim::ScenarioConfig;
 
 use super::collect::{collect, Behaviour, CollectPlan, CollectStats, Teacher};
 use super::config::{candidate_seed, DistillConfig, FinalFit, FitStart};
 use super::dataset::Dataset;
-use super::eval::evaluate_dsr;
+use super::eval::{evaluate_dsr, ratio};
 use super::fit::{eval_split, run_fits, Fit};
 use super::loss::{DistillLoss, SampleWeighting};
 use super::report::{write_report, CompareRow, EvalRow, ReportInput, RoundRow};
@@ -462,11 +462,6 @@ fn export_checked(net: &DsrNet) -> anyhow::Result<Vec<u8>> {
     dsrnet_runtime::Model::from_bytes_owned(&bytes)
         .map_err(|e| anyhow::anyhow!("the exported student does not load: {e}"))?;
     Ok(bytes)
-}
-
-/// Student success over teacher success (`None` when the teacher never succeeds).
-pub fn ratio(student: &Metrics, teacher: &Metrics) -> Option<f64> {
-    (teacher.success.value > 0.0).then(|| student.success.value / teacher.success.value)
 }
 
 /// Reads a teacher `.dsr` file.
