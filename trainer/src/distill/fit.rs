@@ -6,8 +6,9 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use super::config::FinalFit;
+use super::config::{candidate_seed, DistillConfig, FinalFit, FitStart};
 use super::dataset::{Dataset, Sample};
+use super::loss::DistillLoss;
 use super::train::{held_out_stats, HeldOutStats, StudentTrainer, TrainSettings};
 use crate::logger::JsonlLog;
 use crate::nn::DsrNet;
@@ -94,6 +95,123 @@ impl Fit {
         Ok(FitOutput {
             net: t.net,
             held_out,
+        })
+    }
+}
+
+/// The fits a run makes on its final dataset: the final-fit candidates (from scratch, or more
+/// epochs of the DAgger student), then the loss comparison's fresh students. A compared loss
+/// whose run would be exactly the final fit's candidate 0 reuses it instead of training it
+/// twice.
+#[derive(Clone, Debug)]
+pub struct FitPlan {
+    /// Every fit to run, the candidates first.
+    pub fits: Vec<Fit>,
+    /// How many of `fits` are final-fit candidates.
+    pub n_candidates: usize,
+    /// Per compared loss, the index of its fit in `fits`.
+    pub compare: Vec<(DistillLoss, usize)>,
+}
+
+/// What the fits produced, [`FitPlan`] order undone.
+#[derive(Clone, Debug)]
+pub struct FitResults {
+    /// The final-fit candidates, candidate `k` at index `k`.
+    pub candidates: Vec<FitOutput>,
+    /// The loss comparison's students, in [`DistillLoss::ALL`] order.
+    pub compare: Vec<(DistillLoss, FitOutput)>,
+}
+
+impl FitPlan {
+    /// The fits of `cfg` (with the loss comparison when `compare_losses`): candidates start
+    /// from `init` (the run's initial weights; candidate k > 0 from those of
+    /// `candidate_seed(seed, k)`) or from `dagger` (the DAgger student), the comparison from
+    /// `init`, each with `settings` but its own loss.
+    pub fn new(
+        cfg: &DistillConfig,
+        compare_losses: bool,
+        init: &DsrNet,
+        dagger: &DsrNet,
+        settings: TrainSettings,
+    ) -> anyhow::Result<Self> {
+        let mut fits = Vec::new();
+        if let Some(ff) = &cfg.final_fit {
+            for k in 0..ff.candidates {
+                let seed = candidate_seed(cfg.seed, k);
+                let start = match (ff.start, k) {
+                    (FitStart::Fresh, 0) => init.clone(),
+                    (FitStart::Fresh, _) => {
+                        DsrNet::init(&cfg.student, &mut stream_rng(seed, Stream::Init))?
+                    }
+                    (FitStart::Dagger, _) => dagger.clone(),
+                };
+                fits.push(Fit {
+                    start,
+                    settings: TrainSettings {
+                        loss: ff.loss,
+                        weighting: ff.weighting,
+                        ..settings
+                    },
+                    seed,
+                    epochs: ff.epochs,
+                    schedule: Some(*ff),
+                    kind: "final_fit",
+                    candidate: Some(k),
+                });
+            }
+        }
+        let n_candidates = fits.len();
+        // As long as the DAgger student trained in all.
+        let compare_epochs = cfg.rounds * cfg.epochs_per_round;
+        let mut compare = Vec::new();
+        if compare_losses {
+            for loss in DistillLoss::ALL {
+                let reused = cfg
+                    .final_fit
+                    .as_ref()
+                    .is_some_and(|ff| ff.is_plain_fit(loss, compare_epochs));
+                if reused {
+                    compare.push((loss, 0));
+                } else {
+                    compare.push((loss, fits.len()));
+                    fits.push(Fit {
+                        start: init.clone(),
+                        settings: TrainSettings { loss, ..settings },
+                        seed: cfg.seed,
+                        epochs: compare_epochs,
+                        schedule: None,
+                        kind: "compare",
+                        candidate: None,
+                    });
+                }
+            }
+        }
+        Ok(FitPlan {
+            fits,
+            n_candidates,
+            compare,
+        })
+    }
+
+    /// Runs every fit ([`run_fits`]) and sorts the outputs into candidates and comparison.
+    pub fn run(
+        &self,
+        dataset: &Dataset,
+        jobs: usize,
+        log: &mut JsonlLog,
+        progress: &dyn Progress,
+    ) -> anyhow::Result<FitResults> {
+        let outputs = run_fits(&self.fits, dataset, jobs, log, progress)?;
+        let compare = self
+            .compare
+            .iter()
+            .map(|&(loss, i)| (loss, outputs[i].clone()))
+            .collect();
+        let mut candidates = outputs;
+        candidates.truncate(self.n_candidates);
+        Ok(FitResults {
+            candidates,
+            compare,
         })
     }
 }

@@ -2,14 +2,15 @@
 //! student DSRNet, as DESIGN's "Learning" section and the paper's gradient-based policy
 //! distillation describe.
 //!
-//! 1. [`collect`]: fly the swarm at N = 2..32 on training seeds and label every flying UAV's
+//! 1. [`collect`] (driven round by round by [`dagger`]): fly the swarm at N = 2..32 on training seeds and label every flying UAV's
 //!    features with the teacher's Q-values (through the runtime); from round 1 on the
 //!    student flies part of the decisions (DAgger β-mixture), the labels stay the teacher's.
 //! 2. [`dataset`]: aggregate everything in a bounded reservoir, held-out split by episode.
 //! 3. [`train`]: minibatch Adam on one of the [`loss`]es — KL on the τ-sharpened teacher
 //!    distribution (default), NLL on the teacher's argmax, or MSE on the Q-values.
-//! 4. Optionally final fresh fits on the whole dataset ([`fit`], several seeds on parallel
-//!    threads), and [`select`] among them and the DAgger student on validation worlds.
+//! 4. Optionally final fits on the whole dataset ([`fit`]: fresh or from the DAgger student,
+//!    several seeds on parallel threads, plus the loss comparison), and [`select`] among them
+//!    and the DAgger student on validation worlds.
 //! 5. [`run`]: the whole pipeline, export of `student.dsr`, evaluation of teacher and
 //!    student through `Model::decide` and [`report`] (the `dsrnet distill` command parses
 //!    its flags into a [`DistillConfig`] and calls [`distill`]).
@@ -31,6 +32,7 @@
 
 pub mod collect;
 pub mod config;
+pub mod dagger;
 pub mod dataset;
 pub mod eval;
 pub mod fit;
