@@ -86,16 +86,16 @@ fn main() {
         let dq: Vec<f32> = (0..n_agents * N_ACTIONS)
             .map(|i| ((i % 7) as f32 - 3.0) * 1e-3)
             .collect();
-        net.forward_with(&batch, &mut cache);
+        net.forward_into(&batch, &mut cache);
         let fwd = time(repeats, || {
-            net.forward_with(&batch, &mut cache);
+            net.forward_into(&batch, &mut cache);
         });
         let bwd = time(repeats, || {
             grads.fill(0.0);
-            net.backward_with(&cache, &dq, &mut grads, &mut scratch);
+            net.backward_into(&cache, &dq, &mut grads, &mut scratch);
         });
         let tgt = time(repeats, || {
-            net.forward_with(&batch, &mut target_cache);
+            net.forward_into(&batch, &mut target_cache);
         });
         let rate = |s: f64| n_agents as f64 / s;
         println!("{label}: {n_agents} agent-steps x {N_ENTITIES} entities, {repeats} repeats (wall best / cpu mean):");

@@ -11,7 +11,7 @@ use super::loss::{
     batch_loss_and_grad, weighted_batch_loss_and_grad, DistillLoss, SampleWeighting,
 };
 use crate::controller::argmax;
-use crate::nn::{AgentBatch, DsrCache, DsrNet, ParametersExt};
+use crate::nn::{AgentBatch, DsrCache, DsrNet, DsrScratch, ParametersExt};
 use crate::optim::{clip_grad_norm, Adam, AdamConfig};
 
 /// Optimisation settings of [`StudentTrainer`].
@@ -75,7 +75,9 @@ pub struct StudentTrainer {
     opt: Adam,
     settings: TrainSettings,
     rng: ChaCha8Rng,
+    // The student's forward cache and backward buffers, kept across steps.
     cache: DsrCache,
+    scratch: DsrScratch,
     batch: AgentBatch,
     q_t: Vec<f32>,
     dq: Vec<f32>,
@@ -100,6 +102,7 @@ impl StudentTrainer {
             settings,
             rng,
             cache: DsrCache::new(),
+            scratch: DsrScratch::default(),
             batch: AgentBatch::default(),
             q_t: Vec::new(),
             dq: Vec::new(),
@@ -135,7 +138,7 @@ impl StudentTrainer {
             let _ = self.batch.push(&s.features);
             self.q_t.extend_from_slice(&s.q_teacher);
         }
-        let q_s = self.net.forward_with(&self.batch, &mut self.cache);
+        let q_s = self.net.forward_into(&self.batch, &mut self.cache);
         // 2. The loss and ∂L/∂q_S, then back through the network.
         self.dq.resize(q_s.len(), 0.0);
         let loss = weighted_batch_loss_and_grad(
@@ -148,7 +151,8 @@ impl StudentTrainer {
             &mut self.weights,
         );
         self.grads.fill(0.0);
-        self.net.backward(&self.cache, &self.dq, &mut self.grads);
+        self.net
+            .backward_into(&self.cache, &self.dq, &mut self.grads, &mut self.scratch);
         loss
     }
 
@@ -216,7 +220,7 @@ pub fn held_out_stats(net: &DsrNet, loss: DistillLoss, tau: f32, data: &[Sample]
     for chunk in data.chunks(CHUNK) {
         let feats: Vec<_> = chunk.iter().map(|s| s.features.clone()).collect();
         batch.refill(&feats);
-        let q_s = net.forward_with(&batch, &mut cache);
+        let q_s = net.q_values_into(&batch, &mut cache);
         q_t.clear();
         chunk
             .iter()

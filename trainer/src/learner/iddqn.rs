@@ -16,21 +16,29 @@ use dsrnet_runtime::N_ACTIONS;
 use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
 use super::qmix::TdLoss;
+use super::AgentBuffers;
 use crate::controller::argmax;
 use crate::nn::DsrNet;
 
-/// Computes the IDDQN loss and adds its gradient into `agent_grads`.
+/// Computes the IDDQN loss and adds its gradient into `agent_grads`; the forward and backward
+/// run in `bufs`.
 pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
     (gamma, n_step): (f32, usize),
     agent_grads: &mut DsrNet,
+    bufs: &mut AgentBuffers,
 ) -> TdLoss {
+    let AgentBuffers {
+        online,
+        target,
+        scratch,
+    } = bufs;
     // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
     //    action, and at t+1 for the double-Q argmax.
-    let (q, cache) = agent.forward(&batch.inputs);
+    let q = agent.forward_into(&batch.inputs, online);
     // 3. Target forward on the same rows (targets are constants: no backward through it).
-    let q_target = target_agent.q_values(&batch.inputs);
+    let q_target = target_agent.q_values_into(&batch.inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
     let mut errors: Vec<(usize, f32)> = Vec::new(); // (index into q of the taken action, δ)
@@ -74,7 +82,7 @@ pub(super) fn loss_and_grads(
         dq[at] += 2.0 * delta / n;
     }
     // 6. Backward through the agent network.
-    agent.backward(&cache, &dq, agent_grads);
+    agent.backward_into(online, &dq, agent_grads, scratch);
     TdLoss {
         loss: loss / f64::from(n),
         q_taken_mean: (q_sum / f64::from(n)) as f32,

@@ -16,7 +16,7 @@ pub use qmix::{qmix_td_loss, TdLoss};
 use rand::Rng;
 
 use crate::config::{LearnerKind, TargetUpdate, TrainConfig};
-use crate::nn::{DsrNet, Mixer, MixerConfig, ParamError, ParametersExt};
+use crate::nn::{DsrCache, DsrNet, DsrScratch, Mixer, MixerConfig, ParamError, ParametersExt};
 use crate::optim::{clip_grad_norm, Optimizer};
 use crate::replay::Episode;
 
@@ -44,6 +44,19 @@ pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
     }
 }
 
+/// The agent network's forward caches and backward buffers, owned by the learner and reused
+/// by every update: they grow to the largest batch once (a few hundred MB for the teacher's
+/// batches) instead of being allocated, page-faulted and zeroed again each update.
+#[derive(Clone, Debug, Default)]
+pub struct AgentBuffers {
+    /// The online forward, kept for backward.
+    pub online: DsrCache,
+    /// The target forward (Q-values only).
+    pub target: DsrCache,
+    /// Backward's buffers.
+    pub scratch: DsrScratch,
+}
+
 /// Online and target networks with their optimizer.
 #[derive(Clone, Debug)]
 pub struct Learner {
@@ -64,6 +77,7 @@ pub struct Learner {
     grad_clip_norm: f32,
     target_update: TargetUpdate,
     freeze_agent_updates: u64,
+    buffers: AgentBuffers,
 }
 
 impl Learner {
@@ -90,6 +104,7 @@ impl Learner {
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
             freeze_agent_updates: cfg.freeze_agent_updates,
+            buffers: AgentBuffers::default(),
         })
     }
 
@@ -119,6 +134,7 @@ impl Learner {
                     (self.gamma, self.n_step),
                     &mut agent_grads,
                     &mut mg,
+                    &mut self.buffers,
                 );
                 (l, Some(mg))
             }
@@ -128,6 +144,7 @@ impl Learner {
                     (&self.agent, &self.target_agent),
                     (self.gamma, self.n_step),
                     &mut agent_grads,
+                    &mut self.buffers,
                 ),
                 None,
             ),

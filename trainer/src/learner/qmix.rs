@@ -16,6 +16,7 @@ use dsrnet_runtime::N_ACTIONS;
 
 use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
+use super::AgentBuffers;
 use crate::controller::argmax;
 use crate::nn::{DsrNet, Mixer, MixerBatch};
 
@@ -48,7 +49,8 @@ impl Groups {
 }
 
 /// Computes the QMIX TD loss of `batch` and adds its gradient into `agent_grads` and
-/// `mixer_grads` (the online networks' gradient buffers).
+/// `mixer_grads` (the online networks' gradient buffers); the agent network's forward and
+/// backward run in `bufs`.
 pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
@@ -56,14 +58,20 @@ pub(super) fn loss_and_grads(
     (gamma, n_step): (f32, usize),
     agent_grads: &mut DsrNet,
     mixer_grads: &mut Mixer,
+    bufs: &mut AgentBuffers,
 ) -> TdLoss {
     let n = batch.n_agents;
     let d_u = batch.episodes.first().map_or(0, |e| e.d_global);
     let n_groups = batch.n_transitions();
+    let AgentBuffers {
+        online,
+        target,
+        scratch,
+    } = bufs;
     // 2. Online forward on every alive (episode, frame, agent) row.
-    let (q, cache) = agent.forward(&batch.inputs);
+    let q = agent.forward_into(&batch.inputs, online);
     // 3. Target forward on the same rows; its outputs are constants.
-    let q_target = target_agent.q_values(&batch.inputs);
+    let q_target = target_agent.q_values_into(&batch.inputs, target);
 
     // 4. Gather per transition: chosen-action q and state at t; double-Q values and state at
     //    t+1. Dead agents get q = 0 and alive = false, so the mixer ignores them.
@@ -168,7 +176,7 @@ pub(super) fn loss_and_grads(
             dq[*at] += dq_agents[slot];
         }
     }
-    agent.backward(&cache, &dq, agent_grads);
+    agent.backward_into(online, &dq, agent_grads, scratch);
     TdLoss {
         loss: loss * f64::from(inv_g),
         q_taken_mean: (q_sum * f64::from(inv_g)) as f32,
@@ -187,7 +195,16 @@ pub fn qmix_td_loss(
     use crate::nn::ParametersExt;
     let mut ag = nets.0.zeros_like();
     let mut mg = mixers.0.zeros_like();
-    loss_and_grads(batch, nets, mixers, gamma_n_step, &mut ag, &mut mg)
+    let mut bufs = AgentBuffers::default();
+    loss_and_grads(
+        batch,
+        nets,
+        mixers,
+        gamma_n_step,
+        &mut ag,
+        &mut mg,
+        &mut bufs,
+    )
 }
 
 #[cfg(test)]
@@ -277,6 +294,7 @@ mod tests {
             gamma,
             &mut ag,
             &mut mg,
+            &mut AgentBuffers::default(),
         );
         assert!(base.loss.is_finite() && base.loss > 0.0);
         check_param_grads(

@@ -15,8 +15,6 @@
 //! Forward keeps z, the MLP activations, α and a copy of the input; backward rebuilds each
 //! chunk's tokens and attention cache from those, then differentiates it while it is hot.
 
-use std::cell::RefCell;
-
 use dsrnet_runtime::{Architecture, D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -29,6 +27,7 @@ use super::kernels::{axpy, View, ViewMut};
 use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
 use super::params::{visit_prefixed, visit_prefixed_mut, Parameters, ParametersExt};
+use super::shard::{run_shards, Plan};
 
 /// Sizes of a DSRNet agent (see `docs/NETWORK.md`): the `[agent]` table of a training
 /// config and the `[student]` table of a distillation config.
@@ -56,6 +55,39 @@ pub enum ConfigError {
     },
     /// A size is zero or the MLP has no hidden layer.
     EmptyLayer,
+    /// A given layer's sizes are not the ones the configuration implies.
+    LayerShape {
+        /// Which layer (`own`, `mlp.1`, `attention`, `phi`, …).
+        layer: String,
+        /// The sizes the configuration implies: (inputs, outputs), for attention
+        /// (d_model, heads).
+        expected: (usize, usize),
+        /// The layer's sizes, in the same order.
+        found: (usize, usize),
+    },
+    /// The given MLP has another number of layers than the configuration implies.
+    MlpDepth {
+        /// Hidden layers plus the head.
+        expected: usize,
+        /// Layers given.
+        found: usize,
+    },
+}
+
+/// `Ok` when a layer's `found` sizes are the `expected` ones, else [`ConfigError::LayerShape`].
+pub(crate) fn check_layer(
+    layer: &str,
+    expected: (usize, usize),
+    found: (usize, usize),
+) -> Result<(), ConfigError> {
+    if expected == found {
+        return Ok(());
+    }
+    Err(ConfigError::LayerShape {
+        layer: layer.to_owned(),
+        expected,
+        found,
+    })
 }
 
 impl core::fmt::Display for ConfigError {
@@ -69,6 +101,19 @@ impl core::fmt::Display for ConfigError {
             }
             ConfigError::EmptyLayer => f.write_str(
                 "every size must be positive and the MLP needs at least one hidden layer",
+            ),
+            ConfigError::LayerShape {
+                layer,
+                expected,
+                found,
+            } => write!(
+                f,
+                "layer `{layer}` has sizes {found:?}, the configuration needs {expected:?}"
+            ),
+            ConfigError::MlpDepth { expected, found } => write!(
+                f,
+                "the MLP has {found} layers, the configuration needs {expected} (hidden layers \
+                 and the head)"
             ),
         }
     }
@@ -119,79 +164,6 @@ pub struct DsrNet {
     mlp: Mlp,
 }
 
-/// How a batch is cut up for [`DsrNet`]'s forward and backward.
-///
-/// Rows (agents) are split into `n_shards` contiguous shards, each run on its own thread when
-/// the machine has the cores; within a shard the encoder (embeddings and attention) runs
-/// `chunk_agents` agents at a time so its per-token buffers stay in cache.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Plan {
-    /// Agents per encoder chunk.
-    pub chunk_agents: usize,
-    /// Shards of a large batch.
-    pub n_shards: usize,
-    /// A batch runs as one shard unless every shard would get at least this many agents.
-    pub min_shard_agents: usize,
-}
-
-impl Plan {
-    /// The plan every public entry point uses.
-    ///
-    /// * 128 agents per chunk: the encoder's chunk buffers (tokens, attention intermediates
-    ///   and, in backward, their gradients, about 8 KB per agent at d = 64 with 12 entities)
-    ///   stay within a 2 MiB L2 instead of streaming hundreds of MB per pass through memory.
-    /// * 2 shards, fixed rather than the machine's core count: the shard layout fixes the
-    ///   order in which parameter gradients are summed, so a run is bit-identical on any
-    ///   machine and under any timing. The shards run on two threads when
-    ///   `std::thread::available_parallelism()` is at least 2, one after the other
-    ///   otherwise (same results either way).
-    /// * 1,024 agents per shard at least: below that a thread start costs more than it saves.
-    pub const DEFAULT: Plan = Plan {
-        chunk_agents: 128,
-        n_shards: 2,
-        min_shard_agents: 1024,
-    };
-
-    /// The row ranges of the shards of an `n`-agent batch (one empty shard when `n` is 0).
-    fn shards(&self, n: usize) -> Vec<std::ops::Range<usize>> {
-        let k = if n >= self.n_shards * self.min_shard_agents {
-            self.n_shards.max(1)
-        } else {
-            1
-        };
-        let per = n.div_ceil(k);
-        (0..k)
-            .map(|i| (i * per).min(n)..((i + 1) * per).min(n))
-            .collect()
-    }
-}
-
-/// Whether shards may run on threads (the machine has more than one core).
-fn threads_available() -> bool {
-    static MULTI: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *MULTI.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1))
-}
-
-/// Runs `f` on every item: the first on this thread, the others on scoped threads when
-/// cores allow. Items are independent, so the results do not depend on the schedule.
-fn run_shards<T: Send>(items: Vec<T>, f: impl Fn(T) + Sync) {
-    if items.len() <= 1 || !threads_available() {
-        items.into_iter().for_each(&f);
-        return;
-    }
-    std::thread::scope(|s| {
-        let mut items = items.into_iter();
-        let first = items.next();
-        let f = &f;
-        for item in items {
-            s.spawn(move || f(item));
-        }
-        if let Some(item) = first {
-            f(item);
-        }
-    });
-}
-
 /// The encoder's buffers for one chunk of agents: tokens and what attention saved.
 #[derive(Clone, Debug, Default)]
 struct Encoder {
@@ -213,7 +185,7 @@ struct ShardCache {
 }
 
 /// Everything the batched forward computed, for backward; reuse it across calls
-/// ([`DsrNet::forward_with`]) to keep the big buffers allocated.
+/// ([`DsrNet::forward_into`]) to keep the big buffers allocated.
 #[derive(Clone, Debug, Default)]
 pub struct DsrCache {
     batch: usize,
@@ -230,47 +202,10 @@ pub struct DsrCache {
     shards: Vec<ShardCache>,
 }
 
-/// Caches with at least this many Q values (10,000 agents) are worth recycling.
-const RECYCLE_MIN_Q: usize = 10_000 * N_ACTIONS;
-/// Spare caches kept per thread: the online and the target forward of one update.
-const RECYCLE_MAX: usize = 2;
-
-thread_local! {
-    // Buffers of large dropped caches and used backward scratch, reused by the next
-    // `forward` / `q_values` / `backward` on the same thread. The learner calls those with a
-    // fresh cache every update; without this every update would allocate, page-fault and
-    // zero ~150 MB again (about a tenth of the update's CPU time). The price: up to two
-    // caches' and one scratch's worth of memory stays allocated per thread.
-    static SPARE_CACHES: RefCell<Vec<DsrCache>> = const { RefCell::new(Vec::new()) };
-    static SPARE_SCRATCH: RefCell<Option<DsrScratch>> = const { RefCell::new(None) };
-}
-
-impl Drop for DsrCache {
-    fn drop(&mut self) {
-        if self.q.capacity() < RECYCLE_MIN_Q {
-            return;
-        }
-        // `try_with`: during thread exit the pool itself may already be gone. A cache that is
-        // not pooled drops its buffers right here (taking it first would recurse).
-        let _ = SPARE_CACHES.try_with(|pool| {
-            if let Ok(mut pool) = pool.try_borrow_mut() {
-                if pool.len() < RECYCLE_MAX {
-                    pool.push(std::mem::take(self));
-                }
-            }
-        });
-    }
-}
-
 impl DsrCache {
-    /// An empty cache (with the buffers of a recently dropped large cache of this thread,
-    /// if there is one, so they are not allocated again).
+    /// An empty cache; its buffers grow to the largest batch it has seen and stay allocated.
     pub fn new() -> Self {
-        SPARE_CACHES
-            .try_with(|pool| pool.try_borrow_mut().ok().and_then(|mut p| p.pop()))
-            .ok()
-            .flatten()
-            .unwrap_or_default()
+        DsrCache::default()
     }
 
     /// Q of the last forward, (B, A) row-major.
@@ -303,21 +238,17 @@ impl DsrNet {
         let mut sizes = vec![2 * d];
         sizes.extend_from_slice(&cfg.mlp_hidden);
         sizes.push(N_ACTIONS);
-        let mlp_ok = mlp.layers().len() + 1 == sizes.len()
-            && mlp
-                .layers()
-                .iter()
-                .zip(sizes.windows(2))
-                .all(|(l, w)| l.d_in() == w[0] && l.d_out() == w[1]);
-        let ok = own.d_in() == D_OWN
-            && own.d_out() == d
-            && ent.d_in() == D_ENT
-            && ent.d_out() == d
-            && attn.d() == d
-            && attn.n_heads() == cfg.n_heads
-            && mlp_ok;
-        if !ok {
-            return Err(ConfigError::EmptyLayer);
+        check_layer("own", (D_OWN, d), (own.d_in(), own.d_out()))?;
+        check_layer("entity", (D_ENT, d), (ent.d_in(), ent.d_out()))?;
+        check_layer("attention", (d, cfg.n_heads), (attn.d(), attn.n_heads()))?;
+        if mlp.layers().len() + 1 != sizes.len() {
+            return Err(ConfigError::MlpDepth {
+                expected: sizes.len() - 1,
+                found: mlp.layers().len(),
+            });
+        }
+        for (i, (l, w)) in mlp.layers().iter().zip(sizes.windows(2)).enumerate() {
+            check_layer(&format!("mlp.{i}"), (w[0], w[1]), (l.d_in(), l.d_out()))?;
         }
         Ok(DsrNet {
             cfg,
@@ -350,23 +281,32 @@ impl DsrNet {
         &self.cfg
     }
 
-    /// Q-values (B, A) row-major and the cache for backward.
+    /// Q-values (B, A) row-major and the cache for backward, in fresh buffers (tests, one-off
+    /// calls; a learner keeps its buffers and calls [`DsrNet::forward_into`]).
     pub fn forward(&self, batch: &AgentBatch) -> (Vec<f32>, DsrCache) {
         let mut cache = DsrCache::new();
-        self.forward_with(batch, &mut cache);
+        self.forward_into(batch, &mut cache);
         (cache.q().to_vec(), cache)
     }
 
-    /// Q-values only (target network, acting): no input copy for backward.
+    /// Q-values only (acting), in fresh buffers: no input copy for backward.
     pub fn q_values(&self, batch: &AgentBatch) -> Vec<f32> {
         let mut cache = DsrCache::new();
-        self.forward_plan(batch, &mut cache, false, Plan::DEFAULT);
+        self.q_values_into(batch, &mut cache);
         std::mem::take(&mut cache.q)
     }
 
-    /// Forward into a reused cache; returns Q (B, A) row-major.
-    pub fn forward_with<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
+    /// Forward into a caller-owned cache (kept for [`DsrNet::backward_into`]); returns Q
+    /// (B, A) row-major.
+    pub fn forward_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
         self.forward_plan(batch, cache, true, Plan::DEFAULT);
+        &cache.q
+    }
+
+    /// Q-values only (target network) into a caller-owned cache, which then cannot serve a
+    /// backward (no input copy); returns Q (B, A) row-major.
+    pub fn q_values_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
+        self.forward_plan(batch, cache, false, Plan::DEFAULT);
         &cache.q
     }
 
@@ -495,28 +435,17 @@ impl DsrNet {
     }
 
     /// Adds dL/dθ into `grads` (same shape as `self`, e.g. from `zeros_like`) given
-    /// `dq` = dL/dQ (B, A) row-major.
+    /// `dq` = dL/dQ (B, A) row-major, in fresh scratch buffers (tests, one-off calls).
     pub fn backward(&self, cache: &DsrCache, dq: &[f32], grads: &mut DsrNet) {
-        // The previous call's buffers on this thread, if any (see SPARE_SCRATCH).
-        let mut scratch = SPARE_SCRATCH
-            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.take()))
-            .ok()
-            .flatten()
-            .unwrap_or_default();
-        self.backward_with(cache, dq, grads, &mut scratch);
-        let _ = SPARE_SCRATCH.try_with(|s| {
-            if let Ok(mut s) = s.try_borrow_mut() {
-                *s = Some(scratch);
-            }
-        });
+        self.backward_into(cache, dq, grads, &mut DsrScratch::default());
     }
 
-    /// [`DsrNet::backward`] with reused buffers: keep one [`DsrScratch`] per learner so the
-    /// large per-step buffers are not allocated (and page-faulted in) again every update.
+    /// [`DsrNet::backward`] with caller-owned buffers: a learner keeps one [`DsrScratch`] so
+    /// the large per-step buffers are not allocated (and page-faulted in) again every update.
     ///
     /// Shard 0 adds straight into `grads`; every other shard sums into its own buffer, added
     /// to `grads` in shard order afterwards, so the result does not depend on the schedule.
-    pub fn backward_with(
+    pub fn backward_into(
         &self,
         cache: &DsrCache,
         dq: &[f32],
@@ -528,7 +457,7 @@ impl DsrNet {
         assert_eq!(
             cache.input.n_agents(),
             n,
-            "backward needs a cache from forward / forward_with"
+            "backward needs a cache from forward / forward_into"
         );
         let n_shards = cache.ranges.len();
         scratch.shards.resize_with(n_shards, ShardScratch::default);
@@ -669,7 +598,7 @@ impl DsrNet {
     }
 }
 
-/// Reusable backward buffers of [`DsrNet::backward_with`], one set per shard.
+/// Reusable backward buffers of [`DsrNet::backward_into`], one set per shard.
 #[derive(Clone, Debug, Default)]
 pub struct DsrScratch {
     shards: Vec<ShardScratch>,
@@ -785,6 +714,36 @@ mod tests {
     }
 
     #[test]
+    fn given_layers_of_the_wrong_size_are_named_in_the_error() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let cfg = DsrNetConfig::student();
+        let d = cfg.d_model;
+        let own = Linear::init(D_OWN, d, &mut rng);
+        let ent = KindEmbedding::init(D_ENT, d, &mut rng);
+        let attn = AttentionPool::init(d, cfg.n_heads, &mut rng);
+        let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, N_ACTIONS, &mut rng);
+        let wide_own = Linear::init(D_OWN, d + 1, &mut rng);
+        let err = DsrNet::new(cfg.clone(), wide_own, ent.clone(), attn.clone(), mlp).unwrap_err();
+        assert_eq!(
+            err,
+            ConfigError::LayerShape {
+                layer: "own".into(),
+                expected: (D_OWN, d),
+                found: (D_OWN, d + 1),
+            }
+        );
+        assert!(err.to_string().contains("`own`"), "{err}");
+        let shallow = Mlp::init(2 * d, &[32], N_ACTIONS, &mut rng);
+        assert_eq!(
+            DsrNet::new(cfg, own, ent, attn, shallow).unwrap_err(),
+            ConfigError::MlpDepth {
+                expected: 3,
+                found: 2
+            }
+        );
+    }
+
+    #[test]
     fn batched_forward_equals_one_agent_at_a_time() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
@@ -849,25 +808,8 @@ mod tests {
         let mut cache = DsrCache::new();
         net.forward_plan(batch, &mut cache, true, plan);
         let mut g = net.zeros_like();
-        net.backward_with(&cache, c, &mut g, &mut DsrScratch::default());
+        net.backward_into(&cache, c, &mut g, &mut DsrScratch::default());
         (cache.q().to_vec(), g.flatten())
-    }
-
-    #[test]
-    fn dropped_large_caches_are_recycled_and_a_full_pool_frees_them() {
-        let big = || {
-            let mut c = DsrCache::default();
-            c.q = Vec::with_capacity(RECYCLE_MIN_Q);
-            c
-        };
-        // More drops than the pool holds: the extra one is freed, not pooled (nor recursed on).
-        drop((big(), big(), big(), DsrCache::default()));
-        let (a, b, c) = (DsrCache::new(), DsrCache::new(), DsrCache::new());
-        let recycled = [&a, &b, &c]
-            .iter()
-            .filter(|x| x.q.capacity() >= RECYCLE_MIN_Q)
-            .count();
-        assert_eq!(recycled, RECYCLE_MAX);
     }
 
     #[test]

@@ -20,7 +20,7 @@
 use rand::Rng;
 
 use super::activation::{elu, elu_backward, relu, relu_backward};
-use super::dsrnet::ConfigError;
+use super::dsrnet::{check_layer, ConfigError};
 use super::kernels::{add_col_sums, axpy, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
 use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
@@ -142,14 +142,11 @@ impl Mixer {
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let (m, e) = (cfg.d_mix, cfg.d_embed);
-        let ok = (phi.d_in(), phi.d_out()) == (cfg.d_state, m)
-            && (a.d_in(), a.d_out()) == (2 * m, e)
-            && (b.d_in(), b.d_out()) == (m, e)
-            && (c.d_in(), c.d_out()) == (m, e)
-            && (v.d_in(), v.d_out()) == (m, 1);
-        if !ok {
-            return Err(ConfigError::EmptyLayer);
-        }
+        check_layer("phi", (cfg.d_state, m), (phi.d_in(), phi.d_out()))?;
+        check_layer("a", (2 * m, e), (a.d_in(), a.d_out()))?;
+        check_layer("b", (m, e), (b.d_in(), b.d_out()))?;
+        check_layer("c", (m, e), (c.d_in(), c.d_out()))?;
+        check_layer("v", (m, 1), (v.d_in(), v.d_out()))?;
         Ok(Mixer {
             cfg,
             phi,
