@@ -1,7 +1,7 @@
 //! The DSRNet-QMIX trainer: a library that trains, transfers and distills the DSRNet agent
 //! network on the `dsrnet-sim` world and exports it as a runtime `.dsr` file.
 //!
-//! Roles as PyMARL splits them: [`env`] (the sim world of a scenario), [`controller`]
+//! Roles as PyMARL splits them: [`env`](mod@env) (the sim world of a scenario), [`controller`]
 //! (batched ε-greedy acting), [`runner`] (collecting episodes), [`replay`] (episode buffer),
 //! [`learner`] (QMIX and independent Double DQN updates), [`nn`] (agent network and mixer,
 //! with hand-written backward passes), plus [`config`] (one typed [`config::TrainConfig`]),

@@ -5,8 +5,8 @@
 //! 2. the DAgger rounds ([`dagger_rounds`]): collection and training;
 //! 3. the fits on the final dataset ([`FitPlan`]): final-fit candidates and the loss
 //!    comparison, on parallel threads;
-//! 4. the choice of the shipped student on validation worlds ([`choose_student`]);
-//! 5. the evaluation of teacher and students through the runtime ([`evaluate`]);
+//! 4. the choice of the shipped student on validation worlds (`choose_student`);
+//! 5. the evaluation of teacher and students through the runtime (`evaluate`);
 //! 6. the report.
 
 use std::path::{Path, PathBuf};

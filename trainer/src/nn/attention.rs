@@ -230,7 +230,7 @@ impl AttentionPool {
         // 4. o.
         self.project_values(batch, cache);
         // 5. c = W_o o + b_o.
-        self.o.forward_view(View::new(&cache.o, batch, d), out.rb());
+        self.o.forward_into(View::new(&cache.o, batch, d), out.rb());
     }
 
     /// What [`AttentionPool::forward_into`] saves for backward, rebuilt from the tokens and
@@ -280,7 +280,7 @@ impl AttentionPool {
         // 1. q for every row in one GEMM, from the own tokens (row stride n_tok·d).
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q
-            .forward_view(tok0, ViewMut::new(&mut cache.q, batch, d));
+            .forward_into(tok0, ViewMut::new(&mut cache.q, batch, d));
         // 2. r_h = W_{k,h}ᵀ q_h: one GEMM per head, (batch, d_h)·(d_h, d).
         let k_w = View::new(&self.k_w, d, d);
         for h in 0..n_heads {

@@ -370,7 +370,7 @@ impl DsrNet {
                 .copy_from_slice(shard.enc.attn.alpha());
         }
         self.mlp
-            .forward_view(View::new(&shard.z, n, 2 * d), &mut shard.mlp);
+            .forward_into(View::new(&shard.z, n, 2 * d), &mut shard.mlp);
         q.copy_from_slice(shard.mlp.output());
     }
 
@@ -405,7 +405,7 @@ impl DsrNet {
         // 1. Own tokens straight into token slot 0 of every agent (row stride n_tok·d).
         let own_in = View::new(&batch.own[b0 * D_OWN..(b0 + nb) * D_OWN], nb, D_OWN);
         self.own
-            .forward_view_relu(own_in, ViewMut::strided(&mut enc.tokens, nb, d, n_tok * d));
+            .forward_relu_into(own_in, ViewMut::strided(&mut enc.tokens, nb, d, n_tok * d));
         // 2. Entity tokens: one GEMM per kind over the chunk, scattered into slots 1..=k.
         let (e0, e1) = (b0 * k, (b0 + nb) * k);
         let ents = View::new(&batch.entities[e0 * D_ENT..e1 * D_ENT], nb * k, D_ENT);
@@ -521,7 +521,7 @@ impl DsrNet {
         // 4. MLP
         let dz = sized(&mut bufs.dz, n * 2 * d, false);
         let z = View::new(&shard.z, n, 2 * d);
-        self.mlp.backward_view(
+        self.mlp.backward_into(
             z,
             &shard.mlp,
             dq,

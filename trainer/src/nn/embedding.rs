@@ -158,7 +158,7 @@ impl KindEmbedding {
             }
             let ek = &mut cache.e[k];
             ek.resize(rows.len() * d, 0.0);
-            table.forward_view_unbiased(
+            table.forward_unbiased_into(
                 View::new(xk, rows.len(), d_in),
                 ViewMut::new(ek, rows.len(), d),
             );

@@ -95,7 +95,7 @@ impl Linear {
             "input is not a multiple of d_in"
         );
         let mut y = vec![0.0; batch * self.d_out];
-        self.forward_view(
+        self.forward_into(
             View::new(x, batch, self.d_in),
             ViewMut::new(&mut y, batch, self.d_out),
         );
@@ -115,15 +115,15 @@ impl Linear {
     }
 
     /// `y = x Wᵀ + b` between (possibly strided) views.
-    pub fn forward_view(&self, x: View<'_>, mut y: ViewMut<'_>) {
+    pub fn forward_into(&self, x: View<'_>, mut y: ViewMut<'_>) {
         y.fill_rows(&self.b);
         gemm_abt(y, true, x, self.weight());
     }
 
     /// `y = relu(x Wᵀ + b)`: bias and activation in one pass over `y` after the GEMM, which
     /// saves two sweeps over large activations.
-    pub fn forward_view_relu(&self, x: View<'_>, mut y: ViewMut<'_>) {
-        self.forward_view_unbiased(x, y.rb());
+    pub fn forward_relu_into(&self, x: View<'_>, mut y: ViewMut<'_>) {
+        self.forward_unbiased_into(x, y.rb());
         for i in 0..y.rows() {
             for (v, &b) in y.row_mut(i).iter_mut().zip(&self.b) {
                 *v = (*v + b).max(0.0);
@@ -132,7 +132,7 @@ impl Linear {
     }
 
     /// `y = x Wᵀ` (the caller adds the bias).
-    pub fn forward_view_unbiased(&self, x: View<'_>, y: ViewMut<'_>) {
+    pub fn forward_unbiased_into(&self, x: View<'_>, y: ViewMut<'_>) {
         gemm_abt(y, false, x, self.weight());
     }
 

@@ -212,7 +212,7 @@ impl Mixer {
         };
         // 1. p_i for every slot in one GEMM.
         c.p = vec![0.0; rows * m];
-        self.phi.forward_view(
+        self.phi.forward_into(
             View::new(batch.states, rows, d_s),
             ViewMut::new(&mut c.p, rows, m),
         );
@@ -261,7 +261,7 @@ impl Mixer {
         }
         // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B), or the mean over alive agents.
         c.h = vec![0.0; n_g * e];
-        self.b.forward_view(g, ViewMut::new(&mut c.h, n_g, e));
+        self.b.forward_into(g, ViewMut::new(&mut c.h, n_g, e));
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
@@ -275,8 +275,8 @@ impl Mixer {
         elu(&mut c.h);
         // 5. Q_tot = |C g + c| · h + V(g).
         c.wc = vec![0.0; n_g * e];
-        self.c.forward_view(g, ViewMut::new(&mut c.wc, n_g, e));
-        self.v.forward_view(g, &mut c.v);
+        self.c.forward_into(g, ViewMut::new(&mut c.wc, n_g, e));
+        self.v.forward_into(g, &mut c.v);
         let v = c.v.output();
         let q_tot = (0..n_g)
             .map(|gi| {
@@ -298,7 +298,7 @@ impl Mixer {
         let g = View::new(&c.g, n_g, m);
         let mut dg = vec![0.0; n_g * m];
         // 5. V(g) and |C g + c| · h
-        self.v.backward_view(
+        self.v.backward_into(
             g,
             &c.v,
             dq_tot,

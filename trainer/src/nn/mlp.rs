@@ -36,7 +36,7 @@ pub struct MlpCache {
     x: Vec<f32>,
 }
 
-/// Reusable backward buffers of [`Mlp::backward_view`].
+/// Reusable backward buffers of [`Mlp::backward_into`].
 #[derive(Clone, Debug, Default)]
 pub struct MlpScratch {
     cur: Vec<f32>,
@@ -109,7 +109,7 @@ impl Mlp {
     pub fn forward(&self, x: &[f32]) -> (Vec<f32>, MlpCache) {
         let batch = x.len() / self.d_in();
         let mut cache = MlpCache::default();
-        self.forward_view(View::new(x, batch, self.d_in()), &mut cache);
+        self.forward_into(View::new(x, batch, self.d_in()), &mut cache);
         cache.x = x.to_vec();
         (cache.output().to_vec(), cache)
     }
@@ -118,7 +118,7 @@ impl Mlp {
     pub fn backward(&self, cache: &MlpCache, dy: &[f32], grads: &mut Mlp) -> Vec<f32> {
         let mut dx = vec![0.0; cache.batch * self.d_in()];
         let x = View::new(&cache.x, cache.batch, self.d_in());
-        self.backward_view(
+        self.backward_into(
             x,
             cache,
             dy,
@@ -130,7 +130,7 @@ impl Mlp {
     }
 
     /// Forward from a (possibly strided) view; the output is [`MlpCache::output`].
-    pub fn forward_view(&self, x: View<'_>, cache: &mut MlpCache) {
+    pub fn forward_into(&self, x: View<'_>, cache: &mut MlpCache) {
         let batch = x.rows();
         cache.batch = batch;
         cache.acts.resize_with(self.layers.len(), Vec::new);
@@ -145,15 +145,15 @@ impl Mlp {
                 View::new(&before[i - 1], batch, layer.d_in())
             };
             if i < last {
-                layer.forward_view_relu(input, ViewMut::new(out, batch, layer.d_out()));
+                layer.forward_relu_into(input, ViewMut::new(out, batch, layer.d_out()));
             } else {
-                layer.forward_view(input, ViewMut::new(out, batch, layer.d_out()));
+                layer.forward_into(input, ViewMut::new(out, batch, layer.d_out()));
             }
         }
     }
 
-    /// Backward of [`Mlp::forward_view`] given the same input `x`; writes dL/dx when asked.
-    pub fn backward_view(
+    /// Backward of [`Mlp::forward_into`] given the same input `x`; writes dL/dx when asked.
+    pub fn backward_into(
         &self,
         x: View<'_>,
         cache: &MlpCache,
