@@ -89,10 +89,10 @@ pub fn run(
     progress: &dyn Progress,
 ) -> anyhow::Result<Vec<(String, Metrics)>> {
     if b.uavs.is_empty() {
-        bail!("--uavs needs at least one swarm size");
+        bail!("the benchmark needs at least one swarm size");
     }
     if b.episodes == 0 {
-        bail!("--episodes must be at least 1");
+        bail!("the benchmark needs at least one episode per swarm size");
     }
     let config = &b.scenario;
     for &n in &b.uavs {

@@ -8,6 +8,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::bail;
 use dsrnet_sim::baselines::Baseline;
 use dsrnet_sim::ScenarioConfig;
 
@@ -82,6 +83,12 @@ pub struct EvalArgs {
 /// Runs `dsrnet eval`: the named baselines and models, straight and orca when nothing is
 /// named.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    if args.uavs.is_empty() {
+        bail!("--uavs needs at least one swarm size");
+    }
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
     let mut baselines: Vec<Baseline> = args.controllers.iter().map(|c| c.baseline()).collect();
     if baselines.is_empty() && args.models.is_empty() {
         baselines = vec![Baseline::Straight, Baseline::Orca];
