@@ -335,7 +335,7 @@ impl AttentionPool {
         self.o.backward_params(o, dc, &mut grads.o);
         let d_o = sized(&mut scratch.d_o, batch * d, false);
         self.o
-            .backward_input(dc, ViewMut::new(d_o, batch, d), false);
+            .backward_input_into(dc, ViewMut::new(d_o, batch, d), false);
         // 4. o_h = W_{v,h} p_h + b_{v,h}
         let d_o = View::new(d_o, batch, d);
         add_col_sums(&mut grads.v.b, d_o);
@@ -379,7 +379,7 @@ impl AttentionPool {
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q.backward_params(tok0, dq, &mut grads.q);
         self.q
-            .backward_input(dq, ViewMut::strided(dtokens, batch, d, n_tok * d), true);
+            .backward_input_into(dq, ViewMut::strided(dtokens, batch, d, n_tok * d), true);
     }
 }
 

@@ -299,19 +299,19 @@ impl DsrNet {
     /// Forward into a caller-owned cache (kept for [`DsrNet::backward_into`]); returns Q
     /// (B, A) row-major.
     pub fn forward_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
-        self.forward_plan(batch, cache, true, Plan::DEFAULT);
+        self.forward_into_plan(batch, cache, true, Plan::DEFAULT);
         &cache.q
     }
 
     /// Q-values only (target network) into a caller-owned cache, which then cannot serve a
     /// backward (no input copy); returns Q (B, A) row-major.
     pub fn q_values_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
-        self.forward_plan(batch, cache, false, Plan::DEFAULT);
+        self.forward_into_plan(batch, cache, false, Plan::DEFAULT);
         &cache.q
     }
 
     /// Forward under an explicit [`Plan`]; `keep_input` copies the input for backward.
-    pub(crate) fn forward_plan(
+    pub(crate) fn forward_into_plan(
         &self,
         batch: &AgentBatch,
         cache: &mut DsrCache,
@@ -411,7 +411,7 @@ impl DsrNet {
         let ents = View::new(&batch.entities[e0 * D_ENT..e1 * D_ENT], nb * k, D_ENT);
         let mask = &batch.mask[e0..e1];
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
-        self.ent.forward_scatter(
+        self.ent.forward_scatter_into(
             ents,
             &batch.kinds[e0..e1],
             mask,
@@ -594,7 +594,7 @@ impl DsrNet {
         // 2. entity embeddings
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
         self.ent
-            .backward_gather(&enc.emb, dtokens, slot, &mut grads.ent, None, &mut s.emb);
+            .backward_gather_into(&enc.emb, dtokens, slot, &mut grads.ent, None, &mut s.emb);
     }
 }
 
@@ -806,7 +806,7 @@ mod tests {
         plan: Plan,
     ) -> (Vec<f32>, Vec<f32>) {
         let mut cache = DsrCache::new();
-        net.forward_plan(batch, &mut cache, true, plan);
+        net.forward_into_plan(batch, &mut cache, true, plan);
         let mut g = net.zeros_like();
         net.backward_into(&cache, c, &mut g, &mut DsrScratch::default());
         (cache.q().to_vec(), g.flatten())

@@ -92,7 +92,7 @@ impl KindEmbedding {
         let rows = kinds.len();
         let mut out = vec![0.0; rows * self.d_out()];
         let mut cache = EmbeddingCache::default();
-        self.forward_scatter(
+        self.forward_scatter_into(
             View::new(x, rows, self.d_in()),
             kinds,
             present,
@@ -112,7 +112,7 @@ impl KindEmbedding {
     ) -> Vec<f32> {
         let rows = de.len() / self.d_out();
         let mut dx = vec![0.0; rows * self.d_in()];
-        self.backward_gather(
+        self.backward_gather_into(
             cache,
             de,
             |m| m,
@@ -125,7 +125,7 @@ impl KindEmbedding {
 
     /// Embeds every present row `m` of `x` into row `out_row(m)` of `out` (row length d).
     /// Rows of `out` that no present row maps to are left untouched.
-    pub fn forward_scatter(
+    pub fn forward_scatter_into(
         &self,
         x: View<'_>,
         kinds: &[u8],
@@ -175,10 +175,10 @@ impl KindEmbedding {
         }
     }
 
-    /// Backward of [`KindEmbedding::forward_scatter`]: reads dL/de of row `m` from row
+    /// Backward of [`KindEmbedding::forward_scatter_into`]: reads dL/de of row `m` from row
     /// `out_row(m)` of `dout`, adds the table gradients into `grads`, and writes dL/dx into
     /// `dx` when given (absent rows get zero).
-    pub fn backward_gather(
+    pub fn backward_gather_into(
         &self,
         cache: &EmbeddingCache,
         dout: &[f32],

@@ -110,7 +110,7 @@ impl Linear {
         let dy = View::new(dy, batch, self.d_out);
         self.backward_params(x, dy, grads);
         let mut dx = vec![0.0; batch * self.d_in];
-        self.backward_input(dy, ViewMut::new(&mut dx, batch, self.d_in), false);
+        self.backward_input_into(dy, ViewMut::new(&mut dx, batch, self.d_in), false);
         dx
     }
 
@@ -153,7 +153,7 @@ impl Linear {
     }
 
     /// `dx (+)= dy W`; `add` accumulates into `dx` instead of overwriting it.
-    pub fn backward_input(&self, dy: View<'_>, dx: ViewMut<'_>, add: bool) {
+    pub fn backward_input_into(&self, dy: View<'_>, dx: ViewMut<'_>, add: bool) {
         gemm_ab(dx, add, dy, self.weight());
     }
 }

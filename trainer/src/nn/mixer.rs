@@ -317,13 +317,13 @@ impl Mixer {
         let dwc = View::new(&dwc, n_g, e);
         self.c.backward_params(g, dwc, &mut grads.c);
         self.c
-            .backward_input(dwc, ViewMut::new(&mut dg, n_g, m), true);
+            .backward_input_into(dwc, ViewMut::new(&mut dg, n_g, m), true);
         // 4. h = elu(Σ or mean of q_i w1_i + b1)
         elu_backward(&c.h, &mut dpre_h);
         let dpre_h_v = View::new(&dpre_h, n_g, e);
         self.b.backward_params(g, dpre_h_v, &mut grads.b);
         self.b
-            .backward_input(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
+            .backward_input_into(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
         let mut dq = vec![0.0; rows];
         let mut dpre1 = vec![0.0; rows * e];
         for s in 0..rows {

@@ -182,10 +182,10 @@ impl Mlp {
             layer.backward_params(input, dcur, &mut grads.layers[i]);
             if i > 0 {
                 next.resize(batch * layer.d_in(), 0.0);
-                layer.backward_input(dcur, ViewMut::new(next, batch, layer.d_in()), false);
+                layer.backward_input_into(dcur, ViewMut::new(next, batch, layer.d_in()), false);
                 std::mem::swap(cur, next);
             } else if let Some(dx) = dx {
-                layer.backward_input(dcur, dx, false);
+                layer.backward_input_into(dcur, dx, false);
                 return;
             }
         }

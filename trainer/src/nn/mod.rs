@@ -8,8 +8,9 @@
 //! Buffers are explicit, and one suffix says so: `forward`, `q_values` and `backward`
 //! allocate what they need and return it; their `_into` twins ([`DsrNet::forward_into`],
 //! [`DsrNet::q_values_into`], [`DsrNet::backward_into`], [`AttentionPool::forward_into`],
-//! [`Mlp::forward_into`], [`Linear::forward_into`], [`Linear::forward_relu_into`], …) write
-//! into buffers or views the caller owns and keeps from call to call (a learner's
+//! [`Mlp::forward_into`], [`Linear::forward_into`], [`Linear::forward_relu_into`],
+//! [`KindEmbedding::forward_scatter_into`], [`Linear::backward_input_into`], …) write into
+//! buffers or views the caller owns and keeps from call to call (a learner's
 //! [`DsrCache`]s and [`DsrScratch`]), so a training step allocates nothing once they have
 //! grown to the batch. Nothing is cached behind the caller's back. How a batch is split
 //! across threads is the `shard` module's business.
