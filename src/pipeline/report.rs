@@ -135,9 +135,13 @@ fn teacher_section(t: &TeacherSummary, threshold: f64) -> String {
     let _ = writeln!(md, "## Teacher ({} UAVs)\n", t.n_uavs);
     let _ = writeln!(
         md,
-        "{:?} learner, {} env steps, seed {}. Greedy validation success (seeds 900,000+, {} \
+        "{:?} learner, {} env steps, seed {}. Greedy validation success (seeds {}+, {} \
          episodes per point) over training: ![teacher curve](curves_teacher.svg)\n",
-        t.learner, t.total_env_steps, t.seed, t.eval_episodes
+        t.learner,
+        t.total_env_steps,
+        t.seed,
+        super::with_thousands(dsrnet_trainer::env::FIRST_VALIDATION_SEED),
+        t.eval_episodes
     );
     if let Some(b) = t.best {
         let _ = writeln!(
@@ -355,7 +359,7 @@ fn benchmark_section(cfg: &PipelineConfig, results: &[(String, Metrics)]) -> Str
     let _ = writeln!(
         md,
         "```text\n{}\n```\n",
-        crate::cli::eval::table("pathway-v1", results)
+        crate::benchmark::table("pathway-v1", results)
     );
     let _ = writeln!(
         md,

@@ -13,6 +13,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use dsrnet_trainer::best::BEST_MODEL_FILE;
 use dsrnet_trainer::distill::{distill, DistillOptions};
+use dsrnet_trainer::progress::Silent;
 use serde::{Deserialize, Serialize};
 
 use super::dag::{distill_dir, student_model, teacher_model, Step, Work};
@@ -45,11 +46,11 @@ fn distill_teacher(cfg: &PipelineConfig, out: &Path) -> anyhow::Result<Option<f6
         &bytes,
         &DistillOptions {
             out_dir: distill_dir(out),
-            progress: false,
             compare_losses: true,
             teacher_name: "models/teacher.dsr".into(),
             jobs: cfg.jobs,
         },
+        &Silent,
     )?;
     copy(&summary.student_path, &student)?;
     Ok(Some(t.elapsed().as_secs_f64()))

@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::nn::DsrNetConfig;
 use crate::optim::OptimizerKind;
 
 /// Which world the run trains in.
@@ -33,7 +34,8 @@ impl Scenario {
 }
 
 /// Which learning algorithm.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum LearnerKind {
     /// QMIX with the N-invariant monotonic mixer and double-Q targets.
@@ -62,44 +64,6 @@ pub enum TargetUpdate {
 impl Default for TargetUpdate {
     fn default() -> Self {
         TargetUpdate::Hard { every_updates: 200 }
-    }
-}
-
-/// Size of the DSRNet agent network (see `docs/NETWORK.md`).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AgentNetConfig {
-    /// Token width `d` (default 64, the teacher).
-    pub d_model: usize,
-    /// Attention heads; must divide `d_model` (default 4).
-    pub n_heads: usize,
-    /// MLP hidden sizes after the attention pooling (default [128, 128]).
-    pub mlp_hidden: Vec<usize>,
-}
-
-impl AgentNetConfig {
-    /// The reference teacher: d 64, 4 heads, MLP 128, 128.
-    pub fn teacher() -> Self {
-        AgentNetConfig {
-            d_model: 64,
-            n_heads: 4,
-            mlp_hidden: vec![128, 128],
-        }
-    }
-
-    /// The reference student: d 16, 2 heads, MLP 32, 32.
-    pub fn student() -> Self {
-        AgentNetConfig {
-            d_model: 16,
-            n_heads: 2,
-            mlp_hidden: vec![32, 32],
-        }
-    }
-}
-
-impl Default for AgentNetConfig {
-    fn default() -> Self {
-        AgentNetConfig::teacher()
     }
 }
 
@@ -143,7 +107,7 @@ pub struct TrainConfig {
     /// Learning algorithm (default `qmix`).
     pub learner: LearnerKind,
     /// Agent network size (default: the teacher).
-    pub agent: AgentNetConfig,
+    pub agent: DsrNetConfig,
     /// Mixer size (default d_embed 32, d_mix 32; unused by `iddqn`).
     pub mixer: MixerNetConfig,
     /// Discount γ (default 0.99).
@@ -223,7 +187,7 @@ impl Default for TrainConfig {
             n_uavs: 4,
             total_env_steps: 500_000,
             learner: LearnerKind::default(),
-            agent: AgentNetConfig::default(),
+            agent: DsrNetConfig::default(),
             mixer: MixerNetConfig::default(),
             gamma: 0.99,
             n_step: 1,

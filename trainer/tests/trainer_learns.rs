@@ -3,9 +3,11 @@
 
 use dsrnet_runtime::{Action, Observation};
 use dsrnet_sim::DiscreteController;
-use dsrnet_trainer::config::{AgentNetConfig, LearnerKind, MixerNetConfig, Scenario, TrainConfig};
+use dsrnet_trainer::config::{LearnerKind, MixerNetConfig, Scenario, TrainConfig};
 use dsrnet_trainer::env::scenario_config;
 use dsrnet_trainer::eval::evaluate_greedy;
+use dsrnet_trainer::nn::DsrNetConfig;
+use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, TrainState, CHECKPOINT_FILE};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,7 +21,7 @@ fn easy() -> TrainConfig {
         n_uavs: 2,
         total_env_steps: 24_000,
         learner: LearnerKind::Qmix,
-        agent: AgentNetConfig {
+        agent: DsrNetConfig {
             d_model: 16,
             n_heads: 2,
             mlp_hidden: vec![32],
@@ -52,9 +54,8 @@ fn qmix_beats_random_on_the_open_corridor() {
     let opts = TrainOptions {
         out_dir: dir.path().to_path_buf(),
         resume: false,
-        progress: false,
     };
-    train(cfg.clone(), &opts, None).unwrap();
+    train(cfg.clone(), &opts, None, &Silent).unwrap();
     let ck =
         dsrnet_trainer::checkpoint::Checkpoint::load(&dir.path().join(CHECKPOINT_FILE)).unwrap();
     let state = TrainState::from_checkpoint(&ck, None).unwrap();

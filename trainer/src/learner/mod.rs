@@ -16,7 +16,7 @@ pub use qmix::{qmix_td_loss, TdLoss};
 use rand::Rng;
 
 use crate::config::{LearnerKind, TargetUpdate, TrainConfig};
-use crate::nn::{DsrNet, DsrNetConfig, Mixer, MixerConfig, ParamError, ParametersExt};
+use crate::nn::{DsrCache, DsrNet, DsrScratch, Mixer, MixerConfig, ParamError, ParametersExt};
 use crate::optim::{clip_grad_norm, Optimizer};
 use crate::replay::Episode;
 
@@ -34,15 +34,6 @@ pub struct UpdateStats {
     pub target_mean: f32,
 }
 
-/// The agent network's config in the nn module's terms.
-pub fn agent_net_config(cfg: &TrainConfig) -> DsrNetConfig {
-    DsrNetConfig {
-        d_model: cfg.agent.d_model,
-        n_heads: cfg.agent.n_heads,
-        mlp_hidden: cfg.agent.mlp_hidden.clone(),
-    }
-}
-
 /// The mixer's config in the nn module's terms.
 pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
     MixerConfig {
@@ -51,6 +42,19 @@ pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
         d_mix: cfg.mixer.d_mix,
         pooling: cfg.mixer.pooling,
     }
+}
+
+/// The agent network's forward caches and backward buffers, owned by the learner and reused
+/// by every update: they grow to the largest batch once (a few hundred MB for the teacher's
+/// batches) instead of being allocated, page-faulted and zeroed again each update.
+#[derive(Clone, Debug, Default)]
+pub struct AgentBuffers {
+    /// The online forward, kept for backward.
+    pub online: DsrCache,
+    /// The target forward (Q-values only).
+    pub target: DsrCache,
+    /// Backward's buffers.
+    pub scratch: DsrScratch,
 }
 
 /// Online and target networks with their optimizer.
@@ -73,12 +77,13 @@ pub struct Learner {
     grad_clip_norm: f32,
     target_update: TargetUpdate,
     freeze_agent_updates: u64,
+    buffers: AgentBuffers,
 }
 
 impl Learner {
     /// Freshly initialised networks (targets equal to the online ones) for `cfg`.
     pub fn init<R: Rng>(cfg: &TrainConfig, rng: &mut R) -> anyhow::Result<Self> {
-        let agent = DsrNet::init(&agent_net_config(cfg), rng)?;
+        let agent = DsrNet::init(&cfg.agent, rng)?;
         let mixer = match cfg.learner {
             LearnerKind::Qmix => {
                 let m = Mixer::init(&mixer_net_config(cfg), rng)?;
@@ -99,6 +104,7 @@ impl Learner {
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
             freeze_agent_updates: cfg.freeze_agent_updates,
+            buffers: AgentBuffers::default(),
         })
     }
 
@@ -128,6 +134,7 @@ impl Learner {
                     (self.gamma, self.n_step),
                     &mut agent_grads,
                     &mut mg,
+                    &mut self.buffers,
                 );
                 (l, Some(mg))
             }
@@ -137,6 +144,7 @@ impl Learner {
                     (&self.agent, &self.target_agent),
                     (self.gamma, self.n_step),
                     &mut agent_grads,
+                    &mut self.buffers,
                 ),
                 None,
             ),

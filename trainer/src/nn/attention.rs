@@ -230,7 +230,7 @@ impl AttentionPool {
         // 4. o.
         self.project_values(batch, cache);
         // 5. c = W_o o + b_o.
-        self.o.forward_view(View::new(&cache.o, batch, d), out.rb());
+        self.o.forward_into(View::new(&cache.o, batch, d), out.rb());
     }
 
     /// What [`AttentionPool::forward_into`] saves for backward, rebuilt from the tokens and
@@ -280,7 +280,7 @@ impl AttentionPool {
         // 1. q for every row in one GEMM, from the own tokens (row stride n_tok·d).
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q
-            .forward_view(tok0, ViewMut::new(&mut cache.q, batch, d));
+            .forward_into(tok0, ViewMut::new(&mut cache.q, batch, d));
         // 2. r_h = W_{k,h}ᵀ q_h: one GEMM per head, (batch, d_h)·(d_h, d).
         let k_w = View::new(&self.k_w, d, d);
         for h in 0..n_heads {
@@ -335,7 +335,7 @@ impl AttentionPool {
         self.o.backward_params(o, dc, &mut grads.o);
         let d_o = sized(&mut scratch.d_o, batch * d, false);
         self.o
-            .backward_input(dc, ViewMut::new(d_o, batch, d), false);
+            .backward_input_into(dc, ViewMut::new(d_o, batch, d), false);
         // 4. o_h = W_{v,h} p_h + b_{v,h}
         let d_o = View::new(d_o, batch, d);
         add_col_sums(&mut grads.v.b, d_o);
@@ -379,7 +379,7 @@ impl AttentionPool {
         let tok0 = View::strided(tokens, batch, d, n_tok * d);
         self.q.backward_params(tok0, dq, &mut grads.q);
         self.q
-            .backward_input(dq, ViewMut::strided(dtokens, batch, d, n_tok * d), true);
+            .backward_input_into(dq, ViewMut::strided(dtokens, batch, d, n_tok * d), true);
     }
 }
 

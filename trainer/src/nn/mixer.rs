@@ -20,7 +20,7 @@
 use rand::Rng;
 
 use super::activation::{elu, elu_backward, relu, relu_backward};
-use super::dsrnet::ConfigError;
+use super::dsrnet::{check_layer, ConfigError};
 use super::kernels::{add_col_sums, axpy, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
 use super::linear::Linear;
 use super::mlp::{Mlp, MlpCache, MlpScratch};
@@ -142,14 +142,11 @@ impl Mixer {
     ) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let (m, e) = (cfg.d_mix, cfg.d_embed);
-        let ok = (phi.d_in(), phi.d_out()) == (cfg.d_state, m)
-            && (a.d_in(), a.d_out()) == (2 * m, e)
-            && (b.d_in(), b.d_out()) == (m, e)
-            && (c.d_in(), c.d_out()) == (m, e)
-            && (v.d_in(), v.d_out()) == (m, 1);
-        if !ok {
-            return Err(ConfigError::EmptyLayer);
-        }
+        check_layer("phi", (cfg.d_state, m), (phi.d_in(), phi.d_out()))?;
+        check_layer("a", (2 * m, e), (a.d_in(), a.d_out()))?;
+        check_layer("b", (m, e), (b.d_in(), b.d_out()))?;
+        check_layer("c", (m, e), (c.d_in(), c.d_out()))?;
+        check_layer("v", (m, 1), (v.d_in(), v.d_out()))?;
         Ok(Mixer {
             cfg,
             phi,
@@ -215,7 +212,7 @@ impl Mixer {
         };
         // 1. p_i for every slot in one GEMM.
         c.p = vec![0.0; rows * m];
-        self.phi.forward_view(
+        self.phi.forward_into(
             View::new(batch.states, rows, d_s),
             ViewMut::new(&mut c.p, rows, m),
         );
@@ -264,7 +261,7 @@ impl Mixer {
         }
         // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B), or the mean over alive agents.
         c.h = vec![0.0; n_g * e];
-        self.b.forward_view(g, ViewMut::new(&mut c.h, n_g, e));
+        self.b.forward_into(g, ViewMut::new(&mut c.h, n_g, e));
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
@@ -278,8 +275,8 @@ impl Mixer {
         elu(&mut c.h);
         // 5. Q_tot = |C g + c| · h + V(g).
         c.wc = vec![0.0; n_g * e];
-        self.c.forward_view(g, ViewMut::new(&mut c.wc, n_g, e));
-        self.v.forward_view(g, &mut c.v);
+        self.c.forward_into(g, ViewMut::new(&mut c.wc, n_g, e));
+        self.v.forward_into(g, &mut c.v);
         let v = c.v.output();
         let q_tot = (0..n_g)
             .map(|gi| {
@@ -301,7 +298,7 @@ impl Mixer {
         let g = View::new(&c.g, n_g, m);
         let mut dg = vec![0.0; n_g * m];
         // 5. V(g) and |C g + c| · h
-        self.v.backward_view(
+        self.v.backward_into(
             g,
             &c.v,
             dq_tot,
@@ -320,13 +317,13 @@ impl Mixer {
         let dwc = View::new(&dwc, n_g, e);
         self.c.backward_params(g, dwc, &mut grads.c);
         self.c
-            .backward_input(dwc, ViewMut::new(&mut dg, n_g, m), true);
+            .backward_input_into(dwc, ViewMut::new(&mut dg, n_g, m), true);
         // 4. h = elu(Σ or mean of q_i w1_i + b1)
         elu_backward(&c.h, &mut dpre_h);
         let dpre_h_v = View::new(&dpre_h, n_g, e);
         self.b.backward_params(g, dpre_h_v, &mut grads.b);
         self.b
-            .backward_input(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
+            .backward_input_into(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
         let mut dq = vec![0.0; rows];
         let mut dpre1 = vec![0.0; rows * e];
         for s in 0..rows {
