@@ -52,7 +52,9 @@ pub enum TargetUpdate {
         /// Updates between copies.
         every_updates: u64,
     },
-    /// After every update, `target ← (1 − tau) target + tau online`.
+    /// After every update, `target ← (1 − tau) target + tau online` (also spelled
+    /// `kind = "soft"`).
+    #[serde(alias = "soft")]
     Polyak {
         /// Interpolation factor in (0, 1].
         tau: f32,
@@ -198,6 +200,12 @@ pub struct TrainConfig {
     pub env_steps_per_update: u64,
     /// Episodes in replay before the first update (default 32).
     pub learning_starts_episodes: usize,
+    /// Env steps collected before the first update (default 0: only
+    /// `learning_starts_episodes` counts). Both must hold. An episode's length grows with the
+    /// swarm and with how well it flies, so a start in episodes means a different share of the
+    /// budget at every N; a start in env steps means the same.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub learning_starts_steps: u64,
     /// Env steps between greedy evaluations (default 10,000; 0 = never).
     pub eval_every_steps: u64,
     /// Episodes per evaluation, seeds 0..E−1 (default 32).
@@ -243,6 +251,7 @@ impl Default for TrainConfig {
             chunk_steps: 0,
             env_steps_per_update: 0,
             learning_starts_episodes: 32,
+            learning_starts_steps: 0,
             eval_every_steps: 10_000,
             eval_episodes: 32,
             seed: 0,
@@ -251,6 +260,13 @@ impl Default for TrainConfig {
             checkpoint_replay: true,
         }
     }
+}
+
+// Fields added after checkpoints were first written are left out of the TOML at their
+// default, so configs (and the checkpoints that store them) that do not use them keep their
+// bytes.
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// A configuration that cannot be used.
@@ -381,6 +397,11 @@ mod tests {
         assert_eq!(partial.n_uavs, 2);
         assert_eq!(partial.learner, LearnerKind::Iddqn);
         assert_eq!(partial.target_update, TargetUpdate::Polyak { tau: 0.01 });
+        let soft = TrainConfig::from_toml_str("target_update = { kind = \"soft\", tau = 0.005 }\n")
+            .unwrap();
+        assert_eq!(soft.target_update, TargetUpdate::Polyak { tau: 0.005 });
+        // A field at its default is left out, so older configs keep their serialised bytes.
+        assert!(!cfg.to_toml_string().contains("learning_starts_steps"));
         assert_eq!(partial.gamma, 0.99);
     }
 

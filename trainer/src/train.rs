@@ -396,7 +396,9 @@ fn run_loop(
         state.replay.push(episode);
         // Learn once replay holds enough episodes.
         let mut stats: Option<UpdateStats> = None;
-        if state.replay.len() >= cfg.learning_starts_episodes {
+        if state.replay.len() >= cfg.learning_starts_episodes
+            && state.counters.env_steps >= cfg.learning_starts_steps
+        {
             let steps_before = state.counters.env_steps - u64::from(summary.steps);
             for _ in 0..updates_after_episode(&cfg, steps_before, state.counters.env_steps) {
                 stats = Some(update_once(state, &cfg)?);
