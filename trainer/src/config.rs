@@ -174,6 +174,19 @@ pub struct TrainConfig {
     /// thaws; the learning-rate warm-up restarts then. IDDQN has no mixer, so there the
     /// setting freezes everything.
     pub freeze_agent_updates: u64,
+    /// Weight λ₀ of an L2 pull of the agent network toward its weights at the run's start,
+    /// `½ λ ‖θ − θ_start‖²` (default 0: off). For transfer: the start is the transferred
+    /// policy, whose action ranking hangs on Q-value gaps of a few thousandths, and a fresh
+    /// optimizer's first updates at a new swarm size move every weight by about `lr` whether
+    /// the TD signal says so or not; the pull keeps the weights near the policy that already
+    /// flies while the TD loss reshapes it (L2-SP, Li et al., 2018). Its gradient
+    /// `λ (θ − θ_start)` is added after the TD gradient's clipping, like decoupled weight decay.
+    #[serde(skip_serializing_if = "is_zero_f32")]
+    pub anchor_l2: f32,
+    /// Updates over which λ falls linearly from `anchor_l2` to 0 (default 0: λ stays
+    /// `anchor_l2` for the whole run).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub anchor_decay_updates: u64,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -240,6 +253,8 @@ impl Default for TrainConfig {
             lr_end: None,
             lr_warmup_updates: 0,
             freeze_agent_updates: 0,
+            anchor_l2: 0.0,
+            anchor_decay_updates: 0,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,
@@ -267,6 +282,10 @@ impl Default for TrainConfig {
 // bytes.
 fn is_zero(v: &u64) -> bool {
     *v == 0
+}
+
+fn is_zero_f32(v: &f32) -> bool {
+    *v == 0.0
 }
 
 /// A configuration that cannot be used.
@@ -346,6 +365,12 @@ impl TrainConfig {
         }
         if let Some(end) = self.lr_end.filter(|e| !(*e > 0.0 && e.is_finite())) {
             return bad(format!("lr_end {end} must be positive"));
+        }
+        if !(self.anchor_l2 >= 0.0 && self.anchor_l2.is_finite()) {
+            return bad(format!(
+                "anchor_l2 {} must be finite and non-negative",
+                self.anchor_l2
+            ));
         }
         if !(self.grad_clip_norm > 0.0) {
             return bad(format!(

@@ -108,6 +108,7 @@ impl TrainState {
                 capacity: self.replay.capacity(),
                 episodes: self.replay.iter().cloned().collect(),
             }),
+            anchor: l.anchor_weights().map(<[f32]>::to_vec),
         }
     }
 
@@ -130,6 +131,9 @@ impl TrainState {
         learner.optimizer = Optimizer::from_state(&ck.optimizer, learner.n_params())
             .context("checkpoint optimizer state does not fit the networks")?;
         learner.n_updates = ck.counters.updates;
+        learner
+            .restore_anchor(ck.anchor.as_deref())
+            .context("checkpoint anchor weights do not fit the stored config")?;
         let mut replay = ReplayBuffer::new(cfg.replay_capacity_episodes);
         if let Some(r) = &ck.replay {
             for ep in &r.episodes {
@@ -259,6 +263,8 @@ pub fn transfer(
             (&ck.mixer.online, &ck.mixer.online),
         )
         .context("source weights do not fit the run's networks")?;
+    // The anchor (if any) pulls toward the transferred policy, not the discarded init.
+    state.learner.anchor_to_current();
     let opts = TrainOptions {
         resume: false,
         ..opts.clone()

@@ -70,6 +70,10 @@ pub struct Checkpoint {
     pub rngs: Vec<(String, RngState)>,
     /// Replay buffer, if kept.
     pub replay: Option<StoredReplay>,
+    /// The agent weights the run's L2 anchor pulls toward (`TrainConfig::anchor_l2`), if it
+    /// has one. Written after the replay, and only when present, so checkpoints of runs
+    /// without an anchor keep the layout (and bytes) they had before anchors existed.
+    pub anchor: Option<Vec<f32>>,
 }
 
 impl Checkpoint {
@@ -119,6 +123,10 @@ impl Checkpoint {
                     encode_episode(&mut w, ep);
                 }
             }
+        }
+        if let Some(anchor) = &self.anchor {
+            w.u8(ANCHOR_TAG);
+            w.f32s(anchor);
         }
         file::seal(&w.bytes)
     }
@@ -208,6 +216,13 @@ impl Checkpoint {
             }
             t => return Err(invalid("replay.present", format!("tag {t}"))),
         };
+        let anchor = match r.remaining() {
+            0 => None,
+            _ => match r.u8("anchor.tag")? {
+                ANCHOR_TAG => Some(r.f32s("anchor")?),
+                t => return Err(invalid("anchor.tag", format!("tag {t}"))),
+            },
+        };
         if r.remaining() != 0 {
             return Err(invalid(
                 "payload",
@@ -227,6 +242,7 @@ impl Checkpoint {
             },
             rngs,
             replay,
+            anchor,
         })
     }
 
@@ -251,6 +267,9 @@ impl Checkpoint {
 pub fn looks_like_checkpoint(bytes: &[u8]) -> bool {
     bytes.starts_with(&MAGIC)
 }
+
+/// Marks the optional anchor section after the replay.
+const ANCHOR_TAG: u8 = 0xA1;
 
 fn invalid(field: &'static str, reason: String) -> CheckpointError {
     CheckpointError::Decode(DecodeError::Invalid { field, reason })
@@ -334,6 +353,7 @@ mod tests {
                 capacity: 5,
                 episodes: vec![ep],
             }),
+            anchor: None,
         }
     }
 
@@ -342,6 +362,32 @@ mod tests {
         let ck = sample();
         assert_eq!(Checkpoint::from_bytes(&ck.to_bytes()).unwrap(), ck);
         let small = Checkpoint { replay: None, ..ck };
+        assert_eq!(Checkpoint::from_bytes(&small.to_bytes()).unwrap(), small);
+    }
+
+    #[test]
+    fn the_anchor_section_is_optional_and_checked() {
+        let plain = sample();
+        let anchored = Checkpoint {
+            anchor: Some(vec![0.5, -0.25]),
+            ..sample()
+        };
+        let bytes = anchored.to_bytes();
+        assert_eq!(Checkpoint::from_bytes(&bytes).unwrap(), anchored);
+        // Without an anchor the payload is the one written before anchors existed: the anchor
+        // section is a pure suffix (tag + length-prefixed floats) of the anchored payload.
+        let (p, a) = (plain.to_bytes(), bytes);
+        let (p, a) = (file::unseal(&p).unwrap(), file::unseal(&a).unwrap());
+        assert!(a.len() > p.len() && a.starts_with(p));
+        // Anything else after the replay is an error that names the field.
+        let mut odd = p.to_vec();
+        odd.push(0x55);
+        let err = Checkpoint::from_bytes(&file::seal(&odd)).unwrap_err();
+        assert!(err.to_string().contains("anchor.tag"), "{err}");
+        let small = Checkpoint {
+            replay: None,
+            ..anchored
+        };
         assert_eq!(Checkpoint::from_bytes(&small.to_bytes()).unwrap(), small);
     }
 

@@ -73,6 +73,29 @@ pub struct Learner {
     grad_clip_norm: f32,
     target_update: TargetUpdate,
     freeze_agent_updates: u64,
+    anchor: Option<Anchor>,
+}
+
+/// The L2 pull toward the agent's weights at the run's start (`TrainConfig::anchor_l2`).
+#[derive(Clone, Debug, PartialEq)]
+struct Anchor {
+    /// Flat agent weights θ_start, in [`crate::nn::Parameters`] visiting order.
+    weights: Vec<f32>,
+    /// λ at update 0.
+    l2: f32,
+    /// Updates over which λ falls to 0 (0: constant).
+    decay_updates: u64,
+}
+
+impl Anchor {
+    /// λ for update number `updates` (0-based).
+    fn weight_at(&self, updates: u64) -> f32 {
+        match self.decay_updates {
+            0 => self.l2,
+            n if updates >= n => 0.0,
+            n => (f64::from(self.l2) * (1.0 - updates as f64 / n as f64)) as f32,
+        }
+    }
 }
 
 impl Learner {
@@ -99,7 +122,54 @@ impl Learner {
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
             freeze_agent_updates: cfg.freeze_agent_updates,
-        })
+            anchor: None,
+        }
+        .with_anchor_from(cfg))
+    }
+
+    /// Sets the anchor to the agent's current weights when `cfg` asks for one.
+    fn with_anchor_from(mut self, cfg: &TrainConfig) -> Self {
+        self.anchor = (cfg.anchor_l2 > 0.0).then(|| Anchor {
+            weights: self.agent.flatten(),
+            l2: cfg.anchor_l2,
+            decay_updates: cfg.anchor_decay_updates,
+        });
+        self
+    }
+
+    /// Makes the agent's current weights the anchor (call after loading transferred
+    /// weights: the run's start is the policy it transfers). No-op without an anchor.
+    pub fn anchor_to_current(&mut self) {
+        let weights = self.agent.flatten();
+        if let Some(a) = &mut self.anchor {
+            a.weights = weights;
+        }
+    }
+
+    /// The anchor's weights θ_start, if the run has an anchor (stored in checkpoints).
+    pub fn anchor_weights(&self) -> Option<&[f32]> {
+        self.anchor.as_ref().map(|a| a.weights.as_slice())
+    }
+
+    /// Restores θ_start from a checkpoint. Fails when the run has an anchor and `weights`
+    /// is missing or does not fit the agent network, or when it has none and weights are
+    /// given.
+    pub fn restore_anchor(&mut self, weights: Option<&[f32]>) -> Result<(), ParamError> {
+        match (&mut self.anchor, weights) {
+            (None, None) => Ok(()),
+            (Some(a), Some(w)) if w.len() == a.weights.len() => {
+                a.weights.copy_from_slice(w);
+                Ok(())
+            }
+            (Some(a), w) => Err(ParamError::LengthMismatch {
+                expected: a.weights.len(),
+                found: w.map_or(0, <[f32]>::len),
+            }),
+            (None, Some(w)) => Err(ParamError::LengthMismatch {
+                expected: 0,
+                found: w.len(),
+            }),
+        }
     }
 
     /// Trainable parameters (agent + mixer).
@@ -152,6 +222,17 @@ impl Learner {
             grads.extend(mg.flatten());
         }
         let grad_norm = clip_grad_norm(&mut grads, self.grad_clip_norm);
+        // The anchor's pull is added after clipping: its size is set by λ alone, not by how
+        // large this batch's TD gradient happened to be.
+        if let Some(a) = &self.anchor {
+            let lambda = a.weight_at(self.n_updates);
+            if lambda > 0.0 {
+                let theta = self.agent.flatten();
+                for ((g, w), w0) in grads.iter_mut().zip(&theta).zip(&a.weights) {
+                    *g += lambda * (w - w0);
+                }
+            }
+        }
         // A non-finite gradient would poison every weight through the optimizer state: skip it.
         if grad_norm.is_finite() {
             self.apply_step(&grads);
@@ -222,5 +303,23 @@ impl Learner {
             None => {}
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Anchor;
+
+    #[test]
+    fn the_anchor_weight_decays_linearly_to_zero_or_stays() {
+        let mut a = Anchor {
+            weights: vec![],
+            l2: 2.0,
+            decay_updates: 4,
+        };
+        let w: Vec<f32> = (0..6).map(|u| a.weight_at(u)).collect();
+        assert_eq!(w, vec![2.0, 1.5, 1.0, 0.5, 0.0, 0.0]);
+        a.decay_updates = 0;
+        assert_eq!(a.weight_at(1_000_000), 2.0);
     }
 }

@@ -1,0 +1,103 @@
+//! The L2 anchor (`anchor_l2`): it pulls the agent toward the run's starting weights — the
+//! transferred ones in a transfer — it is stored in checkpoints so a resumed run is
+//! bit-identical, and at 0 it is not there at all.
+
+mod common;
+
+use dsrnet_trainer::checkpoint::Checkpoint;
+use dsrnet_trainer::config::{LearnerKind, TrainConfig};
+use dsrnet_trainer::train::{train, transfer, TrainOptions, CHECKPOINT_FILE};
+
+fn opts(dir: &std::path::Path, resume: bool) -> TrainOptions {
+    TrainOptions {
+        out_dir: dir.to_path_buf(),
+        resume,
+        progress: false,
+    }
+}
+
+fn distance(a: &[f32], b: &[f32]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| f64::from(x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// A finished source run to transfer from, and its checkpoint.
+fn source() -> (tempfile::TempDir, Checkpoint) {
+    let dir = tempfile::tempdir().unwrap();
+    train(
+        common::tiny(LearnerKind::Qmix, 300),
+        &opts(dir.path(), false),
+        None,
+    )
+    .unwrap();
+    let ck = Checkpoint::load(&dir.path().join(CHECKPOINT_FILE)).unwrap();
+    (dir, ck)
+}
+
+/// Transfers the source to 3 UAVs for 400 steps with `anchor_l2`; the result's checkpoint.
+fn transferred(src_dir: &std::path::Path, anchor_l2: f32) -> Checkpoint {
+    let cfg = TrainConfig {
+        n_uavs: 3,
+        anchor_l2,
+        ..common::tiny(LearnerKind::Qmix, 400)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let from = src_dir.join(CHECKPOINT_FILE);
+    transfer(cfg, &from, &opts(dir.path(), false), None).unwrap();
+    Checkpoint::load(&dir.path().join(CHECKPOINT_FILE)).unwrap()
+}
+
+#[test]
+fn a_transfer_run_is_pulled_toward_the_transferred_weights() {
+    let (src_dir, src) = source();
+    let free = transferred(src_dir.path(), 0.0);
+    let pulled = transferred(src_dir.path(), 50.0);
+    assert!(
+        free.counters.updates >= 5 && pulled.counters.updates == free.counters.updates,
+        "{} and {} updates",
+        free.counters.updates,
+        pulled.counters.updates
+    );
+    // θ_start is the transferred agent, not the discarded initialisation.
+    assert_eq!(
+        bits(pulled.anchor.as_deref().unwrap()),
+        bits(&src.agent.online)
+    );
+    assert!(free.anchor.is_none());
+    let d_free = distance(&free.agent.online, &src.agent.online);
+    let d_pulled = distance(&pulled.agent.online, &src.agent.online);
+    assert!(d_free > 0.0 && d_pulled > 0.0);
+    assert!(
+        d_pulled < 0.5 * d_free,
+        "anchored run moved {d_pulled:.4}, free run {d_free:.4}"
+    );
+}
+
+#[test]
+fn an_anchored_run_resumes_bit_identically() {
+    let cfg = TrainConfig {
+        anchor_l2: 5.0,
+        anchor_decay_updates: 40,
+        ..common::tiny(LearnerKind::Qmix, 600)
+    };
+    let whole = tempfile::tempdir().unwrap();
+    let split = tempfile::tempdir().unwrap();
+    train(cfg.clone(), &opts(whole.path(), false), None).unwrap();
+    train(cfg.clone(), &opts(split.path(), false), Some(300)).unwrap();
+    let mid = Checkpoint::load(&split.path().join(CHECKPOINT_FILE)).unwrap();
+    assert!(mid.counters.updates > 0 && mid.anchor.is_some());
+    train(cfg, &opts(split.path(), true), Some(600)).unwrap();
+    let a = std::fs::read(whole.path().join(CHECKPOINT_FILE)).unwrap();
+    let b = std::fs::read(split.path().join(CHECKPOINT_FILE)).unwrap();
+    assert!(
+        a == b,
+        "resumed checkpoint differs from the uninterrupted one"
+    );
+}
