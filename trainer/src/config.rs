@@ -223,6 +223,14 @@ pub struct TrainConfig {
     pub eval_every_steps: u64,
     /// Episodes per evaluation, seeds 0..E−1 (default 32).
     pub eval_episodes: u32,
+    /// Updates before an evaluation may become the run's best snapshot (`best.*`; default 0:
+    /// every evaluation competes, the untrained or transferred start included). A transfer
+    /// run's start often scores best while the fine-tuning is still settling, so a
+    /// curriculum that chains from `best.bin` would pass the source on unchanged; with this
+    /// set past the warm-up, the best is a fine-tuned state. Evaluations before it are still
+    /// logged.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub best_from_updates: u64,
     /// Run seed: network init, exploration, replay sampling; training episode seeds are
     /// derived from it and are always ≥ 1,000,000 (default 0).
     pub seed: u64,
@@ -269,6 +277,7 @@ impl Default for TrainConfig {
             learning_starts_steps: 0,
             eval_every_steps: 10_000,
             eval_episodes: 32,
+            best_from_updates: 0,
             seed: 0,
             checkpoint_every_steps: 50_000,
             max_episode_steps: 400,

@@ -362,7 +362,9 @@ fn run_loop(
         if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
             let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
             last_eval = Some(m.success.value);
-            if BestSnapshot::is_beaten_by(best.as_ref(), m.success.value) {
+            if c.updates >= cfg.best_from_updates
+                && BestSnapshot::is_beaten_by(best.as_ref(), m.success.value)
+            {
                 let snap = BestSnapshot {
                     env_steps: c.env_steps,
                     updates: c.updates,

@@ -36,3 +36,26 @@ fn learning_starts_steps_delays_the_first_update() {
     // The first update comes at the end of the episode that crosses 400 steps.
     assert!((400..460).contains(&late), "first update at {late}");
 }
+
+#[test]
+fn best_from_updates_keeps_early_evaluations_out_of_the_best_snapshot() {
+    let cfg = TrainConfig {
+        best_from_updates: 4,
+        ..common::tiny(LearnerKind::Qmix, 700)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let opts = TrainOptions {
+        out_dir: dir.path().to_path_buf(),
+        resume: false,
+        progress: false,
+    };
+    train(cfg, &opts, None).unwrap();
+    let best = dsrnet_trainer::best::BestSnapshot::load(dir.path())
+        .unwrap()
+        .expect("a snapshot after 4 updates");
+    assert!(best.updates >= 4, "best taken at {} updates", best.updates);
+    // The step-0 evaluation is still logged.
+    let jsonl = std::fs::read_to_string(dir.path().join("metrics.jsonl")).unwrap();
+    let first_eval = jsonl.lines().find(|l| l.contains("eval/success")).unwrap();
+    assert!(first_eval.contains("\"env_steps\":0"), "{first_eval}");
+}
