@@ -187,6 +187,11 @@ pub struct TrainConfig {
     /// `anchor_l2` for the whole run).
     #[serde(skip_serializing_if = "is_zero")]
     pub anchor_decay_updates: u64,
+    /// Weight β of a per-agent TD term on each agent's own reward, added to QMIX's team TD
+    /// loss (default 0: off; IDDQN ignores it, its loss is per-agent already). The term does
+    /// not pass through the mixer, whose scale is what a change of swarm size upsets.
+    #[serde(skip_serializing_if = "is_zero_f32")]
+    pub agent_td_weight: f32,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -263,6 +268,7 @@ impl Default for TrainConfig {
             freeze_agent_updates: 0,
             anchor_l2: 0.0,
             anchor_decay_updates: 0,
+            agent_td_weight: 0.0,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,
@@ -379,6 +385,12 @@ impl TrainConfig {
             return bad(format!(
                 "anchor_l2 {} must be finite and non-negative",
                 self.anchor_l2
+            ));
+        }
+        if !(self.agent_td_weight >= 0.0 && self.agent_td_weight.is_finite()) {
+            return bad(format!(
+                "agent_td_weight {} must be finite and non-negative",
+                self.agent_td_weight
             ));
         }
         if !(self.grad_clip_norm > 0.0) {

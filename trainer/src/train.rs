@@ -428,6 +428,11 @@ fn run_loop(
                 ("train/q_taken", f64::from(s.q_taken_mean)),
                 ("train/target", f64::from(s.target_mean)),
             ]);
+            // Only runs that use the per-agent term log it, so default runs' metrics files
+            // keep their bytes.
+            if cfg.agent_td_weight > 0.0 {
+                values.push(("loss/agent_td", f64::from(s.loss_agent_td)));
+            }
         }
         log.record(
             RecordKind::Train,

@@ -77,6 +77,8 @@ pub(super) fn loss_and_grads(
     agent.backward(&cache, &dq, agent_grads);
     TdLoss {
         loss: loss / f64::from(n),
+        // IDDQN's loss is per-agent already; there is no separate term.
+        loss_agent_td: 0.0,
         q_taken_mean: (q_sum / f64::from(n)) as f32,
         target_mean: (y_sum / f64::from(n)) as f32,
     }

@@ -24,8 +24,11 @@ use crate::replay::Episode;
 /// `train/target`).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct UpdateStats {
-    /// Mean squared TD error.
+    /// The loss minimised: mean squared TD error, plus `agent_td_weight` times
+    /// [`UpdateStats::loss_agent_td`] when that term is on.
     pub loss_td: f32,
+    /// Mean squared per-agent TD error (0 unless `agent_td_weight > 0`).
+    pub loss_agent_td: f32,
     /// Global gradient norm before clipping.
     pub grad_norm: f32,
     /// Mean Q of the taken actions (Q_tot for QMIX).
@@ -73,6 +76,7 @@ pub struct Learner {
     grad_clip_norm: f32,
     target_update: TargetUpdate,
     freeze_agent_updates: u64,
+    agent_td_weight: f32,
     anchor: Option<Anchor>,
 }
 
@@ -122,6 +126,7 @@ impl Learner {
             grad_clip_norm: cfg.grad_clip_norm,
             target_update: cfg.target_update,
             freeze_agent_updates: cfg.freeze_agent_updates,
+            agent_td_weight: cfg.agent_td_weight,
             anchor: None,
         }
         .with_anchor_from(cfg))
@@ -196,6 +201,7 @@ impl Learner {
                     (&self.agent, &self.target_agent),
                     (mixer, target_mixer),
                     (self.gamma, self.n_step),
+                    self.agent_td_weight,
                     &mut agent_grads,
                     &mut mg,
                 );
@@ -242,6 +248,7 @@ impl Learner {
         self.sync_targets();
         UpdateStats {
             loss_td: loss.loss as f32,
+            loss_agent_td: loss.loss_agent_td as f32,
             grad_norm,
             q_taken_mean: loss.q_taken_mean,
             target_mean: loss.target_mean,

@@ -11,6 +11,15 @@
 //! `y` is a constant (no gradient through the target networks or the argmax). Masking:
 //! agents that crashed or arrived are absent from both the q inputs and the mixing (alive
 //! masks), and episodes are laid out without padding, so every counted transition is real.
+//!
+//! With `agent_td_weight` β > 0 the objective gains a per-agent TD term on the per-agent
+//! rewards the replay stores (each agent's own Double-DQN error, over its alive rows):
+//! ```text
+//! y_i(t)  = r_i(t) + γ · Q_target_i(t+1, a*_i)     0 after the agent's last step (n-step alike)
+//! L       = L_tot + β · Σ_(b,t,i alive) (q_i(t, a_i,t) − y_i(t))² / #alive rows
+//! ```
+//! It anchors each agent's Q-values to its own return, a signal that does not pass through
+//! the mixer — at a new swarm size the mixer is what is miscalibrated.
 
 use dsrnet_runtime::N_ACTIONS;
 
@@ -22,8 +31,11 @@ use crate::nn::{DsrNet, Mixer, MixerBatch};
 /// A TD loss value and its diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct TdLoss {
-    /// Mean squared TD error (f64: the gradient check differentiates it numerically).
+    /// The objective: mean squared team TD error, plus β times the per-agent term (f64: the
+    /// gradient check differentiates it numerically).
     pub loss: f64,
+    /// The per-agent TD term's mean squared error (0 when β = 0: not computed).
+    pub loss_agent_td: f64,
     /// Mean Q of the taken actions (Q_tot for QMIX).
     pub q_taken_mean: f32,
     /// Mean TD target.
@@ -54,6 +66,7 @@ pub(super) fn loss_and_grads(
     (agent, target_agent): (&DsrNet, &DsrNet),
     (mixer, target_mixer): (&Mixer, &Mixer),
     (gamma, n_step): (f32, usize),
+    agent_td_weight: f32,
     agent_grads: &mut DsrNet,
     mixer_grads: &mut Mixer,
 ) -> TdLoss {
@@ -70,6 +83,8 @@ pub(super) fn loss_and_grads(
     let mut now = Groups::with_capacity(n_groups, n, d_u);
     let mut next = Groups::with_capacity(n_groups, n, d_u);
     let mut taken_at: Vec<Option<usize>> = Vec::with_capacity(n_groups * n);
+    // Per slot (group, agent): the target network's value of a*_i at t+1 (None: gone).
+    let mut next_value: Vec<Option<f32>> = Vec::with_capacity(n_groups * n);
     let mut rewards = Vec::with_capacity(n_groups);
     let mut terminal = Vec::with_capacity(n_groups);
     let zeros = vec![0.0f32; d_u];
@@ -99,11 +114,13 @@ pub(super) fn loss_and_grads(
                         next.q.push(q_target[rn * N_ACTIONS + a_star]);
                         next.u.extend_from_slice(ep.global_state(t + 1, i));
                         next.alive.push(true);
+                        next_value.push(Some(q_target[rn * N_ACTIONS + a_star]));
                     }
                     None => {
                         next.q.push(0.0);
                         next.u.extend_from_slice(&zeros);
                         next.alive.push(false);
+                        next_value.push(None);
                     }
                 }
             }
@@ -168,12 +185,81 @@ pub(super) fn loss_and_grads(
             dq[*at] += dq_agents[slot];
         }
     }
+    // 8. The per-agent TD term (β > 0 only): its gradient joins the team term's on the
+    //    taken actions before the one backward pass through the agent network.
+    let loss_agent_td = if agent_td_weight > 0.0 {
+        let slots = AgentSlots {
+            taken_at: &taken_at,
+            next_value: &next_value,
+            terminal: &terminal,
+            n_agents: n,
+        };
+        agent_td_term(batch, &slots, &q, (gamma, n_step), agent_td_weight, &mut dq)
+    } else {
+        0.0
+    };
     agent.backward(&cache, &dq, agent_grads);
     TdLoss {
-        loss: loss * f64::from(inv_g),
+        loss: loss * f64::from(inv_g) + f64::from(agent_td_weight) * loss_agent_td,
+        loss_agent_td,
         q_taken_mean: (q_sum * f64::from(inv_g)) as f32,
         target_mean: (y_sum * f64::from(inv_g)) as f32,
     }
+}
+
+/// Per (group, agent) slot, laid out group by group as in [`loss_and_grads`]: where the taken
+/// action's q is, and the target value of the next frame.
+struct AgentSlots<'a> {
+    taken_at: &'a [Option<usize>],
+    next_value: &'a [Option<f32>],
+    terminal: &'a [bool],
+    n_agents: usize,
+}
+
+/// Adds `weight · d/dq` of the per-agent TD term's mean squared error into `dq`; returns the
+/// mean squared error. Each agent's alive steps in an episode form one n-step sequence, cut
+/// where it leaves (no value after its last step) and at a terminal step.
+fn agent_td_term(
+    batch: &EpisodeBatch<'_>,
+    slots: &AgentSlots<'_>,
+    q: &[f32],
+    (gamma, n_step): (f32, usize),
+    weight: f32,
+    dq: &mut [f32],
+) -> f64 {
+    let n = slots.n_agents;
+    let mut errors: Vec<(usize, f32)> = Vec::new();
+    let mut g0 = 0;
+    for ep in &batch.episodes {
+        for i in 0..n {
+            let (mut at, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
+            for t in 0..ep.n_steps() {
+                let slot = (g0 + t) * n + i;
+                let Some(a) = slots.taken_at[slot] else {
+                    continue;
+                };
+                let gone = slots.terminal[g0 + t] || slots.next_value[slot].is_none();
+                at.push(a);
+                rewards.push(ep.agent_reward(t, i));
+                boot.push(if gone {
+                    0.0
+                } else {
+                    slots.next_value[slot].unwrap_or(0.0)
+                });
+                cut.push(gone);
+            }
+            let y = n_step_targets(&rewards, &boot, &cut, gamma, n_step);
+            errors.extend(at.iter().zip(&y).map(|(&a, &y)| (a, q[a] - y)));
+        }
+        g0 += ep.n_steps();
+    }
+    let inv = 1.0 / errors.len().max(1) as f32;
+    let mut sum = 0.0f64;
+    for &(a, delta) in &errors {
+        sum += f64::from(delta) * f64::from(delta);
+        dq[a] += weight * 2.0 * delta * inv;
+    }
+    sum * f64::from(inv)
 }
 
 /// The QMIX TD loss of a batch without touching any gradient buffer (the gradient check
@@ -183,11 +269,20 @@ pub fn qmix_td_loss(
     nets: (&DsrNet, &DsrNet),
     mixers: (&Mixer, &Mixer),
     gamma_n_step: (f32, usize),
+    agent_td_weight: f32,
 ) -> TdLoss {
     use crate::nn::ParametersExt;
     let mut ag = nets.0.zeros_like();
     let mut mg = mixers.0.zeros_like();
-    loss_and_grads(batch, nets, mixers, gamma_n_step, &mut ag, &mut mg)
+    loss_and_grads(
+        batch,
+        nets,
+        mixers,
+        gamma_n_step,
+        agent_td_weight,
+        &mut ag,
+        &mut mg,
+    )
 }
 
 #[cfg(test)]
@@ -268,39 +363,46 @@ mod tests {
         let batch = EpisodeBatch::new(eps.iter().collect());
         // 3-step targets: the check covers the n-step sums across deaths and both ends.
         let gamma = (0.9, 3);
-        let mut ag = agent.zeros_like();
-        let mut mg = mixer.zeros_like();
-        let base = loss_and_grads(
-            &batch,
-            (&agent, &target_agent),
-            (&mixer, &target_mixer),
-            gamma,
-            &mut ag,
-            &mut mg,
-        );
-        assert!(base.loss.is_finite() && base.loss > 0.0);
-        check_param_grads(
-            &agent,
-            &ag,
-            |a| qmix_td_loss(&batch, (a, &target_agent), (&mixer, &target_mixer), gamma).loss,
-            // Small step: with hundreds of rows, a larger one crosses ReLU kinks and flips
-            // t+1 argmaxes (both make the loss locally non-smooth).
-            3e-4,
-            0.03,
-        );
-        check_param_grads(
-            &mixer,
-            &mg,
-            |m| qmix_td_loss(&batch, (&agent, &target_agent), (m, &target_mixer), gamma).loss,
-            1e-3,
-            0.03,
-        );
-        // Targets are constants: the target networks get no gradient, and moving them changes
-        // the loss only through y.
-        let mut moved = target_agent.clone();
-        moved.scale(1.5);
-        let l2 = qmix_td_loss(&batch, (&agent, &moved), (&mixer, &target_mixer), gamma).loss;
-        assert_ne!(l2, base.loss);
+        // β = 0.7 adds the per-agent term L_i = Σ (q_i − y_i)² / #alive rows, y_i from the
+        // agents' own rewards, cut where each agent leaves: d(L + β L_i)/dθ is checked.
+        for beta in [0.0f32, 0.7] {
+            let mut ag = agent.zeros_like();
+            let mut mg = mixer.zeros_like();
+            let base = loss_and_grads(
+                &batch,
+                (&agent, &target_agent),
+                (&mixer, &target_mixer),
+                gamma,
+                beta,
+                &mut ag,
+                &mut mg,
+            );
+            assert!(base.loss.is_finite() && base.loss > 0.0);
+            assert_eq!(base.loss_agent_td > 0.0, beta > 0.0);
+            let nets = (&target_agent, (&mixer, &target_mixer));
+            check_param_grads(
+                &agent,
+                &ag,
+                |a| qmix_td_loss(&batch, (a, nets.0), nets.1, gamma, beta).loss,
+                // Small step: with hundreds of rows, a larger one crosses ReLU kinks and flips
+                // t+1 argmaxes (both make the loss locally non-smooth).
+                3e-4,
+                0.03,
+            );
+            check_param_grads(
+                &mixer,
+                &mg,
+                |m| qmix_td_loss(&batch, (&agent, nets.0), (m, &target_mixer), gamma, beta).loss,
+                1e-3,
+                0.03,
+            );
+            // Targets are constants: the target networks get no gradient, and moving them
+            // changes the loss only through y.
+            let mut moved = target_agent.clone();
+            moved.scale(1.5);
+            let l2 = qmix_td_loss(&batch, (&agent, &moved), nets.1, gamma, beta).loss;
+            assert_ne!(l2, base.loss);
+        }
     }
 
     #[test]
@@ -333,7 +435,7 @@ mod tests {
                 two.push_step(
                     &[three.actions[t * 3], three.actions[t * 3 + 1]],
                     three.rewards[t],
-                    &[0.0, 0.0],
+                    &[three.agent_reward(t, 0), three.agent_reward(t, 1)],
                     three.terminal[t],
                 );
             }
@@ -343,12 +445,16 @@ mod tests {
             (&agent, &agent),
             (&mixer, &mixer),
             (0.99, 4),
+            // The per-agent term must ignore dead agents too.
+            0.5,
         );
         let l2 = qmix_td_loss(
             &EpisodeBatch::new(vec![&two]),
             (&agent, &agent),
             (&mixer, &mixer),
             (0.99, 4),
+            // The per-agent term must ignore dead agents too.
+            0.5,
         );
         assert!(
             (l3.loss - l2.loss).abs() <= 1e-6 * l3.loss.abs().max(1.0),

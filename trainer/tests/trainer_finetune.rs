@@ -1,6 +1,7 @@
-//! The L2 anchor (`anchor_l2`): it pulls the agent toward the run's starting weights — the
-//! transferred ones in a transfer — it is stored in checkpoints so a resumed run is
-//! bit-identical, and at 0 it is not there at all.
+//! Fine-tuning options for transfer. The L2 anchor (`anchor_l2`) pulls the agent toward the
+//! run's starting weights — the transferred ones in a transfer — and is stored in checkpoints
+//! so a resumed run is bit-identical. The per-agent TD term (`agent_td_weight`) trains on
+//! each agent's own reward and is logged as `loss/agent_td`.
 
 mod common;
 
@@ -100,4 +101,35 @@ fn an_anchored_run_resumes_bit_identically() {
         a == b,
         "resumed checkpoint differs from the uninterrupted one"
     );
+}
+
+#[test]
+fn the_per_agent_td_term_is_trained_and_logged() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = TrainConfig {
+        agent_td_weight: 0.5,
+        ..common::tiny(LearnerKind::Qmix, 400)
+    };
+    train(cfg, &opts(dir.path(), false), None).unwrap();
+    let jsonl = std::fs::read_to_string(dir.path().join("metrics.jsonl")).unwrap();
+    let values: Vec<f64> = jsonl
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["loss/agent_td"].as_f64())
+        .collect();
+    assert!(!values.is_empty(), "no loss/agent_td logged");
+    assert!(
+        values.iter().all(|v| v.is_finite() && *v > 0.0),
+        "{values:?}"
+    );
+    // A default run does not log it.
+    let plain = tempfile::tempdir().unwrap();
+    train(
+        common::tiny(LearnerKind::Qmix, 400),
+        &opts(plain.path(), false),
+        None,
+    )
+    .unwrap();
+    let jsonl = std::fs::read_to_string(plain.path().join("metrics.jsonl")).unwrap();
+    assert!(jsonl.contains("loss/td") && !jsonl.contains("loss/agent_td"));
 }
