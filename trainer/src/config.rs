@@ -54,7 +54,9 @@ pub enum TargetUpdate {
         /// Updates between copies.
         every_updates: u64,
     },
-    /// After every update, `target ← (1 − tau) target + tau online`.
+    /// After every update, `target ← (1 − tau) target + tau online` (also spelled
+    /// `kind = "soft"`).
+    #[serde(alias = "soft")]
     Polyak {
         /// Interpolation factor in (0, 1].
         tau: f32,
@@ -136,6 +138,24 @@ pub struct TrainConfig {
     /// thaws; the learning-rate warm-up restarts then. IDDQN has no mixer, so there the
     /// setting freezes everything.
     pub freeze_agent_updates: u64,
+    /// Weight λ₀ of an L2 pull of the agent network toward its weights at the run's start,
+    /// `½ λ ‖θ − θ_start‖²` (default 0: off). For transfer: the start is the transferred
+    /// policy, whose action ranking hangs on Q-value gaps of a few thousandths, and a fresh
+    /// optimizer's first updates at a new swarm size move every weight by about `lr` whether
+    /// the TD signal says so or not; the pull keeps the weights near the policy that already
+    /// flies while the TD loss reshapes it (L2-SP, Li et al., 2018). Its gradient
+    /// `λ (θ − θ_start)` is added after the TD gradient's clipping, like decoupled weight decay.
+    #[serde(skip_serializing_if = "is_zero_f32")]
+    pub anchor_l2: f32,
+    /// Updates over which λ falls linearly from `anchor_l2` to 0 (default 0: λ stays
+    /// `anchor_l2` for the whole run).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub anchor_decay_updates: u64,
+    /// Weight β of a per-agent TD term on each agent's own reward, added to QMIX's team TD
+    /// loss (default 0: off; IDDQN ignores it, its loss is per-agent already). The term does
+    /// not pass through the mixer, whose scale is what a change of swarm size upsets.
+    #[serde(skip_serializing_if = "is_zero_f32")]
+    pub agent_td_weight: f32,
     /// Global gradient-norm clip (default 10).
     pub grad_clip_norm: f32,
     /// Target-network update rule (default: hard copy every 200 updates).
@@ -162,10 +182,24 @@ pub struct TrainConfig {
     pub env_steps_per_update: u64,
     /// Episodes in replay before the first update (default 32).
     pub learning_starts_episodes: usize,
+    /// Env steps collected before the first update (default 0: only
+    /// `learning_starts_episodes` counts). Both must hold. An episode's length grows with the
+    /// swarm and with how well it flies, so a start in episodes means a different share of the
+    /// budget at every N; a start in env steps means the same.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub learning_starts_steps: u64,
     /// Env steps between greedy evaluations (default 10,000; 0 = never).
     pub eval_every_steps: u64,
     /// Episodes per evaluation, seeds 0..E−1 (default 32).
     pub eval_episodes: u32,
+    /// Updates before an evaluation may become the run's best snapshot (`best.*`; default 0:
+    /// every evaluation competes, the untrained or transferred start included). A transfer
+    /// run's start often scores best while the fine-tuning is still settling, so a
+    /// curriculum that chains from `best.bin` would pass the source on unchanged; with this
+    /// set past the warm-up, the best is a fine-tuned state. Evaluations before it are still
+    /// logged.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub best_from_updates: u64,
     /// Run seed: network init, exploration, replay sampling; training episode seeds are
     /// derived from it and are always ≥ 1,000,000 (default 0).
     pub seed: u64,
@@ -196,6 +230,9 @@ impl Default for TrainConfig {
             lr_end: None,
             lr_warmup_updates: 0,
             freeze_agent_updates: 0,
+            anchor_l2: 0.0,
+            anchor_decay_updates: 0,
+            agent_td_weight: 0.0,
             grad_clip_norm: 10.0,
             target_update: TargetUpdate::default(),
             epsilon_start: 1.0,
@@ -207,14 +244,27 @@ impl Default for TrainConfig {
             chunk_steps: 0,
             env_steps_per_update: 0,
             learning_starts_episodes: 32,
+            learning_starts_steps: 0,
             eval_every_steps: 10_000,
             eval_episodes: 32,
+            best_from_updates: 0,
             seed: 0,
             checkpoint_every_steps: 50_000,
             max_episode_steps: 400,
             checkpoint_replay: true,
         }
     }
+}
+
+// Fields added after checkpoints were first written are left out of the TOML at their
+// default, so configs (and the checkpoints that store them) that do not use them keep their
+// bytes.
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
+fn is_zero_f32(v: &f32) -> bool {
+    *v == 0.0
 }
 
 /// A configuration that cannot be used.
@@ -295,6 +345,18 @@ impl TrainConfig {
         if let Some(end) = self.lr_end.filter(|e| !(*e > 0.0 && e.is_finite())) {
             return bad(format!("lr_end {end} must be positive"));
         }
+        if !(self.anchor_l2 >= 0.0 && self.anchor_l2.is_finite()) {
+            return bad(format!(
+                "anchor_l2 {} must be finite and non-negative",
+                self.anchor_l2
+            ));
+        }
+        if !(self.agent_td_weight >= 0.0 && self.agent_td_weight.is_finite()) {
+            return bad(format!(
+                "agent_td_weight {} must be finite and non-negative",
+                self.agent_td_weight
+            ));
+        }
         if !(self.grad_clip_norm > 0.0) {
             return bad(format!(
                 "grad_clip_norm {} must be positive",
@@ -345,6 +407,11 @@ mod tests {
         assert_eq!(partial.n_uavs, 2);
         assert_eq!(partial.learner, LearnerKind::Iddqn);
         assert_eq!(partial.target_update, TargetUpdate::Polyak { tau: 0.01 });
+        let soft = TrainConfig::from_toml_str("target_update = { kind = \"soft\", tau = 0.005 }\n")
+            .unwrap();
+        assert_eq!(soft.target_update, TargetUpdate::Polyak { tau: 0.005 });
+        // A field at its default is left out, so older configs keep their serialised bytes.
+        assert!(!cfg.to_toml_string().contains("learning_starts_steps"));
         assert_eq!(partial.gamma, 0.99);
     }
 

@@ -107,6 +107,7 @@ impl TrainState {
                 capacity: self.replay.capacity(),
                 episodes: self.replay.iter().cloned().collect(),
             }),
+            anchor: l.anchor_weights().map(<[f32]>::to_vec),
         }
     }
 
@@ -129,6 +130,9 @@ impl TrainState {
         learner.optimizer = Optimizer::from_state(&ck.optimizer, learner.n_params())
             .context("checkpoint optimizer state does not fit the networks")?;
         learner.n_updates = ck.counters.updates;
+        learner
+            .restore_anchor(ck.anchor.as_deref())
+            .context("checkpoint anchor weights do not fit the stored config")?;
         let mut replay = ReplayBuffer::new(cfg.replay_capacity_episodes);
         if let Some(r) = &ck.replay {
             for ep in &r.episodes {
@@ -260,6 +264,8 @@ pub fn transfer(
             (&ck.mixer.online, &ck.mixer.online),
         )
         .context("source weights do not fit the run's networks")?;
+    // The anchor (if any) pulls toward the transferred policy, not the discarded init.
+    state.learner.anchor_to_current();
     let opts = TrainOptions {
         resume: false,
         ..opts.clone()
@@ -348,7 +354,9 @@ fn run_loop(
         if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
             let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
             last_eval = Some(m.success.value);
-            if BestSnapshot::is_beaten_by(best.as_ref(), m.success.value) {
+            if c.updates >= cfg.best_from_updates
+                && BestSnapshot::is_beaten_by(best.as_ref(), m.success.value)
+            {
                 let snap = BestSnapshot {
                     env_steps: c.env_steps,
                     updates: c.updates,
@@ -388,7 +396,9 @@ fn run_loop(
         state.replay.push(episode);
         // Learn once replay holds enough episodes.
         let mut stats: Option<UpdateStats> = None;
-        if state.replay.len() >= cfg.learning_starts_episodes {
+        if state.replay.len() >= cfg.learning_starts_episodes
+            && state.counters.env_steps >= cfg.learning_starts_steps
+        {
             let steps_before = state.counters.env_steps - u64::from(summary.steps);
             for _ in 0..updates_after_episode(&cfg, steps_before, state.counters.env_steps) {
                 stats = Some(update_once(state, &cfg)?);
@@ -410,6 +420,11 @@ fn run_loop(
                 ("train/q_taken", f64::from(s.q_taken_mean)),
                 ("train/target", f64::from(s.target_mean)),
             ]);
+            // Only runs that use the per-agent term log it, so default runs' metrics files
+            // keep their bytes.
+            if cfg.agent_td_weight > 0.0 {
+                values.push(("loss/agent_td", f64::from(s.loss_agent_td)));
+            }
         }
         log.record(
             RecordKind::Train,

@@ -85,6 +85,8 @@ pub(super) fn loss_and_grads(
     agent.backward_into(online, &dq, agent_grads, scratch);
     TdLoss {
         loss: loss / f64::from(n),
+        // IDDQN's loss is per-agent already; there is no separate term.
+        loss_agent_td: 0.0,
         q_taken_mean: (q_sum / f64::from(n)) as f32,
         target_mean: (y_sum / f64::from(n)) as f32,
     }
