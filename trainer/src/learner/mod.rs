@@ -208,8 +208,7 @@ impl Learner {
                     (mixer, target_mixer),
                     (self.gamma, self.n_step),
                     self.agent_td_weight,
-                    &mut agent_grads,
-                    &mut mg,
+                    (&mut agent_grads, &mut mg),
                     &mut self.buffers,
                 );
                 (l, Some(mg))

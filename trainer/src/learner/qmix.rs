@@ -69,8 +69,7 @@ pub(super) fn loss_and_grads(
     (mixer, target_mixer): (&Mixer, &Mixer),
     (gamma, n_step): (f32, usize),
     agent_td_weight: f32,
-    agent_grads: &mut DsrNet,
-    mixer_grads: &mut Mixer,
+    (agent_grads, mixer_grads): (&mut DsrNet, &mut Mixer),
     bufs: &mut AgentBuffers,
 ) -> TdLoss {
     let n = batch.n_agents;
@@ -202,7 +201,7 @@ pub(super) fn loss_and_grads(
             terminal: &terminal,
             n_agents: n,
         };
-        agent_td_term(batch, &slots, &q, (gamma, n_step), agent_td_weight, &mut dq)
+        agent_td_term(batch, &slots, q, (gamma, n_step), agent_td_weight, &mut dq)
     } else {
         0.0
     };
@@ -289,8 +288,7 @@ pub fn qmix_td_loss(
         mixers,
         gamma_n_step,
         agent_td_weight,
-        &mut ag,
-        &mut mg,
+        (&mut ag, &mut mg),
         &mut bufs,
     )
 }
@@ -384,8 +382,7 @@ mod tests {
                 (&mixer, &target_mixer),
                 gamma,
                 beta,
-                &mut ag,
-                &mut mg,
+                (&mut ag, &mut mg),
                 &mut AgentBuffers::default(),
             );
             assert!(base.loss.is_finite() && base.loss > 0.0);
