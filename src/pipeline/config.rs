@@ -79,6 +79,63 @@ pub struct TransferStudy {
     /// scratch runs never freeze). See `TrainConfig::freeze_agent_updates`.
     #[serde(default)]
     pub transfer_freeze_agent_updates: Option<u64>,
+    /// Which state of a size's transfer run the next size starts from (default `best`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain: Option<ChainRule>,
+    /// Env steps between checkpoints of every run at the new sizes (default: one at the end).
+    /// Long runs need it to survive an interruption; with `checkpoint_replay` the resumed
+    /// run is bit-identical to an uninterrupted one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every_steps: Option<u64>,
+    /// Keep the replay buffer in the checkpoints of the runs at the new sizes (default
+    /// false: small files, and a resumed run refills its replay).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_replay: Option<bool>,
+    /// `dsrnet train` config keys set on every run at the new sizes, both arms alike (e.g.
+    /// `{ target_update = { kind = "soft", tau = 0.005 }, learning_starts_steps = 2000 }`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub both_arms: Option<toml::Table>,
+    /// `dsrnet train` config keys set on the transfer runs only (e.g. `{ anchor_l2 = 1.0 }`):
+    /// the report lists them as a difference between the arms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transfer_arm: Option<toml::Table>,
+}
+
+/// Which state of a size's transfer run the next size of the curriculum starts from. Fixed
+/// in the config, before any run, so the choice cannot follow the results.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChainRule {
+    /// `best.bin`: the best validation snapshot of the whole run, its start included (at 8
+    /// UAVs every transfer run's best so far was its step 0, so the next size started from
+    /// the teacher itself).
+    #[default]
+    Best,
+    /// `best.bin`, with evaluations during the learning-rate warm-up and the agent freeze
+    /// kept out of the race (`best_from_updates` = warm-up + freeze): a fine-tuned state.
+    BestAfterWarmup,
+    /// `checkpoint.bin`: the run's last state.
+    Final,
+}
+
+impl TransferStudy {
+    /// `base` with `table`'s keys written over it (tables merged key by key), validated.
+    pub fn overridden(
+        base: &TrainConfig,
+        table: Option<&toml::Table>,
+        what: &str,
+    ) -> anyhow::Result<TrainConfig> {
+        let Some(over) = table else {
+            return Ok(base.clone());
+        };
+        let mut doc = toml::Table::try_from(base).context("serialising a run config")?;
+        merge(&mut doc, over.clone());
+        let cfg: TrainConfig = toml::Value::Table(doc)
+            .try_into()
+            .with_context(|| format!("transfer.{what}"))?;
+        cfg.validate().with_context(|| format!("transfer.{what}"))?;
+        Ok(cfg)
+    }
 }
 
 /// The final benchmark evaluation of teacher, student and baselines through the runtime.
@@ -170,6 +227,11 @@ impl PipelineConfig {
         if self.cpus_per_run == 0 {
             bail!("cpus_per_run must be at least 1");
         }
+        if t.checkpoint_every_steps == Some(0) {
+            bail!("transfer.checkpoint_every_steps must be at least 1 (leave it out for one checkpoint at the end)");
+        }
+        let both = TransferStudy::overridden(&self.teacher, t.both_arms.as_ref(), "both_arms")?;
+        TransferStudy::overridden(&both, t.transfer_arm.as_ref(), "transfer_arm")?;
         Ok(())
     }
 }

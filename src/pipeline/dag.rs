@@ -147,7 +147,7 @@ mod tests {
     #[test]
     fn transfer_chains_follow_their_seed_and_scratch_runs_wait_for_nothing() {
         let cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
-        let p = plan(&cfg, Path::new("out"));
+        let p = plan(&cfg, Path::new("out")).unwrap();
         let steps = steps(&p);
         let ids: Vec<&str> = steps.iter().map(|s| s.id.as_str()).collect();
         assert_eq!(

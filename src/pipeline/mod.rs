@@ -38,8 +38,9 @@ use std::time::Instant;
 use anyhow::Context;
 use dsrnet_trainer::config::TrainConfig;
 use dsrnet_trainer::env::FIRST_VALIDATION_SEED;
+use dsrnet_trainer::schedule::SchedulePlan;
 
-pub use config::{PipelineConfig, QUICK_TOML};
+pub use config::{ChainRule, PipelineConfig, TransferStudy, QUICK_TOML};
 use runs::{run_all, RunSpec, Task};
 
 use dsrnet_sim::baselines::Baseline;
@@ -123,8 +124,9 @@ pub struct Plan {
     pub study: Vec<(usize, usize, Vec<RunSpec>, Vec<RunSpec>)>,
 }
 
-/// The training runs `cfg` asks for, laid out under `out/runs`.
-pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
+/// The training runs `cfg` asks for, laid out under `out/runs`; fails when the transfer
+/// study's `both_arms` / `transfer_arm` keys do not make valid run configs.
+pub fn plan(cfg: &PipelineConfig, out: &Path) -> anyhow::Result<Plan> {
     let runs = out.join("runs");
     // Pipeline checkpoints leave the replay out: they stay small (tens of MB instead of
     // GBs at 32 UAVs), and an interrupted run resumes with a refilled replay.
@@ -142,51 +144,89 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> Plan {
     let mut study = Vec::new();
     let mut prev_n = base.n_uavs;
     for (k, &n) in t.sizes.iter().enumerate() {
-        let stage = |seed: u64, kind: &str, epsilon_start: f32, freeze: u64| TrainConfig {
-            exp_name: format!("{kind}{n}"),
-            n_uavs: n,
-            total_env_steps: t.steps[k],
-            seed,
-            eval_every_steps: t.eval_every_steps[k],
-            eval_episodes: t.eval_episodes.unwrap_or(base.eval_episodes),
-            checkpoint_every_steps: t.steps[k],
-            // Both arms explore over the same share of their budget.
-            epsilon_anneal_steps: base.epsilon_anneal_steps.min(t.steps[k] / 4),
-            epsilon_start,
-            lr_warmup_updates: t.lr_warmup_updates.unwrap_or(base.lr_warmup_updates),
-            freeze_agent_updates: freeze,
-            ..base.clone()
+        let stage = |seed: u64, kind: &str, epsilon_start: f32, freeze: u64| {
+            let cfg = TrainConfig {
+                exp_name: format!("{kind}{n}"),
+                n_uavs: n,
+                total_env_steps: t.steps[k],
+                seed,
+                eval_every_steps: t.eval_every_steps[k],
+                eval_episodes: t.eval_episodes.unwrap_or(base.eval_episodes),
+                checkpoint_every_steps: t.checkpoint_every_steps.unwrap_or(t.steps[k]),
+                checkpoint_replay: t.checkpoint_replay.unwrap_or(false),
+                // Both arms explore over the same share of their budget.
+                epsilon_anneal_steps: base.epsilon_anneal_steps.min(t.steps[k] / 4),
+                epsilon_start,
+                lr_warmup_updates: t.lr_warmup_updates.unwrap_or(base.lr_warmup_updates),
+                freeze_agent_updates: freeze,
+                ..base.clone()
+            };
+            // The study's own keys win over what the pipeline derives, both arms alike.
+            TransferStudy::overridden(&cfg, t.both_arms.as_ref(), "both_arms")
+        };
+        let chain = t.chain.unwrap_or_default();
+        // The file of a transfer run the next size starts from.
+        let chain_file = match chain {
+            ChainRule::Best | ChainRule::BestAfterWarmup => {
+                dsrnet_trainer::best::BEST_CHECKPOINT_FILE
+            }
+            ChainRule::Final => dsrnet_trainer::train::CHECKPOINT_FILE,
         };
         let transfer_epsilon = t.transfer_epsilon_start.unwrap_or(base.epsilon_start);
         let transfer_freeze = t.transfer_freeze_agent_updates.unwrap_or(0);
         let mut transfer = Vec::new();
         let mut scratch = Vec::new();
         for s in 0..t.seeds_per_size[k] as u64 {
-            // Seed s continues seed s's chain; the first step starts from the one teacher.
+            // Seed s continues seed s's chain; the first step starts from the one teacher,
+            // at its best validation snapshot (not its last state: a greedy DQN policy swings
+            // between evaluations, and the last state can be far worse).
             let from = if k == 0 {
-                teacher.dir.clone()
+                teacher.dir.join(dsrnet_trainer::best::BEST_CHECKPOINT_FILE)
             } else {
                 runs.join(format!("transfer_n{prev_n}_seed{s}"))
+                    .join(chain_file)
             };
+            let mut transfer_cfg = TransferStudy::overridden(
+                &stage(s, "transfer", transfer_epsilon, transfer_freeze)?,
+                t.transfer_arm.as_ref(),
+                "transfer_arm",
+            )?;
+            if chain == ChainRule::BestAfterWarmup {
+                transfer_cfg.best_from_updates =
+                    transfer_cfg.lr_warmup_updates + transfer_cfg.freeze_agent_updates;
+            }
             transfer.push(RunSpec {
                 name: format!("transfer {prev_n}->{n} seed{s}"),
                 dir: runs.join(format!("transfer_n{n}_seed{s}")),
-                // From the source's best validation snapshot, not its last state: a greedy
-                // DQN policy swings between evaluations, and the last state can be far worse.
-                from: Some(from.join(dsrnet_trainer::best::BEST_CHECKPOINT_FILE)),
-                cfg: stage(s, "transfer", transfer_epsilon, transfer_freeze),
+                from: Some(from),
+                cfg: transfer_cfg,
             });
             scratch.push(RunSpec {
                 name: format!("scratch n{n} seed{s}"),
                 dir: runs.join(format!("scratch_n{n}_seed{s}")),
                 from: None,
-                cfg: stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates),
+                cfg: stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates)?,
             });
         }
         study.push((n, prev_n, transfer, scratch));
         prev_n = n;
     }
-    Plan { teacher, study }
+    Ok(Plan { teacher, study })
+}
+
+/// Prints, for every run of `plan`, what in its schedules cannot work as configured (ε
+/// done before learning, a target never copied, …) with the numbers.
+fn warn_schedules(plan: &Plan) {
+    let runs = std::iter::once(&plan.teacher).chain(
+        plan.study
+            .iter()
+            .flat_map(|(_, _, tr, sc)| tr.iter().chain(sc)),
+    );
+    for spec in runs {
+        for w in SchedulePlan::of(&spec.cfg).warnings() {
+            eprintln!("pipeline: warning: {}: {w}", spec.name);
+        }
+    }
 }
 
 /// Runs `dsrnet pipeline`: the whole pipeline here, or (`--plan`) writes its step graph,
@@ -206,7 +246,10 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         return write_plan(&cfg, args, dir);
     }
     let out = &args.out;
-    let plan = plan(&cfg, out);
+    let plan = plan(&cfg, out)?;
+    if args.step.is_none() {
+        warn_schedules(&plan);
+    }
     let steps = dag::steps(&plan);
     if let Some(id) = &args.step {
         return step::run_one(&cfg, out, &steps, id);
@@ -287,7 +330,8 @@ fn write_plan(cfg: &PipelineConfig, args: &PipelineArgs, dir: &Path) -> anyhow::
     std::fs::create_dir_all(out.join("models"))
         .with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join("pipeline.toml"), cfg.to_toml_string()?)?;
-    let plan = plan(cfg, &out);
+    let plan = plan(cfg, &out)?;
+    warn_schedules(&plan);
     let steps = dag::steps(&plan);
     let inv = planfile::Invocation {
         cfg,
@@ -436,7 +480,7 @@ mod tests {
         cfg.transfer.transfer_epsilon_start = Some(0.3);
         cfg.transfer.lr_warmup_updates = Some(50);
         cfg.transfer.transfer_freeze_agent_updates = Some(20);
-        let p = plan(&cfg, Path::new("out"));
+        let p = plan(&cfg, Path::new("out")).unwrap();
         assert_eq!(p.teacher.cfg.epsilon_start, cfg.teacher.epsilon_start);
         assert_eq!(
             p.teacher.cfg.lr_warmup_updates,
@@ -466,8 +510,74 @@ mod tests {
         }
         // Unset, both arms explore alike.
         cfg.transfer.transfer_epsilon_start = None;
-        let p = plan(&cfg, Path::new("out"));
+        let p = plan(&cfg, Path::new("out")).unwrap();
         let (_, _, transfer, scratch) = &p.study[0];
         assert_eq!(transfer[0].cfg.epsilon_start, scratch[0].cfg.epsilon_start);
+    }
+
+    #[test]
+    fn the_chain_rule_picks_the_next_sizes_source_and_its_best_snapshot_rule() {
+        let mut cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
+        cfg.transfer.lr_warmup_updates = Some(50);
+        cfg.transfer.transfer_freeze_agent_updates = Some(20);
+        let source = |p: &Plan, k: usize| p.study[k].2[0].from.clone().unwrap();
+        // Default: best.bin everywhere, every evaluation competes.
+        let p = plan(&cfg, Path::new("out")).unwrap();
+        assert!(source(&p, 1).ends_with("transfer_n3_seed0/best.bin"));
+        assert_eq!(p.study[1].2[0].cfg.best_from_updates, 0);
+        // best-after-warmup: the best snapshot of a transfer run comes after warm-up + freeze.
+        cfg.transfer.chain = Some(ChainRule::BestAfterWarmup);
+        let p = plan(&cfg, Path::new("out")).unwrap();
+        assert!(source(&p, 1).ends_with("transfer_n3_seed0/best.bin"));
+        for (_, _, transfer, scratch) in &p.study {
+            assert_eq!(transfer[0].cfg.best_from_updates, 70);
+            assert_eq!(scratch[0].cfg.best_from_updates, 0);
+        }
+        // final: the last state; the first size still starts from the teacher's best.
+        cfg.transfer.chain = Some(ChainRule::Final);
+        let p = plan(&cfg, Path::new("out")).unwrap();
+        assert!(source(&p, 0).ends_with("teacher_n2/best.bin"));
+        assert!(source(&p, 1).ends_with("transfer_n3_seed0/checkpoint.bin"));
+    }
+
+    #[test]
+    fn study_keys_apply_to_both_arms_or_the_transfer_arm_and_bad_ones_are_refused() {
+        let text = format!(
+            "{}\n",
+            config::QUICK_TOML.replace(
+                "[transfer]\n",
+                "[transfer]\nboth_arms = { target_update = { kind = \"soft\", tau = 0.01 }, \
+                 epsilon_anneal_steps = 77 }\ntransfer_arm = { anchor_l2 = 2.0 }\n\
+                 checkpoint_every_steps = 100\ncheckpoint_replay = true\n",
+            )
+        );
+        let cfg = PipelineConfig::from_toml_str(&text).unwrap();
+        let p = plan(&cfg, Path::new("out")).unwrap();
+        let soft = dsrnet_trainer::config::TargetUpdate::Polyak { tau: 0.01 };
+        for (_, _, transfer, scratch) in &p.study {
+            for (spec, anchor) in [(&transfer[0], 2.0), (&scratch[0], 0.0)] {
+                assert_eq!(spec.cfg.target_update, soft);
+                // The study's key wins over the pipeline's derived ε schedule.
+                assert_eq!(spec.cfg.epsilon_anneal_steps, 77);
+                assert_eq!(spec.cfg.anchor_l2, anchor);
+                assert_eq!(spec.cfg.checkpoint_every_steps, 100);
+                assert!(spec.cfg.checkpoint_replay);
+            }
+        }
+        // The teacher is not part of the study.
+        assert_eq!(p.teacher.cfg.anchor_l2, 0.0);
+        assert!(!p.teacher.cfg.checkpoint_replay);
+        // An unknown key or a bad value is an error that names where it came from.
+        for (bad, key) in [
+            (
+                "transfer_arm = { anchor_l3 = 1.0 }",
+                "transfer.transfer_arm",
+            ),
+            ("both_arms = { gamma = 2.0 }", "transfer.both_arms"),
+        ] {
+            let text = config::QUICK_TOML.replace("[transfer]\n", &format!("[transfer]\n{bad}\n"));
+            let err = PipelineConfig::from_toml_str(&text).unwrap_err();
+            assert!(format!("{err:#}").contains(key), "{err:#}");
+        }
     }
 }

@@ -12,7 +12,7 @@ use dsrnet_sim::Metrics;
 
 use super::curves::{plot_curves, Spread};
 use super::summary::{ArmSettings, SizeSummary, Summary, TeacherSummary};
-use super::PipelineConfig;
+use super::{ChainRule, PipelineConfig};
 
 /// What the report is made of.
 pub struct Input<'a> {
@@ -196,16 +196,30 @@ fn arm_clauses(arms: Option<ArmSettings>) -> (String, String) {
 fn transfer_section(s: &Summary) -> String {
     let th = s.threshold;
     let (explore, warmup) = arm_clauses(s.arms);
+    let source = match s.chain {
+        ChainRule::Best => "the best validation snapshot",
+        ChainRule::BestAfterWarmup => {
+            "the best validation snapshot after its learning-rate warm-up and agent freeze"
+        }
+        ChainRule::Final => "the last state",
+    };
+    let mut keys = String::new();
+    if let Some(k) = &s.both_arms {
+        let _ = write!(keys, " Both arms also set {k}.");
+    }
+    if let Some(k) = &s.transfer_arm {
+        let _ = write!(keys, " The transfer arm alone sets {k}.");
+    }
     let mut md = String::new();
     let _ = writeln!(md, "## Transfer vs scratch\n");
     let _ = writeln!(
         md,
-        "Each transfer run starts from the agent and mixer of the best validation snapshot \
+        "Each transfer run starts from the agent and mixer of {source} \
          of the run one size smaller with the same seed (the first from the teacher's) with a \
          fresh optimizer, replay and ε schedule; its scratch twin has the same config and seed \
-         and random weights{explore}.{warmup} Jumpstart = validation success at step 0. Steps \
-         to {th} = env steps of the first validation evaluation at ≥ {th} (`>budget` when never \
-         reached).\n"
+         and random weights{explore}.{warmup}{keys} Jumpstart = validation success at step 0. \
+         Steps to {th} = env steps of the first validation evaluation at ≥ {th} (`>budget` when \
+         never reached).\n"
     );
     let _ = writeln!(
         md,

@@ -32,6 +32,12 @@ pub struct Summary {
     /// How the transfer arm's settings differ from its scratch twin's (`None` without a
     /// transfer stage).
     pub arms: Option<ArmSettings>,
+    /// Which state of a transfer run the next size starts from.
+    pub chain: super::ChainRule,
+    /// The study's own run-config keys for both arms, as inline TOML (`None`: none).
+    pub both_arms: Option<String>,
+    /// The run-config keys of the transfer arm alone, as inline TOML (`None`: none).
+    pub transfer_arm: Option<String>,
     /// One entry per transfer size, in curriculum order.
     pub sizes: Vec<SizeSummary>,
     /// Teacher and student success per evaluated N where both were evaluated.
@@ -224,10 +230,21 @@ impl Summary {
                 })
             })
             .collect();
+        let inline = |t: &Option<toml::Table>| {
+            t.as_ref().map(|t| {
+                t.iter()
+                    .map(|(k, v)| format!("`{k} = {v}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+        };
         Ok(Summary {
             threshold,
             teacher,
             arms,
+            chain: cfg.transfer.chain.unwrap_or_default(),
+            both_arms: inline(&cfg.transfer.both_arms),
+            transfer_arm: inline(&cfg.transfer.transfer_arm),
             sizes,
             distill,
         })
