@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Deployment checks for dsrnet (issue 6), called by .ci/run as `bash .ci/deploy.sh`.
+# Deployment checks for dsrnet, called by .ci/run as `bash .ci/deploy.sh`.
 #
 # Proves the runtime runs on UAV processors and decides exactly as on the host:
 #   1. host (x86_64): a test student model and its golden decisions on a fixed observation set

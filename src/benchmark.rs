@@ -1,6 +1,6 @@
 //! The benchmark evaluation: a set of controllers (baselines and `.dsr` models flown through
 //! the runtime) at every swarm size on the evaluation seeds `0..episodes`, the metrics table,
-//! its CSV, the Figure-8 plots and optional rendered episodes. `dsrnet eval`, `dsrnet demo`
+//! its CSV, the metric plots and optional rendered episodes. `dsrnet eval`, `dsrnet demo`
 //! and the pipeline all run it through [`run`].
 
 use std::fmt::Write as _;
@@ -124,7 +124,7 @@ pub fn run(
     std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
     println!("wrote {}", csv_path.display());
     if b.uavs.len() > 1 {
-        for p in figures::write_figure_8(&results, &b.out)? {
+        for p in figures::write_metric_plots(&results, &b.out)? {
             println!("wrote {p}");
         }
     }

@@ -1,4 +1,4 @@
-//! The paper's Figure 8, with the baselines added: a metric against swarm size, one line per
+//! The benchmark's metric plots: a metric against swarm size, one line per
 //! policy, Wilson 95 % intervals as error bars.
 use std::path::Path;
 
@@ -40,8 +40,8 @@ pub struct MetricView {
     pub get: fn(&Metrics) -> &Proportion,
 }
 
-/// The three metrics of Figure 8 (a: UAV–UAV safety, b: obstacle safety) plus success.
-pub const FIGURE_8: [MetricView; 3] = [
+/// The three plotted metrics: UAV–UAV safety, obstacle safety and success.
+pub const METRIC_PLOTS: [MetricView; 3] = [
     MetricView {
         name: "uav_uav_safe",
         get: |m| &m.uav_uav_safe,
@@ -65,12 +65,12 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-/// Writes `<dir>/<metric>.svg` for every metric of [`FIGURE_8`]; returns the paths.
-pub fn write_figure_8(rows: &[(String, Metrics)], dir: &Path) -> anyhow::Result<Vec<String>> {
+/// Writes `<dir>/<metric>.svg` for every metric of [`METRIC_PLOTS`]; returns the paths.
+pub fn write_metric_plots(rows: &[(String, Metrics)], dir: &Path) -> anyhow::Result<Vec<String>> {
     let results = group(rows);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut paths = Vec::new();
-    for view in FIGURE_8 {
+    for view in METRIC_PLOTS {
         let path = dir.join(format!("{}.svg", view.name));
         plot_metric(&results, view, &path)
             .with_context(|| format!("drawing {}", path.display()))?;

@@ -4,7 +4,7 @@
 //! ships yet, writes and loads a seeded random-weight student and says so — measures its
 //! decision latency through the runtime, evaluates it against the `straight` and `orca`
 //! baselines at N = 2..32 on the evaluation seeds, prints the table, and writes the CSV, the
-//! Figure-8 plots and one rendered episode.
+//! metric plots and one rendered episode.
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

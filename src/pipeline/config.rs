@@ -63,7 +63,7 @@ pub struct TransferStudy {
     pub eval_every_steps: Vec<u64>,
     /// Validation episodes per evaluation (default: the teacher's `eval_episodes`).
     pub eval_episodes: Option<u32>,
-    /// Success threshold for "env steps to threshold" (the paper's 0.8).
+    /// Success threshold for "env steps to threshold" (0.8, the threshold of the published transfer claim).
     pub threshold: f64,
     /// ε at the start of every transfer run (default: the teacher's `epsilon_start`, the same
     /// as the scratch runs). A transferred policy already flies at the new size; exploring

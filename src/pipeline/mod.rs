@@ -9,7 +9,7 @@
 //! <out>/distill/…            the distillation run and its report
 //! <out>/models/{teacher,student}.dsr
 //! <out>/curves_n<N>.svg      transfer vs scratch learning curves per swarm size
-//! <out>/eval/…               benchmark table (CSV) and Figure-8 plots
+//! <out>/eval/…               benchmark table (CSV) and metric plots
 //! <out>/report.md            everything above in one page
 //! <out>/task_times.json      wall time of every step when it ran
 //! <out>/steps/<id>.json      (planned runs only) a step's wall time, written by `--step`

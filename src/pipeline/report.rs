@@ -248,7 +248,7 @@ fn transfer_section(s: &Summary) -> String {
     }
     let _ = writeln!(
         md,
-        "\nThe paper's claim at 16 UAVs: transfer reached 0.8 in 20 % of the steps scratch \
+        "\nThe claim published with the method, at 16 UAVs: transfer reached 0.8 in 20 % of the steps scratch \
          needed; {}. Curves: {}.\n",
         paper_claim(s.sizes.iter().find(|z| z.n_uavs == 16), th),
         s.sizes
@@ -287,7 +287,7 @@ fn ratio_line(size: &SizeSummary, th: f64) -> String {
     }
 }
 
-/// What this study says about the paper's 16-UAV claim (`size`: the 16-UAV stage).
+/// What this study says about the published 16-UAV claim (`size`: the 16-UAV stage).
 fn paper_claim(size: Option<&SizeSummary>, th: f64) -> String {
     let Some(size) = size else {
         return "not measured here (no 16-UAV stage)".into();

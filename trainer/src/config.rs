@@ -78,7 +78,7 @@ pub struct MixerNetConfig {
     /// Width of the per-agent hypernetwork feature `p_i = φ(u_i)` and its mean `g`
     /// (default 32).
     pub d_mix: usize,
-    /// `sum` (default, DESIGN.md) or `mean` over agents in the mixing layer.
+    /// `sum` (default, `docs/NETWORK.md`) or `mean` over agents in the mixing layer.
     #[serde(default)]
     pub pooling: crate::nn::MixerPooling,
 }

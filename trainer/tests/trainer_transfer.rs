@@ -1,4 +1,4 @@
-//! Transfer (issue 5): a run at a new swarm size starts from the source run's agent and
+//! Transfer: a run at a new swarm size starts from the source run's agent and
 //! mixer weights, with everything else (optimizer, replay, counters) fresh; mismatched
 //! architectures are refused.
 

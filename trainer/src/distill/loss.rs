@@ -5,7 +5,7 @@
 //! `m + log Σ_b exp(x_b − m)` with `m = max_b x_b`, so nothing overflows even when the
 //! teacher's Q-values are divided by τ = 0.01.
 //!
-//! - **KL** (the paper's and DESIGN's default): the teacher's distribution is sharpened by
+//! - **KL** (the default): the teacher's distribution is sharpened by
 //!   the temperature τ, the student's is taken at temperature 1,
 //!   ```text
 //!   p_T = softmax(q_T / τ),  p_S = softmax(q_S)

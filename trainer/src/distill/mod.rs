@@ -1,6 +1,5 @@
 //! Policy distillation: compress a trained DSRNet teacher (a `.dsr` file) into a small
-//! student DSRNet, as DESIGN's "Learning" section and the paper's gradient-based policy
-//! distillation describe.
+//! student DSRNet by gradient-based policy distillation (`docs/DISTILLATION.md`).
 //!
 //! 1. [`collect`] (driven round by round by [`dagger`]): fly the swarm at N = 2..32 on training seeds and label every flying UAV's
 //!    features with the teacher's Q-values (through the runtime); from round 1 on the

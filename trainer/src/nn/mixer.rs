@@ -1,4 +1,4 @@
-//! The N-invariant monotonic QMIX mixer (DESIGN.md, "The mixer").
+//! The N-invariant monotonic QMIX mixer (`docs/NETWORK.md`, "The mixer").
 //!
 //! One group is one (episode, timestep): up to N agents with Q-values `q_i`, global-frame
 //! states `u_i` (d_state) and an alive mask. With m = d_mix and e = d_embed:
@@ -30,7 +30,7 @@ use super::params::{visit_prefixed, visit_prefixed_mut, Parameters};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MixerPooling {
-    /// `Σ_i q_i w1_i` (DESIGN.md; default): the form the shipped teacher learned with.
+    /// `Σ_i q_i w1_i` (default): the form the shipped teacher learned with.
     #[default]
     Sum,
     /// `mean_i q_i w1_i`: the pre-activation's scale does not grow with N. In the one
