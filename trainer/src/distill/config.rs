@@ -69,10 +69,10 @@ pub struct DistillConfig {
 ///
 /// Why: the DAgger student is trained on a dataset that changes under it (early rounds'
 /// epochs see only teacher-flown states); a fit from scratch sees the final mixture for
-/// every epoch (reports/tuning/README.md, distillation). Why several: two fits on the same
-/// data that differ only in their seeds fly differently by up to 0.04 success ratio per N
-/// (measured, same report), as much as the gap to the target; the validation worlds pick
-/// among them, the benchmark's worlds stay unseen.
+/// every epoch (reports/tuning/README.md, session 4). Why several: fits on the same data
+/// that differ only in their seeds fly differently — on 1,000 validation worlds per N, five
+/// τ = 0.01 fits of one recipe had worst ratios from 0.938 to 0.959 (session 5) — so the
+/// validation worlds pick among them, and the benchmark's worlds stay unseen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FinalFit {
