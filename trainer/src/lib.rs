@@ -41,6 +41,7 @@ pub mod learner;
 pub mod logger;
 pub mod nn;
 pub mod optim;
+pub mod phases;
 pub mod progress;
 pub mod replay;
 pub mod rng;

@@ -6,6 +6,7 @@ use rand::Rng;
 
 use crate::controller::ActScratch;
 use crate::nn::DsrNet;
+use crate::phases::{timed, PhaseTimes};
 use crate::replay::Episode;
 
 /// What a training episode achieved (for the `train/*` metrics).
@@ -26,6 +27,8 @@ pub struct Runner {
     scratch: ActScratch,
     actions: Vec<Action>,
     global: Vec<f32>,
+    /// Wall time of this runner's phases (observe, act, sim, replay) so far.
+    pub times: PhaseTimes,
 }
 
 impl Runner {
@@ -36,6 +39,7 @@ impl Runner {
             scratch: ActScratch::default(),
             actions: Vec::new(),
             global: Vec::new(),
+            times: PhaseTimes::default(),
         }
     }
 
@@ -45,12 +49,16 @@ impl Runner {
     }
 
     fn record_frame(&mut self, ep: &mut Episode) {
-        self.scratch.featurize_all(&self.env);
-        self.global.clear();
-        for i in 0..self.env.n_uavs() {
-            self.global.extend_from_slice(&self.env.global_state(i));
-        }
-        ep.push_frame(&self.scratch.features, &self.global, self.env.alive());
+        let (scratch, env) = (&mut self.scratch, &self.env);
+        timed(&mut self.times.observe_s, || scratch.featurize_all(env));
+        let t = &mut self.times.replay_s;
+        timed(t, || {
+            self.global.clear();
+            for i in 0..self.env.n_uavs() {
+                self.global.extend_from_slice(&self.env.global_state(i));
+            }
+            ep.push_frame(&self.scratch.features, &self.global, self.env.alive());
+        });
     }
 
     /// Plays the episode of `seed` acting ε-greedily with `net`.
@@ -70,9 +78,12 @@ impl Runner {
         self.record_frame(&mut ep);
         loop {
             let alive = self.env.alive().to_vec();
-            self.scratch
-                .act(net, &alive, epsilon, rng, &mut self.actions);
-            let out = self.env.step(&self.actions);
+            let (scratch, actions) = (&mut self.scratch, &mut self.actions);
+            timed(&mut self.times.act_s, || {
+                scratch.act(net, &alive, epsilon, rng, actions)
+            });
+            let (env, actions) = (&mut self.env, &self.actions);
+            let out = timed(&mut self.times.sim_s, || env.step(actions));
             for i in 0..n {
                 action_idx[i] = self.actions[i].index() as u8;
                 agent_rewards[i] = out.events[i].reward;

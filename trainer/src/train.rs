@@ -6,6 +6,7 @@
 //! far, as a model, a record and a replay-free checkpoint).
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use anyhow::{bail, Context};
 use rand_chacha::ChaCha8Rng;
@@ -19,6 +20,7 @@ use crate::learner::{Learner, UpdateStats};
 use crate::logger::{MetricsLog, RecordKind};
 use crate::nn::ParametersExt;
 use crate::optim::Optimizer;
+use crate::phases::{timed, PhaseTimes};
 use crate::progress::Progress;
 use crate::replay::ReplayBuffer;
 use crate::rng::{stream_rng, RngState, Stream};
@@ -172,6 +174,8 @@ pub struct TrainSummary {
     pub last_eval_success: Option<f64>,
     /// Run directory.
     pub out_dir: PathBuf,
+    /// Wall time of this call's phases (a resumed run: of the resumed part only).
+    pub phases: PhaseTimes,
 }
 
 /// Trains until `cfg.total_env_steps` (or the stored config's, when resuming, unless
@@ -285,14 +289,17 @@ fn run_to_end(
         &opts.out_dir,
         opts.resume.then_some(state.counters.env_steps),
     )?;
-    let last = run_loop(&mut state, &opts.out_dir, &mut log, progress)?;
+    let (last, mut phases) = run_loop(&mut state, &opts.out_dir, &mut log, progress)?;
     log.flush()?;
+    let t0 = Instant::now();
     state.save(&opts.out_dir)?;
     crate::export::export_dsr(&state.learner.agent, &opts.out_dir.join(MODEL_FILE))?;
+    phases.checkpoint_s += t0.elapsed().as_secs_f64();
     Ok(TrainSummary {
         counters: state.counters,
         last_eval_success: last,
         out_dir: opts.out_dir.clone(),
+        phases,
     })
 }
 
@@ -332,8 +339,9 @@ fn run_loop(
     out_dir: &Path,
     log: &mut MetricsLog,
     progress: &dyn Progress,
-) -> anyhow::Result<Option<f64>> {
+) -> anyhow::Result<(Option<f64>, PhaseTimes)> {
     let cfg = state.cfg.clone();
+    let mut phases = PhaseTimes::default();
     let schedule = EpsilonSchedule::from_config(&cfg);
     let mut runner = Runner::new(make_env(&cfg)?);
     progress.stage("training", cfg.total_env_steps);
@@ -352,6 +360,7 @@ fn run_loop(
         // Evaluate first, so a run's curve starts at the untrained network (step 0) and a
         // resumed run evaluates exactly where the uninterrupted one would.
         if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
+            let t0 = Instant::now();
             let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
             last_eval = Some(m.success.value);
             if c.updates >= cfg.best_from_updates
@@ -382,6 +391,7 @@ fn run_loop(
             )?;
             log.flush()?;
             state.counters.next_eval_at += cfg.eval_every_steps;
+            phases.eval_s += t0.elapsed().as_secs_f64();
         }
         if state.counters.env_steps >= cfg.total_env_steps {
             break;
@@ -393,17 +403,19 @@ fn run_loop(
             runner.run(&state.learner.agent, seed, epsilon, &mut state.explore_rng);
         state.counters.env_steps += u64::from(summary.steps);
         state.counters.episodes += 1;
-        state.replay.push(episode);
+        timed(&mut phases.replay_s, || state.replay.push(episode));
         // Learn once replay holds enough episodes.
         let mut stats: Option<UpdateStats> = None;
         if state.replay.len() >= cfg.learning_starts_episodes
             && state.counters.env_steps >= cfg.learning_starts_steps
         {
             let steps_before = state.counters.env_steps - u64::from(summary.steps);
+            let t0 = Instant::now();
             for _ in 0..updates_after_episode(&cfg, steps_before, state.counters.env_steps) {
                 stats = Some(update_once(state, &cfg)?);
                 state.counters.updates += 1;
             }
+            phases.update_s += t0.elapsed().as_secs_f64();
         }
         let c = state.counters;
         let mut values = vec![
@@ -434,7 +446,9 @@ fn run_loop(
         if cfg.checkpoint_every_steps > 0 && c.env_steps >= c.next_checkpoint_at {
             state.counters.next_checkpoint_at += cfg.checkpoint_every_steps;
             log.flush()?;
+            let t0 = Instant::now();
             state.save(out_dir)?;
+            phases.checkpoint_s += t0.elapsed().as_secs_f64();
         }
         let steps = c.env_steps.min(cfg.total_env_steps);
         progress.advance(steps - reported_steps);
@@ -445,5 +459,6 @@ fn run_loop(
         ));
     }
     progress.finish();
-    Ok(last_eval)
+    phases.add(&runner.times);
+    Ok((last_eval, phases))
 }
