@@ -75,6 +75,7 @@ pub mod reference;
 pub mod scenes;
 mod scratch;
 mod softmax;
+pub mod splitmix;
 
 pub use action::{Action, ACTION_SET_VERSION, ALL_ACTIONS, N_ACTIONS};
 pub use arch::{
@@ -90,3 +91,4 @@ pub use frame::GoalFrame;
 pub use model::{Decision, Model};
 pub use observation::{Entity, EntityKind, Observation, OwnState};
 pub use scratch::{Scratch, StudentScratch};
+pub use splitmix::SplitMix64;
