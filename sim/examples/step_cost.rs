@@ -1,0 +1,65 @@
+//! CPU cost of one pathway-v1 world step per UAV, for comparing versions on a loaded machine.
+//!
+//! The same state as `benches/sim_step.rs` (ORCA flies 70 steps, then 10 steps of a fresh copy
+//! with ORCA's commands held). It prints the median and minimum wall nanoseconds per UAV-step
+//! over `reps` samples; on a loaded machine, compare CPU time instead: run one N under
+//! `perf stat -e task-clock` with `reps` samples and with 0, and divide the difference by
+//! `reps · 10 · N` (the copy made per sample is a few per cent of a step at most).
+//!
+//! `cargo run --release -p dsrnet-sim --example step_cost -- [reps] [N ...]`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use dsrnet_sim::baselines::{Orca, OrcaConfig};
+use dsrnet_sim::{Controller, Env, ScenarioConfig};
+
+const WARMUP_STEPS: usize = 70;
+const STEPS_PER_SAMPLE: usize = 10;
+
+fn mid_episode(n: usize) -> (Env, Vec<[f32; 3]>) {
+    let mut env = Env::new(ScenarioConfig::pathway_v1(), n).expect("valid swarm size");
+    env.reset(1_000_000);
+    let mut orca = Orca::new(OrcaConfig::default());
+    let mut cmds = vec![[0.0f32; 3]; n];
+    for _ in 0..WARMUP_STEPS {
+        orca.commands(&env, &mut cmds);
+        env.step_velocities(&cmds);
+    }
+    orca.commands(&env, &mut cmds);
+    (env, cmds)
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let reps: usize = args.next().map_or(200, |a| a.parse().expect("reps"));
+    let mut ns: Vec<usize> = args.map(|a| a.parse().expect("N")).collect();
+    if ns.is_empty() {
+        ns = vec![8, 32, 128, 1024];
+    }
+    println!("per UAV-step, wall ns over {reps} samples of {STEPS_PER_SAMPLE} steps");
+    for n in ns {
+        let (snapshot, cmds) = mid_episode(n);
+        let mut per: Vec<f64> = Vec::with_capacity(reps);
+        for _ in 0..reps {
+            let mut env = snapshot.clone();
+            let t0 = Instant::now();
+            for _ in 0..STEPS_PER_SAMPLE {
+                black_box(env.step_velocities(&cmds));
+            }
+            black_box(env.observation(0).entities.len());
+            let taken = t0.elapsed().as_nanos() as f64;
+            per.push(taken / (n * STEPS_PER_SAMPLE) as f64);
+        }
+        if per.is_empty() {
+            continue;
+        }
+        per.sort_by(f64::total_cmp);
+        println!(
+            "N = {n:5}: median {:8.1} ns, min {:8.1} ns  ({:.2}M UAV-steps/s at the median)",
+            per[per.len() / 2],
+            per[0],
+            1e3 / per[per.len() / 2]
+        );
+    }
+}
