@@ -7,6 +7,11 @@
 //! `reps · 10 · N` (the copy made per sample is a few per cent of a step at most).
 //!
 //! `cargo run --release -p dsrnet-sim --example step_cost -- [reps] [N ...]`
+//!
+//! With `STEP_COST_EPISODES=1` it instead times every step of whole ORCA episodes (seeds
+//! `1_000_000 + k`, `reps` episodes per N; ORCA's time not counted): states that never repeat,
+//! as in training, where the bench's repeated samples let the branch predictor learn a small
+//! swarm by heart.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -37,6 +42,10 @@ fn main() {
     if ns.is_empty() {
         ns = vec![8, 32, 128, 1024];
     }
+    if std::env::var_os("STEP_COST_EPISODES").is_some() {
+        episodes(reps, &ns);
+        return;
+    }
     println!("per UAV-step, wall ns over {reps} samples of {STEPS_PER_SAMPLE} steps");
     for n in ns {
         let (snapshot, cmds) = mid_episode(n);
@@ -60,6 +69,46 @@ fn main() {
             per[per.len() / 2],
             per[0],
             1e3 / per[per.len() / 2]
+        );
+    }
+}
+
+/// Times `Env::step_velocities` over whole ORCA episodes: wall ns per flying UAV-step. Each
+/// episode is flown three times (it is deterministic) and every step keeps its fastest run, so
+/// a step the machine's other work interrupted does not count.
+fn episodes(reps: usize, ns: &[usize]) {
+    println!("per flying UAV-step, wall ns over {reps} whole ORCA episodes (per step: best of 3)");
+    for &n in ns {
+        let mut env = Env::new(ScenarioConfig::pathway_v1(), n).expect("valid swarm size");
+        let mut cmds = vec![[0.0f32; 3]; n];
+        let (mut ns_total, mut uav_steps) = (0u128, 0usize);
+        for k in 0..reps {
+            let mut best: Vec<u128> = Vec::new();
+            for run in 0..3 {
+                let mut orca = Orca::new(OrcaConfig::default());
+                env.reset(1_000_000 + k as u64);
+                let mut step = 0;
+                while !env.is_done() {
+                    orca.commands(&env, &mut cmds);
+                    if run == 0 {
+                        uav_steps += env.alive().iter().filter(|a| **a).count();
+                    }
+                    let t0 = Instant::now();
+                    black_box(env.step_velocities(&cmds));
+                    let t = t0.elapsed().as_nanos();
+                    if run == 0 {
+                        best.push(t);
+                    } else {
+                        best[step] = best[step].min(t);
+                    }
+                    step += 1;
+                }
+            }
+            ns_total += best.iter().sum::<u128>();
+        }
+        println!(
+            "N = {n:5}: {:8.1} ns per flying UAV-step ({uav_steps} UAV-steps)",
+            ns_total as f64 / uav_steps.max(1) as f64
         );
     }
 }

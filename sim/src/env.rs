@@ -17,11 +17,13 @@ use dsrnet_runtime::{Action, Entity, Observation, OwnState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::collide::{self, CollideScratch, Contact, Start};
 use crate::config::ScenarioConfig;
 use crate::error::SimError;
 use crate::geometry::{add, clamp_norm, norm, scale, sub, V3};
-use crate::grid::{Grid, Item, ItemKind};
-use crate::sensing::SenseScratch;
+use crate::grid::{LegacyCells, UavGrid, XIndex};
+use crate::sensing::{self, SenseScratch, Sensed, HINT_UNKNOWN};
+use crate::view::{Neighbours, World};
 use crate::world::{self, Ball, GenerationInfo};
 
 /// Size of [`Env::global_state`]: position (3), velocity (3), goal offset (3), alive (1).
@@ -104,25 +106,76 @@ pub struct Env {
     done: bool,
     timed_out: bool,
     info: GenerationInfo,
-    /// UAVs in the world (rebuilt every step).
-    pub(crate) uav_grid: Grid,
-    /// Balls and pillars (rebuilt every step; few items, so cheap).
-    pub(crate) obstacle_grid: Grid,
-    /// Per UAV: distance of its farthest sensed UAV last time the UAV list was full (else ∞),
-    /// the hint for the first, short query of the two-phase search in `sensing`.
-    pub(crate) uav_query_hint_m: Vec<f32>,
-    /// Sensed entities of every UAV, UAV `i` at `ent_start[i]..ent_start[i] + ent_len[i]`.
-    pub(crate) ents: Vec<Entity>,
-    pub(crate) ent_start: Vec<u32>,
-    pub(crate) ent_len: Vec<u32>,
+    /// UAVs in the world at the end of the step's motion (rebuilt every step).
+    pub(crate) uav_grid: UavGrid,
+    /// Balls by x (rebuilt every step) and pillars by x (at every reset).
+    pub(crate) balls_by_x: XIndex,
+    pub(crate) pillars_by_x: XIndex,
+    /// The former UAV grid's columns (the minimum-separation rule, see `collide`).
+    legacy_cells: LegacyCells,
+    /// This step's neighbour lists (collision checks and sensing).
+    pub(crate) neighbours: Neighbours,
+    /// Per UAV: the search hint of `sensing` (last full list's farthest UAV, ∞ or unknown).
+    pub(crate) sense_hint_m: Vec<f32>,
+    /// Sensed entities of every UAV.
+    pub(crate) sensed: Sensed,
     pub(crate) prev_pos: Vec<V3>,
     pub(crate) prev_ball_pos: Vec<V3>,
-    /// Surface gap to the nearest other UAV at the end of the step (proximity reward).
+    /// This step's contacts per UAV.
+    contacts: Vec<Contact>,
+    /// Surface gap to the nearest other UAV at the end of the step (proximity reward); only
+    /// meaningful below the proximity range.
     pub(crate) nearest_gap_m: Vec<f32>,
     pub(crate) min_separation_m: f32,
     cmd_scratch: Vec<V3>,
-    pub(crate) sense_scratch: SenseScratch,
+    sense_scratch: SenseScratch,
+    collide_scratch: CollideScratch,
 }
+
+/// Builds a [`World`] from an env's fields (a macro, so the other fields stay borrowable).
+macro_rules! world {
+    ($env:expr) => {
+        World {
+            config: &$env.config,
+            pos: &$env.pos,
+            vel: &$env.vel,
+            alive: &$env.alive,
+            balls: &$env.balls,
+            pillars: &$env.pillars,
+            uav_grid: &$env.uav_grid,
+            balls_by_x: &$env.balls_by_x,
+            pillars_by_x: &$env.pillars_by_x,
+            legacy_cells: &$env.legacy_cells,
+        }
+    };
+}
+
+/// Sides of the UAV grid's cells for `n_uavs` UAVs: cubes of [`UAV_CELL_VOLUME_SHARE`] times
+/// the corridor volume per UAV, between 0.5 m and the sensing reach. Up to
+/// [`ONE_CELL_SWARM`] UAVs, one cell holding the whole corridor: a query then scans every UAV,
+/// which is cheaper than the cell arithmetic for so few.
+///
+/// A query costs per row of cells it meets (one slice each) and per UAV in those rows; in a
+/// crowd a UAV's sensed neighbours are within about a metre, so a few large cells beat many
+/// small ones (measured on the `sim_step` state at N = 128 and 1024).
+fn uav_cell_m(c: &ScenarioConfig, n_uavs: usize) -> [f32; 3] {
+    let extent: [f32; 3] = core::array::from_fn(|a| c.corridor_max_m[a] - c.corridor_min_m[a]);
+    if n_uavs <= ONE_CELL_SWARM {
+        return extent.map(|e| e.max(1.0));
+    }
+    let volume: f32 = extent.iter().product();
+    let reach = c.sensing_radius_m + c.uav_radius_m;
+    let side = (UAV_CELL_VOLUME_SHARE * volume / n_uavs as f32)
+        .cbrt()
+        .clamp(0.5_f32.min(reach), reach);
+    [side; 3]
+}
+
+/// A UAV grid cell's volume as a multiple of the corridor volume per UAV (see [`uav_cell_m`]).
+const UAV_CELL_VOLUME_SHARE: f32 = 3.0;
+
+/// Swarms up to this size get a one-cell UAV grid (see [`uav_cell_m`]).
+const ONE_CELL_SWARM: usize = 64;
 
 impl Env {
     /// Builds an environment for `n_uavs` UAVs and generates the world of seed 0;
@@ -136,12 +189,14 @@ impl Env {
             });
         }
         let c = &config;
-        let cell_m = (c.sensing_radius_m + c.max_entity_radius_m()) / 2.0;
-        let uav_grid = Grid::new(
+        // The former UAV grid's cells, for the minimum-separation rule.
+        let legacy_cell_m = (c.sensing_radius_m + c.max_entity_radius_m()) / 2.0;
+        let legacy_cells = LegacyCells::new(
             [c.corridor_min_m[0], c.corridor_min_m[1]],
             [c.corridor_max_m[0], c.corridor_max_m[1]],
-            cell_m,
+            legacy_cell_m,
         );
+        let uav_grid = UavGrid::new(c.corridor_min_m, c.corridor_max_m, uav_cell_m(c, n_uavs));
         let cap = c.max_uavs_sensed + c.max_obstacles_sensed;
         let mut env = Env {
             n: n_uavs,
@@ -169,18 +224,21 @@ impl Env {
                 pillar_spacing_m: 0.0,
                 lattice_fallback: false,
             },
-            obstacle_grid: uav_grid.clone(),
             uav_grid,
-            uav_query_hint_m: vec![f32::INFINITY; n_uavs],
-            ents: Vec::with_capacity(cap * n_uavs),
-            ent_start: vec![0; n_uavs],
-            ent_len: vec![0; n_uavs],
+            balls_by_x: XIndex::default(),
+            pillars_by_x: XIndex::default(),
+            legacy_cells,
+            neighbours: Neighbours::default(),
+            sense_hint_m: vec![HINT_UNKNOWN; n_uavs],
+            sensed: Sensed::new(n_uavs, cap),
             prev_pos: vec![[0.0; 3]; n_uavs],
             prev_ball_pos: Vec::new(),
+            contacts: vec![Contact::default(); n_uavs],
             nearest_gap_m: vec![f32::INFINITY; n_uavs],
             min_separation_m: 0.0,
             cmd_scratch: vec![[0.0; 3]; n_uavs],
             sense_scratch: SenseScratch::default(),
+            collide_scratch: CollideScratch::default(),
             config,
         };
         env.reset(0);
@@ -200,6 +258,7 @@ impl Env {
         self.balls = g.balls;
         self.prev_ball_pos = self.balls.iter().map(|b| b.pos_m).collect();
         self.pillars = g.pillars;
+        self.pillars_by_x.rebuild(self.pillars.iter().map(|p| p[0]));
         self.info = g.info;
         for r in &mut self.records {
             *r = UavRecord {
@@ -214,9 +273,7 @@ impl Env {
         self.done = false;
         self.timed_out = false;
         self.min_separation_m = self.config.sensing_radius_m;
-        self.uav_query_hint_m
-            .iter_mut()
-            .for_each(|h| *h = f32::INFINITY);
+        self.sense_hint_m.iter_mut().for_each(|h| *h = HINT_UNKNOWN);
         self.rebuild_grid();
         self.sense_all();
     }
@@ -262,13 +319,14 @@ impl Env {
         }
         self.integrate(commands_mps);
         self.rebuild_grid();
-        self.detect_collisions(&mut events);
+        self.detect_collisions();
         self.step += 1;
-        let team_reward = self.settle(&mut events);
+        self.settle(&mut events);
         let flying = self.alive.iter().any(|a| *a);
         self.timed_out = flying && self.step >= self.config.max_steps;
         self.done = !flying || self.timed_out;
-        self.sense_all();
+        self.sense_and_measure_gaps(&events);
+        let team_reward = self.reward(&mut events);
         StepOutcome {
             team_reward,
             done: self.done,
@@ -281,7 +339,7 @@ impl Env {
     /// straight line at its new velocity during the step, which the swept checks assume).
     // Indexes several parallel per-UAV arrays, so a range loop reads best.
     #[allow(clippy::needless_range_loop)]
-    fn integrate(&mut self, commands_mps: &[[f32; 3]]) {
+    pub(crate) fn integrate(&mut self, commands_mps: &[[f32; 3]]) {
         let c = &self.config;
         let dv_max = c.max_accel_mps2 * c.dt_s;
         self.prev_pos.clone_from(&self.pos);
@@ -324,47 +382,54 @@ impl Env {
         }
     }
 
+    /// Rebuilds the UAV grid from the UAVs in the world and the ball index.
     pub(crate) fn rebuild_grid(&mut self) {
-        self.uav_grid.clear();
-        for i in 0..self.n {
-            if self.alive[i] {
-                self.uav_grid.push(Item {
-                    pos: self.pos[i],
-                    kind: ItemKind::Uav,
-                    index: i as u32,
-                });
-            }
-        }
-        self.uav_grid.finish();
-        self.obstacle_grid.clear();
-        for (k, b) in self.balls.iter().enumerate() {
-            self.obstacle_grid.push(Item {
-                pos: b.pos_m,
-                kind: ItemKind::Ball,
-                index: k as u32,
-            });
-        }
-        for (k, p) in self.pillars.iter().enumerate() {
-            self.obstacle_grid.push(Item {
-                pos: [p[0], p[1], 0.0],
-                kind: ItemKind::Pillar,
-                index: k as u32,
-            });
-        }
-        self.obstacle_grid.finish();
+        let (pos, alive) = (&self.pos, &self.alive);
+        self.uav_grid.rebuild(
+            (0..self.n)
+                .filter(|&i| alive[i])
+                .map(|i| (i as u32, pos[i])),
+        );
+        self.balls_by_x
+            .rebuild(self.balls.iter().map(|b| b.pos_m[0]));
     }
 
-    /// Applies crashes and arrivals, computes rewards; returns the team reward.
+    /// Gathers the step's neighbour lists (wide enough for the collision checks and, as far
+    /// as the hints tell, for sensing), marks this step's contacts in `self.contacts` and
+    /// lowers the minimum separation.
+    fn detect_collisions(&mut self) {
+        let w = world!(self);
+        let search = collide::search_radius(w, self.min_separation_m);
+        let hints = &self.sense_hint_m;
+        self.neighbours
+            .gather(w, search, |i| sensing::list_radius(w, hints[i]).max(search));
+        let start = Start {
+            pos: &self.prev_pos,
+            ball_pos: &self.prev_ball_pos,
+        };
+        self.min_separation_m = collide::detect(
+            w,
+            start,
+            &self.neighbours,
+            self.min_separation_m,
+            &mut self.contacts,
+            &mut self.collide_scratch,
+        );
+    }
+
+    /// Applies crashes and arrivals; leaves in `events[i].reward` each leaving or flying UAV's
+    /// reward without the proximity term (see [`Env::reward`]).
     #[allow(clippy::needless_range_loop)]
-    fn settle(&mut self, events: &mut [UavEvent]) -> f32 {
+    fn settle(&mut self, events: &mut [UavEvent]) {
         let c = &self.config;
         let w = &c.reward;
-        let mut total = 0.0;
         for i in 0..self.n {
             if !self.alive[i] {
                 continue;
             }
             let e = &mut events[i];
+            e.uav_collision = self.contacts[i].uav;
+            e.obstacle_collision = self.contacts[i].obstacle;
             let before = norm(sub(self.goal[i], self.prev_pos[i]));
             let after = norm(sub(self.goal[i], self.pos[i]));
             let mut r = w.progress_per_m * (before - after) - w.time_penalty_per_step;
@@ -376,23 +441,96 @@ impl Env {
                 rec.left_at_step = Some(self.step);
                 self.alive[i] = false;
                 r -= w.crash_penalty;
-            } else {
-                if after <= c.arrival_radius_m {
-                    e.arrived = true;
-                    rec.status = UavStatus::Arrived;
-                    rec.left_at_step = Some(self.step);
-                    self.alive[i] = false;
-                    r += w.arrival_bonus;
-                }
-                let gap = self.nearest_gap_m[i];
-                if w.proximity_range_m > 0.0 && gap < w.proximity_range_m {
-                    r -= w.proximity_penalty * (1.0 - gap.max(0.0) / w.proximity_range_m);
-                }
+            } else if after <= c.arrival_radius_m {
+                e.arrived = true;
+                rec.status = UavStatus::Arrived;
+                rec.left_at_step = Some(self.step);
+                self.alive[i] = false;
+                r += w.arrival_bonus;
             }
             e.reward = r;
-            total += r;
+        }
+    }
+
+    /// Senses for the UAVs still flying and measures every non-crashed UAV's gap to its
+    /// nearest neighbour among the UAVs that flew this step (the grid's), for the reward.
+    fn sense_and_measure_gaps(&mut self, events: &[UavEvent]) {
+        let c = &self.config;
+        // Every pair with a gap below the proximity range is within this centre distance.
+        let gap_reach = 2.0 * c.uav_radius_m + c.reward.proximity_range_m;
+        // Without a proximity term the gaps are never read.
+        let measure = c.reward.proximity_range_m > 0.0;
+        let min_sep2 = self.min_separation_m * self.min_separation_m;
+        let min_sep2 = sensing::sense_all_from(
+            world!(self),
+            &self.neighbours,
+            &mut self.sense_hint_m,
+            &mut self.sense_scratch,
+            &mut self.sensed,
+            min_sep2,
+            measure.then_some((&mut self.nearest_gap_m[..], gap_reach)),
+        );
+        self.min_separation_m = self.min_separation_m.min(min_sep2.sqrt());
+        let w = world!(self);
+        for (i, e) in events.iter().enumerate() {
+            if measure && e.arrived {
+                // Its list holds every UAV within its radius; beyond that, search.
+                let (near, radius) = self.neighbours.of(i);
+                let d2 = near.iter().fold(f32::INFINITY, |m, e| m.min(e.1));
+                let d2 = if d2 <= radius * radius || radius >= gap_reach {
+                    d2
+                } else {
+                    sensing::nearest_in_grid2(w, i, gap_reach)
+                };
+                self.nearest_gap_m[i] = sensing::gap_from(w.config, d2);
+            }
+        }
+    }
+
+    /// Adds the proximity term to the reward of each UAV that flew this step and did not
+    /// crash; returns the team reward.
+    fn reward(&self, events: &mut [UavEvent]) -> f32 {
+        let w = &self.config.reward;
+        let mut total = 0.0;
+        for (i, e) in events.iter_mut().enumerate() {
+            let flew = self.alive[i] || e.arrived || e.crashed();
+            if !flew {
+                continue;
+            }
+            if !e.crashed() {
+                let gap = self.nearest_gap_m[i];
+                if w.proximity_range_m > 0.0 && gap < w.proximity_range_m {
+                    e.reward -= w.proximity_penalty * (1.0 - gap.max(0.0) / w.proximity_range_m);
+                }
+            }
+            total += e.reward;
         }
         total / self.n as f32
+    }
+
+    /// Refills every flying UAV's sensed entities and lowers the minimum separation by them.
+    pub(crate) fn sense_all(&mut self) {
+        let min_sep2 = self.min_separation_m * self.min_separation_m;
+        let min_sep2 = sensing::sense_all_searching(
+            world!(self),
+            &mut self.sense_hint_m,
+            &mut self.sense_scratch,
+            &mut self.sensed,
+            min_sep2,
+        );
+        self.min_separation_m = self.min_separation_m.min(min_sep2.sqrt());
+    }
+
+    /// Reference implementation of sensing: scans every UAV, ball and pillar without the grid.
+    /// Returns exactly what [`Env::observation`] holds for UAV `i` (tested on random worlds).
+    pub fn sensed_entities_brute_force(&self, i: usize) -> Vec<Entity> {
+        sensing::sensed_entities_brute_force(world!(self), i)
+    }
+
+    /// The world as sensing and the collision checks see it.
+    #[cfg(test)]
+    pub(crate) fn world(&self) -> World<'_> {
+        world!(self)
     }
 
     /// The own state UAV `i` senses (frozen at the moment it left the world, if it did).
@@ -419,11 +557,9 @@ impl Env {
     /// obstacles nearest first; empty when `i` is not flying). Borrowed from a buffer filled
     /// after every reset and step.
     pub fn observation(&self, i: usize) -> Observation<'_> {
-        let s = self.ent_start[i] as usize;
-        let l = self.ent_len[i] as usize;
         Observation {
             own: self.own_state(i),
-            entities: &self.ents[s..s + l],
+            entities: self.sensed.of(i),
         }
     }
 

@@ -16,8 +16,15 @@
 //!
 //! Sensing (5 m): up to 8 nearest UAVs and 8 nearest obstacles (balls; pillars as their
 //! nearest surface point, radius 0); walls, floor and ceiling through the own state's
-//! clearances. Neighbour queries go through a uniform grid; `Env::sensed_entities_brute_force`
-//! is the reference it is tested against.
+//! clearances.
+//!
+//! A step costs about the same per UAV at any swarm size: every per-step pass goes through a
+//! broad phase (a 3-D grid of the UAVs sized to the swarm, the obstacles sorted by x), each UAV
+//! gathers once per step only the UAVs as near as its sensed ones were last step (plus what a
+//! step can change), and the collision checks and sensing share that list. The brute-force
+//! references (`Env::sensed_entities_brute_force`, and inside the crate the collision checks)
+//! are tested against the fast paths on random worlds, and whole episodes are pinned
+//! bit-for-bit to the recorded ones (`tests/golden_episodes.rs`).
 //!
 //! Episode generation is seeded (`ChaCha8Rng::seed_from_u64(seed)`) rejection sampling with
 //! bounded retries; when a crowded start zone (128+ UAVs) cannot keep the 1.0 m spacing, the
@@ -56,8 +63,11 @@ mod grid;
 mod metrics;
 pub mod render;
 mod sensing;
+mod view;
 mod world;
 
+#[cfg(test)]
+mod equivalence;
 #[cfg(test)]
 mod tests;
 

@@ -321,21 +321,93 @@ fn swarm_sizes_up_to_256_run() {
     assert!(Env::new(ScenarioConfig::pathway_v1(), 5000).is_err());
 }
 
+/// Every step's events, rewards and minimum separation against a brute-force recomputation
+/// of the same step: all pairs and obstacles for the contacts, all UAVs for the gaps, the
+/// reward formula written out.
 #[test]
-fn the_short_first_query_is_used_in_crowds_and_stays_exact() {
-    let mut env = Env::new(ScenarioConfig::pathway_v1(), 128).unwrap();
-    env.reset(8);
-    for _ in 0..3 {
-        env.step(&[Action::Hover; 128]);
+fn steps_match_a_brute_force_recomputation() {
+    use crate::collide::{detect_brute_force, Contact, Start};
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let (mut steps, mut uav_contacts) = (0, 0);
+    for (k, n) in [3usize, 8, 64, 200].into_iter().enumerate() {
+        let mut env = Env::new(ScenarioConfig::pathway_v1(), n).unwrap();
+        let mut orca = Orca::new(OrcaConfig::default());
+        for seed in 0..3u64 {
+            env.reset(seed * 5 + k as u64);
+            let mut cmds = vec![[0.0f32; 3]; n];
+            while !env.is_done() {
+                if seed == 0 {
+                    crate::Controller::commands(&mut orca, &env, &mut cmds);
+                } else {
+                    let a = random_actions(&mut rng, n);
+                    for (i, c) in cmds.iter_mut().enumerate() {
+                        *c = a[i].velocity_command(&env.own_state(i), 2.0);
+                    }
+                }
+                let mut e2 = env.clone();
+                e2.integrate(&cmds);
+                e2.rebuild_grid();
+                let mut contacts = vec![Contact::default(); n];
+                let start = Start {
+                    pos: &e2.prev_pos,
+                    ball_pos: &e2.prev_ball_pos,
+                };
+                let ms = detect_brute_force(e2.world(), start, e2.min_separation_m, &mut contacts);
+                let flew = e2.alive.clone();
+                let out = env.step_velocities(&cmds);
+                let c = env.config().clone();
+                let w = &c.reward;
+                let mut total = 0.0f32;
+                for i in (0..n).filter(|&i| flew[i]) {
+                    let e = out.events[i];
+                    assert_eq!(
+                        (e.uav_collision, e.obstacle_collision),
+                        (contacts[i].uav, contacts[i].obstacle),
+                        "n {n} seed {seed} step {} uav {i}",
+                        env.step_count()
+                    );
+                    let p = e2.pos[i];
+                    let before = norm(sub(e2.goal[i], e2.prev_pos[i]));
+                    let after = norm(sub(e2.goal[i], p));
+                    let mut r = w.progress_per_m * (before - after) - w.time_penalty_per_step;
+                    if e.crashed() {
+                        r -= w.crash_penalty;
+                    } else {
+                        if e.arrived {
+                            r += w.arrival_bonus;
+                        }
+                        let gap = (0..n)
+                            .filter(|&k| k != i && flew[k])
+                            .map(|k| norm(sub(e2.pos[k], p)) - 2.0 * c.uav_radius_m)
+                            .fold(f32::INFINITY, f32::min);
+                        if gap < w.proximity_range_m {
+                            r -= w.proximity_penalty * (1.0 - gap.max(0.0) / w.proximity_range_m);
+                        }
+                    }
+                    assert_eq!(e.reward.to_bits(), r.to_bits(), "reward of uav {i}");
+                    total += r;
+                }
+                assert_eq!(out.team_reward.to_bits(), (total / n as f32).to_bits());
+                // Then sensing lowers the separation by every flying UAV's nearest UAV.
+                let mut ms2 = ms * ms;
+                for i in (0..n).filter(|&i| env.alive()[i]) {
+                    if let Some(e) = env.observation(i).entities.first() {
+                        if e.kind == dsrnet_runtime::EntityKind::Uav {
+                            ms2 = ms2.min(crate::geometry::dot(e.rel_pos_m, e.rel_pos_m));
+                        }
+                    }
+                }
+                assert_eq!(
+                    env.min_separation_m().to_bits(),
+                    ms.min(ms2.sqrt()).to_bits()
+                );
+                steps += 1;
+                uav_contacts += contacts.iter().filter(|c| c.uav).count();
+            }
+        }
     }
-    let c = env.config().clone();
-    let short = 0.6 * (c.sensing_radius_m + c.uav_radius_m) - 2.0 * c.max_speed_mps * c.dt_s - 0.05;
-    let used = env.uav_query_hint_m.iter().filter(|h| **h < short).count();
-    assert!(used > 64, "only {used} UAVs took the short query");
-    for i in 0..128 {
-        assert_eq!(
-            env.observation(i).entities,
-            &env.sensed_entities_brute_force(i)[..]
-        );
-    }
+    assert!(
+        steps > 1000 && uav_contacts > 50,
+        "{steps} steps, {uav_contacts} contacts"
+    );
 }
