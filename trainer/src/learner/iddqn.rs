@@ -41,7 +41,38 @@ pub(super) fn loss_and_grads(
     let q_target = target_agent.q_values_into(&batch.inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
-    let mut errors: Vec<(usize, f32)> = Vec::new(); // (index into q of the taken action, δ)
+    let (errors, q_sum, y_sum) = per_agent_td_errors(batch, q, q_target, (gamma, n_step));
+    let n = errors.len().max(1) as f32;
+    // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
+    //    whose argmax is not differentiated).
+    let mut dq = vec![0.0f32; q.len()];
+    let mut loss = 0.0f64;
+    for &(at, delta) in &errors {
+        loss += f64::from(delta) * f64::from(delta);
+        dq[at] += 2.0 * delta / n;
+    }
+    // 6. Backward through the agent network.
+    agent.backward_into(online, &dq, agent_grads, scratch);
+    TdLoss {
+        loss: loss / f64::from(n),
+        // IDDQN's loss is per-agent already; there is no separate term.
+        loss_agent_td: 0.0,
+        q_taken_mean: (q_sum / f64::from(n)) as f32,
+        target_mean: (y_sum / f64::from(n)) as f32,
+    }
+}
+
+/// Each alive (episode, step, agent)'s Double-DQN error on its own reward, in batch order:
+/// `(index into q of the taken action, δ = q − y)`, plus the sums of the taken q and of y.
+/// Each agent's steps while alive form one n-step sequence (an agent never comes back once
+/// it has left). IDDQN's loss, and QMIX's optional per-agent term.
+pub(super) fn per_agent_td_errors(
+    batch: &EpisodeBatch<'_>,
+    q: &[f32],
+    q_target: &[f32],
+    (gamma, n_step): (f32, usize),
+) -> (Vec<(usize, f32)>, f64, f64) {
+    let mut errors: Vec<(usize, f32)> = Vec::new();
     let (mut q_sum, mut y_sum) = (0.0f64, 0.0f64);
     let (mut taken, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
     for (b, ep) in batch.episodes.iter().enumerate() {
@@ -72,22 +103,5 @@ pub(super) fn loss_and_grads(
             }
         }
     }
-    let n = errors.len().max(1) as f32;
-    // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
-    //    whose argmax is not differentiated).
-    let mut dq = vec![0.0f32; q.len()];
-    let mut loss = 0.0f64;
-    for &(at, delta) in &errors {
-        loss += f64::from(delta) * f64::from(delta);
-        dq[at] += 2.0 * delta / n;
-    }
-    // 6. Backward through the agent network.
-    agent.backward_into(online, &dq, agent_grads, scratch);
-    TdLoss {
-        loss: loss / f64::from(n),
-        // IDDQN's loss is per-agent already; there is no separate term.
-        loss_agent_td: 0.0,
-        q_taken_mean: (q_sum / f64::from(n)) as f32,
-        target_mean: (y_sum / f64::from(n)) as f32,
-    }
+    (errors, q_sum, y_sum)
 }

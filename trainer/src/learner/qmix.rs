@@ -90,8 +90,6 @@ pub(super) fn loss_and_grads(
     let mut now = Groups::with_capacity(n_groups, n, d_u);
     let mut next = Groups::with_capacity(n_groups, n, d_u);
     let mut taken_at: Vec<Option<usize>> = Vec::with_capacity(n_groups * n);
-    // Per slot (group, agent): the target network's value of a*_i at t+1 (None: gone).
-    let mut next_value: Vec<Option<f32>> = Vec::with_capacity(n_groups * n);
     let mut rewards = Vec::with_capacity(n_groups);
     let mut terminal = Vec::with_capacity(n_groups);
     let zeros = vec![0.0f32; d_u];
@@ -121,13 +119,11 @@ pub(super) fn loss_and_grads(
                         next.q.push(q_target[rn * N_ACTIONS + a_star]);
                         next.u.extend_from_slice(ep.global_state(t + 1, i));
                         next.alive.push(true);
-                        next_value.push(Some(q_target[rn * N_ACTIONS + a_star]));
                     }
                     None => {
                         next.q.push(0.0);
                         next.u.extend_from_slice(&zeros);
                         next.alive.push(false);
-                        next_value.push(None);
                     }
                 }
             }
@@ -195,13 +191,14 @@ pub(super) fn loss_and_grads(
     // 8. The per-agent TD term (β > 0 only): its gradient joins the team term's on the
     //    taken actions before the one backward pass through the agent network.
     let loss_agent_td = if agent_td_weight > 0.0 {
-        let slots = AgentSlots {
-            taken_at: &taken_at,
-            next_value: &next_value,
-            terminal: &terminal,
-            n_agents: n,
-        };
-        agent_td_term(batch, &slots, q, (gamma, n_step), agent_td_weight, &mut dq)
+        let (errors, _, _) = super::iddqn::per_agent_td_errors(batch, q, q_target, (gamma, n_step));
+        let inv = 1.0 / errors.len().max(1) as f32;
+        let mut sum = 0.0f64;
+        for &(at, delta) in &errors {
+            sum += f64::from(delta) * f64::from(delta);
+            dq[at] += agent_td_weight * 2.0 * delta * inv;
+        }
+        sum * f64::from(inv)
     } else {
         0.0
     };
@@ -212,61 +209,6 @@ pub(super) fn loss_and_grads(
         q_taken_mean: (q_sum * f64::from(inv_g)) as f32,
         target_mean: (y_sum * f64::from(inv_g)) as f32,
     }
-}
-
-/// Per (group, agent) slot, laid out group by group as in [`loss_and_grads`]: where the taken
-/// action's q is, and the target value of the next frame.
-struct AgentSlots<'a> {
-    taken_at: &'a [Option<usize>],
-    next_value: &'a [Option<f32>],
-    terminal: &'a [bool],
-    n_agents: usize,
-}
-
-/// Adds `weight · d/dq` of the per-agent TD term's mean squared error into `dq`; returns the
-/// mean squared error. Each agent's alive steps in an episode form one n-step sequence, cut
-/// where it leaves (no value after its last step) and at a terminal step.
-fn agent_td_term(
-    batch: &EpisodeBatch<'_>,
-    slots: &AgentSlots<'_>,
-    q: &[f32],
-    (gamma, n_step): (f32, usize),
-    weight: f32,
-    dq: &mut [f32],
-) -> f64 {
-    let n = slots.n_agents;
-    let mut errors: Vec<(usize, f32)> = Vec::new();
-    let mut g0 = 0;
-    for ep in &batch.episodes {
-        for i in 0..n {
-            let (mut at, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
-            for t in 0..ep.n_steps() {
-                let slot = (g0 + t) * n + i;
-                let Some(a) = slots.taken_at[slot] else {
-                    continue;
-                };
-                let gone = slots.terminal[g0 + t] || slots.next_value[slot].is_none();
-                at.push(a);
-                rewards.push(ep.agent_reward(t, i));
-                boot.push(if gone {
-                    0.0
-                } else {
-                    slots.next_value[slot].unwrap_or(0.0)
-                });
-                cut.push(gone);
-            }
-            let y = n_step_targets(&rewards, &boot, &cut, gamma, n_step);
-            errors.extend(at.iter().zip(&y).map(|(&a, &y)| (a, q[a] - y)));
-        }
-        g0 += ep.n_steps();
-    }
-    let inv = 1.0 / errors.len().max(1) as f32;
-    let mut sum = 0.0f64;
-    for &(a, delta) in &errors {
-        sum += f64::from(delta) * f64::from(delta);
-        dq[a] += weight * 2.0 * delta * inv;
-    }
-    sum * f64::from(inv)
 }
 
 /// The QMIX TD loss of a batch without touching any gradient buffer (the gradient check
