@@ -103,7 +103,7 @@ pub struct ScenarioConfig {
 }
 
 impl ScenarioConfig {
-    /// The frozen `pathway-v1` benchmark (DESIGN.md). Every reported number uses it.
+    /// The frozen `pathway-v1` benchmark (`docs/WORLD.md`). Every reported number uses it.
     pub fn pathway_v1() -> Self {
         ScenarioConfig {
             name: "pathway-v1",

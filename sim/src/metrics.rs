@@ -1,4 +1,4 @@
-//! Benchmark metrics (DESIGN.md), per swarm size, each proportion with a Wilson 95 % interval.
+//! Benchmark metrics (`docs/WORLD.md`), per swarm size, each proportion with a Wilson 95 % interval.
 //!
 //! Per UAV: `uav_uav_safe` (no UAV–UAV collision), `uav_obstacle_safe` (no pillar, ball, wall,
 //! floor or ceiling collision), `success` (arrived, hence no collision), `arrived`, `timeout`
