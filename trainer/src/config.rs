@@ -78,7 +78,8 @@ pub struct MixerNetConfig {
     /// Width of the per-agent hypernetwork feature `p_i = φ(u_i)` and its mean `g`
     /// (default 32).
     pub d_mix: usize,
-    /// `sum` (default, `docs/NETWORK.md`) or `mean` over agents in the mixing layer.
+    /// `sum` (default, `docs/NETWORK.md`), `mean`, or `{ team-scaled = N_ref }` (the sum times
+    /// N_ref / N: the sum at N_ref, scale-free in N) over agents in the mixing layer.
     #[serde(default)]
     pub pooling: crate::nn::MixerPooling,
 }
@@ -330,6 +331,9 @@ impl TrainConfig {
                 self.agent.n_heads, self.agent.d_model
             ));
         }
+        if self.mixer.pooling == crate::nn::MixerPooling::TeamScaled(0) {
+            return bad("mixer.pooling = { team-scaled = N_ref } needs N_ref >= 1".into());
+        }
         if self.agent.mlp_hidden.is_empty() || self.agent.mlp_hidden.contains(&0) {
             return bad("agent.mlp_hidden needs at least one non-zero size".into());
         }
@@ -410,6 +414,15 @@ mod tests {
         let soft = TrainConfig::from_toml_str("target_update = { kind = \"soft\", tau = 0.005 }\n")
             .unwrap();
         assert_eq!(soft.target_update, TargetUpdate::Polyak { tau: 0.005 });
+        let scaled = TrainConfig::from_toml_str(
+            "[mixer]\nd_embed = 32\nd_mix = 32\npooling = { team-scaled = 4 }\n",
+        )
+        .unwrap();
+        assert_eq!(scaled.mixer.pooling, crate::nn::MixerPooling::TeamScaled(4));
+        assert_eq!(
+            TrainConfig::from_toml_str(&scaled.to_toml_string()).unwrap(),
+            scaled
+        );
         // A field at its default is left out, so older configs keep their serialised bytes.
         assert!(!cfg.to_toml_string().contains("learning_starts_steps"));
         assert_eq!(partial.gamma, 0.99);
@@ -429,6 +442,12 @@ mod tests {
             TrainConfig::from_toml_str("[agent]\nd_model = 10\nn_heads = 4\nmlp_hidden = [8]"),
             Err(ConfigError::Invalid(_))
         ));
+        match TrainConfig::from_toml_str(
+            "[mixer]\nd_embed = 32\nd_mix = 32\npooling = { team-scaled = 0 }",
+        ) {
+            Err(ConfigError::Invalid(m)) => assert!(m.contains("team-scaled"), "{m}"),
+            other => panic!("team-scaled = 0 accepted: {other:?}"),
+        }
     }
 
     #[test]

@@ -36,6 +36,14 @@ pub enum MixerPooling {
     /// `mean_i q_i w1_i`: the pre-activation's scale does not grow with N. In the one
     /// seed measured (docs/TRAINING.md) it learned slower at N = 4.
     Mean,
+    /// `(N_ref / N) Σ_{alive i} q_i w1_i`, N the team's size (every agent slot of the group,
+    /// alive or not), written `pooling = { team-scaled = N_ref }`. At N = N_ref it is the sum,
+    /// so a mixer trained with `sum` at N_ref computes the same Q_tot under it; at other N it
+    /// keeps the pre-activation on the scale of the team reward, which is a mean over the team
+    /// (Σ r_i / N): the sum's grows with N, and a mixer transferred from N_ref = 4 to 32 starts
+    /// with its Q_tot off by about N / N_ref. Dead agents count in N because their share of the
+    /// team reward (zero) does.
+    TeamScaled(u32),
 }
 
 /// Sizes of the mixer.
@@ -181,11 +189,13 @@ impl Mixer {
         &self.cfg
     }
 
-    /// Weight of one alive agent in the pooled mixing sum: 1 (sum) or 1 / alive (mean).
-    fn pool_scale(&self, n_alive: usize) -> f32 {
+    /// Weight of one alive agent in the pooled mixing sum: 1 (sum), 1 / alive (mean) or
+    /// N_ref / team size (team-scaled).
+    fn pool_scale(&self, n_alive: usize, team_size: usize) -> f32 {
         match self.cfg.pooling {
             MixerPooling::Sum => 1.0,
             MixerPooling::Mean => 1.0 / n_alive.max(1) as f32,
+            MixerPooling::TeamScaled(reference) => reference as f32 / team_size.max(1) as f32,
         }
     }
 
@@ -265,7 +275,7 @@ impl Mixer {
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
-                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi]);
+                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi], n_a);
                 let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
                 for (hk, &pk) in h.iter_mut().zip(pre) {
                     *hk += qs * pk.abs();
@@ -329,7 +339,7 @@ impl Mixer {
         for s in 0..rows {
             if c.alive[s] {
                 let gi = s / n_a;
-                let inv = self.pool_scale(c.n_alive[gi]);
+                let inv = self.pool_scale(c.n_alive[gi], n_a);
                 let dh = &dpre_h[gi * e..(gi + 1) * e];
                 let pre = &c.pre1[s * e..(s + 1) * e];
                 let mut acc = 0.0;
@@ -478,7 +488,11 @@ mod tests {
     // L = Σ_g c_g Q_tot_g, with dead agents and one group where nobody is alive.
     #[test]
     fn mixer_gradients_match_finite_differences() {
-        for pooling in [MixerPooling::Sum, MixerPooling::Mean] {
+        for pooling in [
+            MixerPooling::Sum,
+            MixerPooling::Mean,
+            MixerPooling::TeamScaled(2),
+        ] {
             mixer_gradients_match_finite_differences_with(pooling);
         }
     }
@@ -590,6 +604,36 @@ mod tests {
         };
         let doubled = mixer.q_tot(&twice.batch())[0];
         assert!((doubled - base).abs() < 1e-5, "{doubled} vs {base}");
+    }
+
+    #[test]
+    fn team_scaled_pooling_is_the_sum_at_its_reference_size_and_scale_free_in_n() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let sum = Mixer::init(&small_cfg(), &mut rng).unwrap();
+        let mut scaled = sum.clone();
+        scaled.cfg.pooling = MixerPooling::TeamScaled(4);
+        let mut x = Inputs::random(3, 4, &mut rng);
+        x.alive[5] = false; // a dead agent still counts in the team of 4
+        let (a, b) = (sum.q_tot(&x.batch()), scaled.q_tot(&x.batch()));
+        assert_eq!(
+            a, b,
+            "team-scaled at N = N_ref must be the sum, bit for bit"
+        );
+        // The same team twice over is the same team: Q_tot must not change.
+        let twice = Inputs {
+            n_agents: 8,
+            q: x.q.chunks(4).flat_map(|g| [g, g].concat()).collect(),
+            states: x
+                .states
+                .chunks(4 * D_STATE)
+                .flat_map(|g| [g, g].concat())
+                .collect(),
+            alive: x.alive.chunks(4).flat_map(|g| [g, g].concat()).collect(),
+            ..x
+        };
+        for (d, s) in scaled.q_tot(&twice.batch()).iter().zip(&b) {
+            assert!((d - s).abs() < 1e-5, "{d} vs {s}");
+        }
     }
 
     #[test]
