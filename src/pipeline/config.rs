@@ -99,6 +99,12 @@ pub struct TransferStudy {
     /// the report lists them as a difference between the arms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transfer_arm: Option<toml::Table>,
+    /// `dsrnet train` config keys set on the from-scratch runs only, e.g. `{ total_env_steps =
+    /// 1_000_000, stop_at_success = 0.8 }`: a longer budget that ends at the threshold, so
+    /// steps-to-threshold is measured rather than cut off by the transfer arm's budget. The
+    /// report lists them as a difference between the arms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scratch_arm: Option<toml::Table>,
 }
 
 /// Which state of a size's transfer run the next size of the curriculum starts from. Fixed
@@ -232,6 +238,7 @@ impl PipelineConfig {
         }
         let both = TransferStudy::overridden(&self.teacher, t.both_arms.as_ref(), "both_arms")?;
         TransferStudy::overridden(&both, t.transfer_arm.as_ref(), "transfer_arm")?;
+        TransferStudy::overridden(&both, t.scratch_arm.as_ref(), "scratch_arm")?;
         Ok(())
     }
 }

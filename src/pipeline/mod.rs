@@ -205,7 +205,11 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> anyhow::Result<Plan> {
                 name: format!("scratch n{n} seed{s}"),
                 dir: runs.join(format!("scratch_n{n}_seed{s}")),
                 from: None,
-                cfg: stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates)?,
+                cfg: TransferStudy::overridden(
+                    &stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates)?,
+                    t.scratch_arm.as_ref(),
+                    "scratch_arm",
+                )?,
             });
         }
         study.push((n, prev_n, transfer, scratch));
@@ -548,6 +552,7 @@ mod tests {
                 "[transfer]\n",
                 "[transfer]\nboth_arms = { target_update = { kind = \"soft\", tau = 0.01 }, \
                  epsilon_anneal_steps = 77 }\ntransfer_arm = { anchor_l2 = 2.0 }\n\
+                 scratch_arm = { total_env_steps = 5000, stop_at_success = 0.8 }\n\
                  checkpoint_every_steps = 100\ncheckpoint_replay = true\n",
             )
         );
@@ -563,6 +568,11 @@ mod tests {
                 assert_eq!(spec.cfg.checkpoint_every_steps, 100);
                 assert!(spec.cfg.checkpoint_replay);
             }
+            // The scratch arm's own budget and stop; the transfer arm keeps the study's.
+            assert_eq!(scratch[0].cfg.total_env_steps, 5000);
+            assert_eq!(scratch[0].cfg.stop_at_success, 0.8);
+            assert_eq!(transfer[0].cfg.stop_at_success, 0.0);
+            assert_ne!(transfer[0].cfg.total_env_steps, 5000);
         }
         // The teacher is not part of the study.
         assert_eq!(p.teacher.cfg.anchor_l2, 0.0);
@@ -574,6 +584,10 @@ mod tests {
                 "transfer.transfer_arm",
             ),
             ("both_arms = { gamma = 2.0 }", "transfer.both_arms"),
+            (
+                "scratch_arm = { stop_at_success = 2.0 }",
+                "transfer.scratch_arm",
+            ),
         ] {
             let text = config::QUICK_TOML.replace("[transfer]\n", &format!("[transfer]\n{bad}\n"));
             let err = PipelineConfig::from_toml_str(&text).unwrap_err();

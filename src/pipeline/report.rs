@@ -210,6 +210,9 @@ fn transfer_section(s: &Summary) -> String {
     if let Some(k) = &s.transfer_arm {
         let _ = write!(keys, " The transfer arm alone sets {k}.");
     }
+    if let Some(k) = &s.scratch_arm {
+        let _ = write!(keys, " The scratch arm alone sets {k}.");
+    }
     let mut md = String::new();
     let _ = writeln!(md, "## Transfer vs scratch\n");
     let _ = writeln!(

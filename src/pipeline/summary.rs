@@ -38,6 +38,8 @@ pub struct Summary {
     pub both_arms: Option<String>,
     /// The run-config keys of the transfer arm alone, as inline TOML (`None`: none).
     pub transfer_arm: Option<String>,
+    /// The run-config keys of the scratch arm alone, as inline TOML (`None`: none).
+    pub scratch_arm: Option<String>,
     /// One entry per transfer size, in curriculum order.
     pub sizes: Vec<SizeSummary>,
     /// Teacher and student success per evaluated N where both were evaluated.
@@ -245,6 +247,7 @@ impl Summary {
             chain: cfg.transfer.chain.unwrap_or_default(),
             both_arms: inline(&cfg.transfer.both_arms),
             transfer_arm: inline(&cfg.transfer.transfer_arm),
+            scratch_arm: inline(&cfg.transfer.scratch_arm),
             sizes,
             distill,
         })

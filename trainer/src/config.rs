@@ -201,6 +201,12 @@ pub struct TrainConfig {
     /// logged.
     #[serde(skip_serializing_if = "is_zero")]
     pub best_from_updates: u64,
+    /// Ends the run at the first evaluation whose validation success reaches this value
+    /// (default 0: off). For from-scratch arms of a study that measure env steps to a
+    /// threshold: the budget can be long (1M env steps) without spending it after the
+    /// threshold is reached. The run then finishes as at its budget (`model.dsr`, checkpoint).
+    #[serde(skip_serializing_if = "is_zero_f32")]
+    pub stop_at_success: f32,
     /// Run seed: network init, exploration, replay sampling; training episode seeds are
     /// derived from it and are always ≥ 1,000,000 (default 0).
     pub seed: u64,
@@ -249,6 +255,7 @@ impl Default for TrainConfig {
             eval_every_steps: 10_000,
             eval_episodes: 32,
             best_from_updates: 0,
+            stop_at_success: 0.0,
             seed: 0,
             checkpoint_every_steps: 50_000,
             max_episode_steps: 400,
@@ -330,6 +337,15 @@ impl TrainConfig {
                 "agent.n_heads ({}) must divide agent.d_model ({})",
                 self.agent.n_heads, self.agent.d_model
             ));
+        }
+        if !(0.0..=1.0).contains(&self.stop_at_success) {
+            return bad(format!(
+                "stop_at_success ({}) must be a success rate in [0, 1] (0 = off)",
+                self.stop_at_success
+            ));
+        }
+        if self.stop_at_success > 0.0 && self.eval_every_steps == 0 {
+            return bad("stop_at_success needs evaluations (eval_every_steps > 0)".into());
         }
         if self.mixer.pooling == crate::nn::MixerPooling::TeamScaled(0) {
             return bad("mixer.pooling = { team-scaled = N_ref } needs N_ref >= 1".into());

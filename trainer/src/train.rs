@@ -392,6 +392,9 @@ fn run_loop(
             log.flush()?;
             state.counters.next_eval_at += cfg.eval_every_steps;
             phases.eval_s += t0.elapsed().as_secs_f64();
+            if cfg.stop_at_success > 0.0 && m.success.value >= f64::from(cfg.stop_at_success) {
+                break;
+            }
         }
         if state.counters.env_steps >= cfg.total_env_steps {
             break;
