@@ -46,6 +46,9 @@ echo "run.sh: ${#todo[@]} runs, $jobs at a time"
 run_step() {
   local out=$1 id=$2
   local log="$out/plan/$id.log"
+  # One process per run: a second driver started on the same WORK_DIR skips a run in progress.
+  exec 9>"$out/plan/$id.lock"
+  flock -n 9 || { echo "skipped: $out $id (running elsewhere)"; return 0; }
   for _ in $(seq 1 100); do
     # The plan's own command for the step, with this binary.
     if python3 -c 'import json,os,sys

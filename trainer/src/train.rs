@@ -239,7 +239,11 @@ pub fn transfer(
             source.agent
         );
     }
-    if source.learner != cfg.learner || source.mixer != cfg.mixer {
+    // The pooling carries no weights: a transfer may change it (e.g. to `team-scaled`, so the
+    // mixer keeps the team reward's scale at the new size); the sizes must match.
+    let same_mixer_shape =
+        source.mixer.d_embed == cfg.mixer.d_embed && source.mixer.d_mix == cfg.mixer.d_mix;
+    if source.learner != cfg.learner || !same_mixer_shape {
         bail!(
             "learner/mixer mismatch: the run expects {:?} with {:?}, the source holds {:?} with {:?}",
             cfg.learner,

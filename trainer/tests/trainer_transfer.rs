@@ -91,6 +91,37 @@ fn transfer_refuses_a_different_architecture() {
 }
 
 #[test]
+fn transfer_may_change_the_mixer_pooling_but_not_its_sizes() {
+    let src_dir = tempfile::tempdir().unwrap();
+    let src_cfg = common::tiny(LearnerKind::Qmix, 120);
+    train(src_cfg.clone(), &opts(src_dir.path()), None, &Silent).unwrap();
+    let from = src_dir.path().join(CHECKPOINT_FILE);
+    let src = Checkpoint::load(&from).unwrap();
+    // Pooling has no weights: the transferred mixer starts from the source's.
+    let mut scaled = src_cfg.clone();
+    scaled.mixer.pooling = dsrnet_trainer::nn::MixerPooling::TeamScaled(2);
+    scaled.n_uavs = 3;
+    let dst_dir = tempfile::tempdir().unwrap();
+    transfer(scaled, &from, &opts(dst_dir.path()), Some(0), &Silent).unwrap();
+    let dst = Checkpoint::load(&dst_dir.path().join(CHECKPOINT_FILE)).unwrap();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&dst.mixer.online), bits(&src.mixer.online));
+    assert!(dst.config_toml.contains("team-scaled"));
+    // Other mixer sizes are another network.
+    let mut wider = src_cfg;
+    wider.mixer.d_embed += 1;
+    let err = transfer(
+        wider,
+        &from,
+        &opts(tempfile::tempdir().unwrap().path()),
+        None,
+        &Silent,
+    )
+    .unwrap_err();
+    assert!(format!("{err:#}").contains("mismatch"), "{err:#}");
+}
+
+#[test]
 fn frozen_agent_updates_train_only_the_mixer() {
     let src_dir = tempfile::tempdir().unwrap();
     let src_cfg = common::tiny(LearnerKind::Qmix, 300);
