@@ -43,6 +43,78 @@ impl Default for RewardConfig {
     }
 }
 
+/// Largest accepted [`Robustness::latency_steps`]: 50 steps (5 s at `pathway-v1`'s 0.1 s),
+/// far beyond any latency a collision-avoidance loop could fly with; a larger value is more
+/// likely a unit mistake (milliseconds for steps) than an experiment.
+pub const MAX_LATENCY_STEPS: u32 = 50;
+
+/// Largest accepted sensing-noise σ (metres and m/s): a 10 m error on a 5 m sensing range
+/// means nothing is sensed at all, so a larger value is more likely a unit mistake.
+pub const MAX_NOISE_SIGMA: f32 = 10.0;
+
+/// How the robustness presets break the methods' assumptions (`docs/WORLD.md`, "Robustness
+/// presets"). All zero in `pathway-v1`, and then the env runs exactly as without it.
+///
+/// The sensing faults (noise, latency) enter what the env delivers as every UAV's
+/// observation ([`crate::Env::observation`]), so every controller sees the same corrupted
+/// input; the own state stays exact. Their random draws come from the episode's own
+/// `SensingNoise` stream ([`crate::EpisodeStream`]), never from the world's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Robustness {
+    /// σ of the zero-mean Gaussian noise added to every component of every sensed entity's
+    /// relative position, metres, drawn anew per entity per step. Default 0.
+    pub pos_noise_sigma_m: f32,
+    /// σ of the same noise on every sensed entity's relative velocity, m/s. Default 0.
+    pub vel_noise_sigma_mps: f32,
+    /// The entities a UAV observes at step `t` are those sensed at step `max(t − k, 0)`
+    /// (relative to where it was then); its own state is current. Default 0.
+    pub latency_steps: u32,
+    /// Share of the UAVs that are non-cooperative intruders: they fly full speed straight at
+    /// their goal whatever the controller commands, are sensed like any UAV, and are left out
+    /// of the metrics. `⌈fraction · N⌉` of them, but at least one UAV stays under test unless
+    /// the fraction is 1; which ones is drawn per episode. Default 0.
+    pub intruder_fraction: f32,
+}
+
+impl Robustness {
+    /// Whether the delivered observation differs from what is sensed.
+    pub fn corrupts_sensing(&self) -> bool {
+        self.pos_noise_sigma_m > 0.0 || self.vel_noise_sigma_mps > 0.0 || self.latency_steps > 0
+    }
+
+    /// Checks every field against its documented range.
+    // Negated comparisons are deliberate: a NaN must fail every check.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |field: &'static str, reason: &'static str| {
+            Err(SimError::InvalidConfig { field, reason })
+        };
+        let sigma_ok = |s: f32| s >= 0.0 && s <= MAX_NOISE_SIGMA;
+        if !sigma_ok(self.pos_noise_sigma_m) {
+            return bad(
+                "robustness.pos_noise_sigma_m",
+                "must be finite, ≥ 0 and ≤ 10 m (MAX_NOISE_SIGMA)",
+            );
+        }
+        if !sigma_ok(self.vel_noise_sigma_mps) {
+            return bad(
+                "robustness.vel_noise_sigma_mps",
+                "must be finite, ≥ 0 and ≤ 10 m/s (MAX_NOISE_SIGMA)",
+            );
+        }
+        if self.latency_steps > MAX_LATENCY_STEPS {
+            return bad(
+                "robustness.latency_steps",
+                "must be at most 50 steps (MAX_LATENCY_STEPS)",
+            );
+        }
+        if !(self.intruder_fraction >= 0.0 && self.intruder_fraction <= 1.0) {
+            return bad("robustness.intruder_fraction", "must be in [0, 1]");
+        }
+        Ok(())
+    }
+}
+
 /// Every parameter of a scenario. World frame: x east along the corridor, y north, z up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScenarioConfig {
@@ -100,6 +172,8 @@ pub struct ScenarioConfig {
     pub placement_attempts: u32,
     /// Team reward for learning.
     pub reward: RewardConfig,
+    /// Sensing faults and intruders of the robustness presets; none in `pathway-v1`.
+    pub robustness: Robustness,
 }
 
 impl ScenarioConfig {
@@ -133,6 +207,7 @@ impl ScenarioConfig {
             max_obstacles_sensed: 8,
             placement_attempts: 200,
             reward: RewardConfig::default(),
+            robustness: Robustness::default(),
         }
     }
 
@@ -246,7 +321,7 @@ impl ScenarioConfig {
         if self.placement_attempts == 0 {
             return bad("placement_attempts", "must be positive");
         }
-        Ok(())
+        self.robustness.validate()
     }
 }
 

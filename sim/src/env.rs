@@ -14,15 +14,16 @@
 //! ```
 
 use dsrnet_runtime::{Action, Entity, Observation, OwnState};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 use crate::collide::{self, CollideScratch, Contact, Start};
 use crate::config::ScenarioConfig;
 use crate::error::SimError;
+use crate::faults::SensingFaults;
 use crate::geometry::{add, clamp_norm, norm, scale, sub, V3};
 use crate::grid::{LegacyCells, UavGrid, XIndex};
+use crate::intruders;
 use crate::sensing::{self, SenseScratch, Sensed, HINT_UNKNOWN};
+use crate::streams::{episode_rng, EpisodeStream};
 use crate::view::{Neighbours, World};
 use crate::world::{self, Ball, GenerationInfo};
 
@@ -117,8 +118,12 @@ pub struct Env {
     pub(crate) neighbours: Neighbours,
     /// Per UAV: the search hint of `sensing` (last full list's farthest UAV, ∞ or unknown).
     pub(crate) sense_hint_m: Vec<f32>,
-    /// Sensed entities of every UAV.
+    /// Sensed entities of every UAV (exact; what the UAVs observe unless `faults`).
     pub(crate) sensed: Sensed,
+    /// The robustness presets' sensing faults; `None` when the scenario has none.
+    faults: Option<SensingFaults>,
+    /// Which UAVs are intruders this episode (all false without intruders).
+    intruder: Vec<bool>,
     pub(crate) prev_pos: Vec<V3>,
     pub(crate) prev_ball_pos: Vec<V3>,
     /// This step's contacts per UAV.
@@ -231,6 +236,8 @@ impl Env {
             neighbours: Neighbours::default(),
             sense_hint_m: vec![HINT_UNKNOWN; n_uavs],
             sensed: Sensed::new(n_uavs, cap),
+            faults: SensingFaults::new(&config.robustness, n_uavs, cap),
+            intruder: vec![false; n_uavs],
             prev_pos: vec![[0.0; 3]; n_uavs],
             prev_ball_pos: Vec::new(),
             contacts: vec![Contact::default(); n_uavs],
@@ -246,9 +253,10 @@ impl Env {
     }
 
     /// Starts the episode of `seed`: same seed, same world (evaluation uses seeds `0..E`,
-    /// training seeds ≥ 1,000,000).
+    /// training seeds ≥ 1,000,000). The intruders and the sensing noise have streams of their
+    /// own ([`EpisodeStream`]), so they never change the world of a seed.
     pub fn reset(&mut self, seed: u64) {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = episode_rng(seed, EpisodeStream::World);
         let g = world::generate(&self.config, self.n, &mut rng);
         self.seed = seed;
         self.pos = g.starts;
@@ -274,8 +282,25 @@ impl Env {
         self.timed_out = false;
         self.min_separation_m = self.config.sensing_radius_m;
         self.sense_hint_m.iter_mut().for_each(|h| *h = HINT_UNKNOWN);
+        intruders::choose(
+            self.config.robustness.intruder_fraction,
+            seed,
+            &mut self.intruder,
+        );
+        if let Some(f) = &mut self.faults {
+            f.reset(seed);
+        }
         self.rebuild_grid();
         self.sense_all();
+        self.deliver_observations();
+    }
+
+    /// Builds what the UAVs observe from this step's sensing when the scenario has sensing
+    /// faults (`faults`); without them the observations are the sensed entities themselves.
+    fn deliver_observations(&mut self) {
+        if let Some(f) = &mut self.faults {
+            f.deliver(&self.sensed, self.step, &self.alive);
+        }
     }
 
     /// Steps every flying UAV with a discrete action, mapped through
@@ -301,7 +326,8 @@ impl Env {
 
     /// Steps every flying UAV with a world-frame velocity command (m/s), for continuous
     /// controllers. Commands are clamped to the speed limit (non-finite ones become hover) and
-    /// tracked under the acceleration limit. Commands of UAVs not flying are ignored.
+    /// tracked under the acceleration limit. Commands of UAVs not flying are ignored, and so
+    /// are those of intruders, which fly straight at their goal ([`Env::flown_command`]).
     /// After the episode is over this does nothing and reports `done`.
     ///
     /// # Panics
@@ -326,6 +352,7 @@ impl Env {
         self.timed_out = flying && self.step >= self.config.max_steps;
         self.done = !flying || self.timed_out;
         self.sense_and_measure_gaps(&events);
+        self.deliver_observations();
         let team_reward = self.reward(&mut events);
         StepOutcome {
             team_reward,
@@ -347,7 +374,7 @@ impl Env {
             if !self.alive[i] {
                 continue;
             }
-            let cmd = clamp_norm(commands_mps[i], c.max_speed_mps);
+            let cmd = clamp_norm(self.flown_command(i, commands_mps[i]), c.max_speed_mps);
             let dv = clamp_norm(sub(cmd, self.vel[i]), dv_max);
             let v = clamp_norm(add(self.vel[i], dv), c.max_speed_mps);
             self.vel[i] = v;
@@ -379,6 +406,16 @@ impl Env {
                 }
                 b.pos_m[a] = x.clamp(lo[a], hi[a]);
             }
+        }
+    }
+
+    /// The command UAV `i` flies when the controller asks for `requested_mps`: the request,
+    /// or for an intruder the straight baseline's command, whatever was requested.
+    pub fn flown_command(&self, i: usize, requested_mps: [f32; 3]) -> [f32; 3] {
+        if self.intruder[i] {
+            intruders::command(&self.own_state(i), self.config.max_speed_mps)
+        } else {
+            requested_mps
         }
     }
 
@@ -555,12 +592,33 @@ impl Env {
 
     /// UAV `i`'s raw observation: own state plus the sensed entities (UAVs nearest first, then
     /// obstacles nearest first; empty when `i` is not flying). Borrowed from a buffer filled
-    /// after every reset and step.
+    /// after every reset and step. Under a scenario's sensing faults (latency, noise: see
+    /// [`crate::Robustness`]) the entities are the corrupted ones; this is the input every
+    /// controller gets.
     pub fn observation(&self, i: usize) -> Observation<'_> {
+        let entities = match &self.faults {
+            Some(f) => f.of(i),
+            None => self.sensed.of(i),
+        };
+        Observation {
+            own: self.own_state(i),
+            entities,
+        }
+    }
+
+    /// UAV `i`'s observation without the scenario's sensing faults: what it would observe
+    /// with exact, current sensing (equal to [`Env::observation`] when there are none).
+    pub fn clean_observation(&self, i: usize) -> Observation<'_> {
         Observation {
             own: self.own_state(i),
             entities: self.sensed.of(i),
         }
+    }
+
+    /// Which UAVs are intruders this episode, indexed by UAV (all false unless the scenario
+    /// has intruders; see [`crate::Robustness::intruder_fraction`]).
+    pub fn intruders(&self) -> &[bool] {
+        &self.intruder
     }
 
     /// UAV `i`'s global-frame state for the mixer, every entry of order 1:

@@ -58,11 +58,15 @@ mod config;
 mod controller;
 mod env;
 mod error;
+mod faults;
 mod geometry;
 mod grid;
+mod intruders;
 mod metrics;
+mod presets;
 pub mod render;
 mod sensing;
+mod streams;
 mod view;
 mod world;
 
@@ -71,7 +75,7 @@ mod equivalence;
 #[cfg(test)]
 mod tests;
 
-pub use config::{RewardConfig, ScenarioConfig};
+pub use config::{RewardConfig, Robustness, ScenarioConfig, MAX_LATENCY_STEPS, MAX_NOISE_SIGMA};
 pub use controller::{Controller, DiscreteController, DiscretePolicy};
 pub use env::{Env, StepOutcome, UavEvent, UavRecord, UavStatus, GLOBAL_STATE_DIM, MAX_UAVS};
 pub use error::SimError;
@@ -79,4 +83,6 @@ pub use metrics::{
     evaluate, evaluate_seeds, run_episode, wilson_interval, EpisodeStats, Metrics,
     MetricsAccumulator, Proportion, UavOutcome,
 };
+pub use presets::Preset;
+pub use streams::{episode_rng, EpisodeStream};
 pub use world::{Ball, GenerationInfo};

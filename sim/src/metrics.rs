@@ -5,6 +5,9 @@
 //! (still flying at the step limit: a deadlock). Per episode: `episode_success` (every UAV
 //! succeeded). Also the mean time to goal over arrived UAVs and the minimum UAV–UAV centre
 //! separation (swept, capped at the sensing radius). Nothing here reads the reward.
+//!
+//! In a scenario with intruders (`pathway-v1-intruders`) the per-UAV metrics and
+//! `episode_success` count only the UAVs under test; the separations stay over every pair.
 
 use std::ops::Range;
 
@@ -81,6 +84,22 @@ pub struct UavOutcome {
 }
 
 impl UavOutcome {
+    /// How UAV `i`'s episode in `env` ended (or stands, while it is still running).
+    pub fn from_env(env: &Env, i: usize) -> Self {
+        let r = &env.records()[i];
+        let arrived = r.status == UavStatus::Arrived;
+        UavOutcome {
+            uav_collision: r.uav_collision,
+            obstacle_collision: r.obstacle_collision,
+            arrived,
+            timed_out: r.status == UavStatus::Flying && env.timed_out(),
+            time_to_goal_s: match (arrived, r.left_at_step) {
+                (true, Some(s)) => Some(s as f32 * env.config().dt_s),
+                _ => None,
+            },
+        }
+    }
+
     /// Arrived with no collision of either kind.
     pub fn success(&self) -> bool {
         self.arrived && !self.uav_collision && !self.obstacle_collision
@@ -94,32 +113,21 @@ pub struct EpisodeStats {
     pub seed: u64,
     /// Steps it lasted.
     pub steps: u32,
-    /// Per-UAV outcomes, indexed by UAV.
+    /// Per-UAV outcomes of the UAVs under test, in UAV order: every UAV, indexed by UAV,
+    /// unless the scenario has intruders, which are left out.
     pub uavs: Vec<UavOutcome>,
-    /// Smallest UAV–UAV centre distance (swept), capped at the sensing radius, metres.
+    /// Smallest UAV–UAV centre distance (swept), capped at the sensing radius, metres; over
+    /// every pair in the world, intruders included.
     pub min_separation_m: f32,
 }
 
 impl EpisodeStats {
-    /// Reads the outcome of the episode `env` has finished (or is in).
+    /// Reads the outcome of the episode `env` has finished (or is in), for the UAVs under
+    /// test: the intruders, which no controller flies, are not counted.
     pub fn from_env(env: &Env) -> Self {
-        let dt = env.config().dt_s;
-        let uavs = env
-            .records()
-            .iter()
-            .map(|r| {
-                let arrived = r.status == UavStatus::Arrived;
-                UavOutcome {
-                    uav_collision: r.uav_collision,
-                    obstacle_collision: r.obstacle_collision,
-                    arrived,
-                    timed_out: r.status == UavStatus::Flying && env.timed_out(),
-                    time_to_goal_s: match (arrived, r.left_at_step) {
-                        (true, Some(s)) => Some(s as f32 * dt),
-                        _ => None,
-                    },
-                }
-            })
+        let uavs = (0..env.n_uavs())
+            .filter(|&i| !env.intruders()[i])
+            .map(|i| UavOutcome::from_env(env, i))
             .collect();
         EpisodeStats {
             seed: env.seed(),
