@@ -206,4 +206,37 @@ mod tests {
         guard_coincident(&me, &mut far, 0.1);
         assert_eq!(far.position, Vec3::new(3.0, 0.0, 0.0));
     }
+
+    /// Under the robustness presets ORCA's neighbours are the corrupted observation's
+    /// entities (what every controller is given), not the exact world.
+    #[test]
+    fn neighbours_come_from_the_corrupted_observation() {
+        use crate::config::ScenarioConfig;
+        for c in [
+            ScenarioConfig::pathway_v1_noise(),
+            ScenarioConfig::pathway_v1_latency(),
+        ] {
+            let mut env = Env::new(c, 8).unwrap();
+            env.reset(4);
+            let mut orca = Orca::new(OrcaConfig::default());
+            let mut cmds = vec![[0.0f32; 3]; 8];
+            let mut differs = false;
+            for _ in 0..10 {
+                for i in (0..8).filter(|&i| env.alive()[i]) {
+                    orca.build(&env, i);
+                    let obs = env.observation(i);
+                    let own = Vec3::from_array(obs.own.vel_mps);
+                    let uavs = obs.entities.iter().filter(|e| e.kind == EntityKind::Uav);
+                    for (agent, e) in orca.neighbours.iter().zip(uavs) {
+                        assert_eq!(agent.position, Vec3::from_array(e.rel_pos_m));
+                        assert_eq!(agent.velocity, own + Vec3::from_array(e.rel_vel_mps));
+                    }
+                    differs |= obs.entities != env.clean_observation(i).entities;
+                }
+                orca.commands(&env, &mut cmds);
+                env.step_velocities(&cmds);
+            }
+            assert!(differs, "the faults should corrupt something");
+        }
+    }
 }
