@@ -42,7 +42,11 @@ class PathwayEnv(ParallelEnv):
 
     Args:
         n_uavs: swarm size (1 .. 1024; the sim says which sizes fit the start zones).
-        scenario: ``"pathway-v1"`` (the frozen benchmark) or ``"pathway-v1-no-obstacles"``.
+        scenario: ``"pathway-v1"`` (the frozen benchmark), ``"pathway-v1-no-obstacles"``,
+            or a robustness preset (``"pathway-v1-noise"``, ``"pathway-v1-latency"``,
+            ``"pathway-v1-intruders"``, ``"pathway-v1-dense"``; docs/WORLD.md). The
+            observations are then the corrupted ones every controller gets; an intruder's
+            action is ignored (it flies straight at its goal).
         seed: episode seed of the first ``reset()`` without a seed; each later seedless
             reset takes the next one. ``reset(seed=s)`` plays the episode of seed ``s``,
             the same world Rust's ``Env::reset(s)`` builds.

@@ -8,7 +8,7 @@
 use dsrnet_runtime::{featurize, Action, EntityKind, Features, N_ACTIONS};
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{
-    Env, EpisodeStats, ScenarioConfig, UavEvent, UavOutcome, UavStatus, GLOBAL_STATE_DIM,
+    Env, EpisodeStats, Preset, ScenarioConfig, UavEvent, UavOutcome, UavStatus, GLOBAL_STATE_DIM,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -21,16 +21,15 @@ use crate::batch::FeatureBatch;
 /// A named per-UAV yes/no read off a sim record, returned as one bool array per name.
 type Flag<T> = (&'static str, fn(&T) -> bool);
 
-/// The scenario names the bindings accept, and their configs.
+/// The config of the scenario called `name`: the sim's presets ([`Preset`]), the one
+/// place names are defined.
 pub fn scenario_config(name: &str) -> PyResult<ScenarioConfig> {
-    match name {
-        "pathway-v1" => Ok(ScenarioConfig::pathway_v1()),
-        "pathway-v1-no-obstacles" => Ok(ScenarioConfig::pathway_v1().without_obstacles()),
-        other => Err(PyValueError::new_err(format!(
-            "unknown scenario '{other}'; supported scenarios are 'pathway-v1' and \
-             'pathway-v1-no-obstacles'"
-        ))),
-    }
+    Preset::from_name(name).map(Preset::config).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown scenario '{name}'; supported scenarios are {}",
+            Preset::names()
+        ))
+    })
 }
 
 /// A sim env for `n_uavs` UAVs, the sim's error as a `ValueError`.
@@ -244,10 +243,14 @@ impl PyEnv {
 
     /// How the current episode went so far: `seed`, `steps`, `done`, `timed_out`, and per
     /// UAV `status` (`"flying"`, `"arrived"`, `"crashed"`), `uav_collision`,
-    /// `obstacle_collision`, `time_to_goal_s` (NaN unless arrived), plus
-    /// `min_separation_m`.
+    /// `obstacle_collision`, `time_to_goal_s` (NaN unless arrived), `intruder` (flies
+    /// straight whatever its action, left out of the metrics), plus `min_separation_m`.
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let stats = EpisodeStats::from_env(&self.env);
+        // Every UAV, intruders included, so each array lines up with `status`.
+        let u: Vec<UavOutcome> = (0..self.env.n_uavs())
+            .map(|i| UavOutcome::from_env(&self.env, i))
+            .collect();
         let d = PyDict::new(py);
         d.set_item("seed", stats.seed)?;
         d.set_item("steps", stats.steps)?;
@@ -264,7 +267,7 @@ impl PyEnv {
             })
             .collect();
         d.set_item("status", status)?;
-        let u = &stats.uavs;
+        d.set_item("intruder", PyArray1::from_slice(py, self.env.intruders()))?;
         let flags: [Flag<UavOutcome>; 2] = [
             ("uav_collision", |o| o.uav_collision),
             ("obstacle_collision", |o| o.obstacle_collision),

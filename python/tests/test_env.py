@@ -135,3 +135,22 @@ def test_bad_input_raises_with_the_sims_message() -> None:
         env.sim.step([1, 1, 1])
     with pytest.raises(RuntimeError, match="record=True"):
         env.sim.render_json()
+
+
+def test_robustness_presets_by_name_corrupt_the_observations_and_mark_intruders() -> None:
+    # Noise: same seed, same world and the same noisy observations; another world's noise
+    # never reaches pathway-v1.
+    def entities(scenario: str) -> np.ndarray:
+        env = dsrnet.PathwayEnv(4, scenario=scenario, seed=3)
+        _, infos = env.reset()
+        return np.concatenate([infos[a]["entities"]["rel_pos_m"] for a in env.agents])
+
+    assert np.array_equal(entities("pathway-v1-noise"), entities("pathway-v1-noise"))
+    assert not np.array_equal(entities("pathway-v1-noise"), entities("pathway-v1"))
+    for scenario in ("pathway-v1-latency", "pathway-v1-dense"):
+        dsrnet.PathwayEnv(4, scenario=scenario).reset()
+    intruders = dsrnet.PathwayEnv(16, scenario="pathway-v1-intruders", seed=0)
+    intruders.reset()
+    assert int(intruders.sim.summary()["intruder"].sum()) == 4
+    with pytest.raises(ValueError, match="pathway-v1-intruders"):
+        dsrnet.PathwayEnv(2, scenario="pathway-v2")

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use dsrnet_sim::Preset;
 use serde::{Deserialize, Serialize};
 
 use crate::nn::DsrNetConfig;
@@ -21,14 +22,37 @@ pub enum Scenario {
     /// `pathway-v1`'s corridor with no pillars and no balls: UAVs only avoid each other and
     /// the walls. For tests and quick sanity runs, never for reported numbers.
     PathwayV1Open,
+    /// The robustness preset `pathway-v1-noise`: Gaussian noise on the sensed entities.
+    PathwayV1Noise,
+    /// The robustness preset `pathway-v1-latency`: sensed entities 3 steps old.
+    PathwayV1Latency,
+    /// The robustness preset `pathway-v1-intruders`: a quarter of the UAVs fly straight
+    /// whatever their action (the learner still sees them as agents).
+    PathwayV1Intruders,
+    /// The robustness preset `pathway-v1-dense`: 18 faster balls.
+    PathwayV1Dense,
 }
 
 impl Scenario {
-    /// The name used in run names and metric files (`pathway-v1`, `pathway-v1-open`).
+    /// The name used in run names and metric files (`pathway-v1`, `pathway-v1-open`, and
+    /// the sim's preset name for the rest).
     pub fn name(self) -> &'static str {
         match self {
-            Scenario::PathwayV1 => "pathway-v1",
             Scenario::PathwayV1Open => "pathway-v1-open",
+            other => other.preset().name(),
+        }
+    }
+
+    /// The sim's preset this scenario trains in (`pathway-v1-open` is the sim's
+    /// `pathway-v1-no-obstacles`).
+    pub fn preset(self) -> Preset {
+        match self {
+            Scenario::PathwayV1 => Preset::PathwayV1,
+            Scenario::PathwayV1Open => Preset::PathwayV1NoObstacles,
+            Scenario::PathwayV1Noise => Preset::PathwayV1Noise,
+            Scenario::PathwayV1Latency => Preset::PathwayV1Latency,
+            Scenario::PathwayV1Intruders => Preset::PathwayV1Intruders,
+            Scenario::PathwayV1Dense => Preset::PathwayV1Dense,
         }
     }
 }
@@ -428,6 +452,30 @@ mod tests {
         assert!(matches!(
             TrainConfig::from_toml_str("[agent]\nd_model = 10\nn_heads = 4\nmlp_hidden = [8]"),
             Err(ConfigError::Invalid(_))
+        ));
+    }
+
+    /// The robustness presets are trainer scenarios by the sim's names, resolved through
+    /// the sim's one name → config mapping.
+    #[test]
+    fn robustness_presets_are_scenarios_by_their_sim_names() {
+        for name in [
+            "pathway-v1-noise",
+            "pathway-v1-latency",
+            "pathway-v1-intruders",
+            "pathway-v1-dense",
+        ] {
+            let cfg = TrainConfig::from_toml_str(&format!("scenario = \"{name}\"\n")).unwrap();
+            assert_eq!(cfg.scenario.name(), name);
+            let world = crate::env::scenario_config(cfg.scenario, cfg.max_episode_steps);
+            assert_eq!(world.name, name);
+            assert_eq!(world.max_steps, cfg.max_episode_steps);
+        }
+        let open = TrainConfig::from_toml_str("scenario = \"pathway-v1-open\"\n").unwrap();
+        assert_eq!(open.scenario.name(), "pathway-v1-open");
+        assert!(matches!(
+            TrainConfig::from_toml_str("scenario = \"pathway-v2\"\n"),
+            Err(ConfigError::Toml(_))
         ));
     }
 

@@ -6,11 +6,7 @@ use crate::config::{Scenario, TrainConfig};
 
 /// The sim's scenario for `scenario`, with the episode step limit `max_steps`.
 pub fn scenario_config(scenario: Scenario, max_steps: u32) -> ScenarioConfig {
-    let base = ScenarioConfig::pathway_v1();
-    let mut cfg = match scenario {
-        Scenario::PathwayV1 => base,
-        Scenario::PathwayV1Open => base.without_obstacles(),
-    };
+    let mut cfg = scenario.preset().config();
     cfg.max_steps = max_steps;
     cfg
 }
