@@ -82,14 +82,12 @@ impl Robustness {
         self.pos_noise_sigma_m > 0.0 || self.vel_noise_sigma_mps > 0.0 || self.latency_steps > 0
     }
 
-    /// Checks every field against its documented range.
-    // Negated comparisons are deliberate: a NaN must fail every check.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    /// Checks every field against its documented range (a NaN is in none).
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |field: &'static str, reason: &'static str| {
             Err(SimError::InvalidConfig { field, reason })
         };
-        let sigma_ok = |s: f32| s >= 0.0 && s <= MAX_NOISE_SIGMA;
+        let sigma_ok = |s: f32| (0.0..=MAX_NOISE_SIGMA).contains(&s);
         if !sigma_ok(self.pos_noise_sigma_m) {
             return bad(
                 "robustness.pos_noise_sigma_m",
@@ -108,7 +106,7 @@ impl Robustness {
                 "must be at most 50 steps (MAX_LATENCY_STEPS)",
             );
         }
-        if !(self.intruder_fraction >= 0.0 && self.intruder_fraction <= 1.0) {
+        if !(0.0..=1.0).contains(&self.intruder_fraction) {
             return bad("robustness.intruder_fraction", "must be in [0, 1]");
         }
         Ok(())

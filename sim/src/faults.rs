@@ -103,15 +103,15 @@ fn add_noise(e: &mut Entity, pos_sigma_m: f32, vel_sigma_mps: f32, rng: &mut Cha
         standard_normal_pair(rng),
         standard_normal_pair(rng),
     ];
-    let z = [z[0].0, z[0].1, z[1].0, z[1].1, z[2].0, z[2].1];
+    let (zp, zv) = ([z[0].0, z[0].1, z[1].0], [z[1].1, z[2].0, z[2].1]);
     if pos_sigma_m > 0.0 {
-        for a in 0..3 {
-            e.rel_pos_m[a] += pos_sigma_m * z[a];
+        for (x, z) in e.rel_pos_m.iter_mut().zip(zp) {
+            *x += pos_sigma_m * z;
         }
     }
     if vel_sigma_mps > 0.0 {
-        for a in 0..3 {
-            e.rel_vel_mps[a] += vel_sigma_mps * z[3 + a];
+        for (x, z) in e.rel_vel_mps.iter_mut().zip(zv) {
+            *x += vel_sigma_mps * z;
         }
     }
 }

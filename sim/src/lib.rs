@@ -48,6 +48,10 @@
 //!   [`DiscreteController`] adapts a per-UAV discrete policy.
 //! - [`evaluate`] → [`Metrics`]: the benchmark metrics with Wilson 95 % intervals.
 //! - [`baselines`]: `straight` and `orca`.
+//! - [`Preset`]: the named scenarios, the one name → config mapping: `pathway-v1` and the
+//!   robustness presets beside it (`pathway-v1-noise`, `-latency`, `-intruders`, `-dense`;
+//!   [`Robustness`]), whose sensing faults corrupt what [`Env::observation`] delivers to
+//!   every controller; their draws come from streams of their own ([`EpisodeStream`]).
 //! - [`render`]: trajectory recording, JSON export and SVG pictures.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -84,5 +88,5 @@ pub use metrics::{
     MetricsAccumulator, Proportion, UavOutcome,
 };
 pub use presets::Preset;
-pub use streams::{episode_rng, EpisodeStream};
+pub use streams::{chacha_stream, episode_rng, EpisodeStream};
 pub use world::{Ball, GenerationInfo};

@@ -14,40 +14,40 @@ impl ScenarioConfig {
     /// the relative position, σ 0.25 m/s on each of the relative velocity (mid-range of a
     /// UWB / vision relative-localisation error). The world is `pathway-v1`'s.
     pub fn pathway_v1_noise() -> Self {
-        ScenarioConfig {
-            name: "pathway-v1-noise",
-            robustness: Robustness {
-                pos_noise_sigma_m: 0.25,
-                vel_noise_sigma_mps: 0.25,
-                ..Robustness::default()
-            },
-            ..ScenarioConfig::pathway_v1()
-        }
+        let noise = Robustness {
+            pos_noise_sigma_m: 0.25,
+            vel_noise_sigma_mps: 0.25,
+            ..Robustness::default()
+        };
+        Self::pathway_v1_with("pathway-v1-noise", noise)
     }
 
     /// `pathway-v1` whose sensed entities arrive 3 steps (0.3 s) late; the own state is
     /// current. The world is `pathway-v1`'s.
     pub fn pathway_v1_latency() -> Self {
-        ScenarioConfig {
-            name: "pathway-v1-latency",
-            robustness: Robustness {
-                latency_steps: 3,
-                ..Robustness::default()
-            },
-            ..ScenarioConfig::pathway_v1()
-        }
+        let latency = Robustness {
+            latency_steps: 3,
+            ..Robustness::default()
+        };
+        Self::pathway_v1_with("pathway-v1-latency", latency)
     }
 
     /// `pathway-v1` in which a quarter of the UAVs (at least one) are non-cooperative
     /// intruders flying straight at their goal; they are left out of the metrics. The world
     /// (starts, goals, pillars, balls) is `pathway-v1`'s.
     pub fn pathway_v1_intruders() -> Self {
+        let intruders = Robustness {
+            intruder_fraction: 0.25,
+            ..Robustness::default()
+        };
+        Self::pathway_v1_with("pathway-v1-intruders", intruders)
+    }
+
+    /// `pathway-v1`'s world under `robustness`, called `name`.
+    fn pathway_v1_with(name: &'static str, robustness: Robustness) -> Self {
         ScenarioConfig {
-            name: "pathway-v1-intruders",
-            robustness: Robustness {
-                intruder_fraction: 0.25,
-                ..Robustness::default()
-            },
+            name,
+            robustness,
             ..ScenarioConfig::pathway_v1()
         }
     }
@@ -65,21 +65,28 @@ impl ScenarioConfig {
     }
 }
 
-/// A named scenario.
+/// A named scenario. With the `clap` feature it is a command-line value enum whose names
+/// are [`Preset::name`] and whose help is each variant's doc (so the docs below are written
+/// for `dsrnet eval --help`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[non_exhaustive]
 pub enum Preset {
-    /// [`ScenarioConfig::pathway_v1`], the frozen benchmark.
+    /// The frozen benchmark.
     PathwayV1,
-    /// [`ScenarioConfig::without_obstacles`] of `pathway-v1` (walls only; not a benchmark).
+    /// pathway-v1 without pillars and balls (a training curriculum stage, not the benchmark).
     PathwayV1NoObstacles,
-    /// [`ScenarioConfig::pathway_v1_noise`].
+    /// pathway-v1's worlds, with Gaussian noise (σ 0.25 m, 0.25 m/s) on every sensed UAV's
+    /// and obstacle's relative position and velocity; breaks ORCA's exact-state assumption.
     PathwayV1Noise,
-    /// [`ScenarioConfig::pathway_v1_latency`].
+    /// pathway-v1's worlds, the sensed UAVs and obstacles 3 steps (0.3 s) old, own state
+    /// current; breaks the assumption that neighbours are where they are seen.
     PathwayV1Latency,
-    /// [`ScenarioConfig::pathway_v1_intruders`].
+    /// pathway-v1's worlds, a quarter of the UAVs (at least one) flying straight at their
+    /// goal without yielding, left out of the metrics; breaks ORCA's reciprocity.
     PathwayV1Intruders,
-    /// [`ScenarioConfig::pathway_v1_dense`].
+    /// 18 balls at 1.0–2.0 m/s instead of 6 at 0.5–1.5 m/s (other worlds than pathway-v1's);
+    /// more and faster traffic than the policies were trained in.
     PathwayV1Dense,
 }
 

@@ -26,8 +26,15 @@ pub enum EpisodeStream {
 
 /// The generator of `stream` for the episode of `seed`.
 pub fn episode_rng(seed: u64, stream: EpisodeStream) -> ChaCha8Rng {
+    chacha_stream(seed, stream as u64)
+}
+
+/// ChaCha8 stream number `stream` under `ChaCha8Rng::seed_from_u64(seed)`: how a seed and a
+/// stream number become a generator, for the sim's episode streams and the trainer's run
+/// streams alike.
+pub fn chacha_stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream as u64);
+    rng.set_stream(stream);
     rng
 }
 

@@ -152,14 +152,11 @@ fn latency_delivers_the_clean_entities_of_k_steps_before() {
     let mut cmds = vec![[0.0f32; 3]; 8];
     let mut t: usize = 0;
     loop {
-        for i in 0..8 {
+        let then = &history[t.saturating_sub(k)];
+        for (i, then) in then.iter().enumerate() {
             let obs = env.observation(i);
             assert_eq!(obs.own, env.own_state(i), "own state is current");
-            let want: &[Entity] = if env.alive()[i] {
-                &history[t.saturating_sub(k)][i]
-            } else {
-                &[]
-            };
+            let want: &[Entity] = if env.alive()[i] { then } else { &[] };
             assert_eq!(obs.entities, want, "step {t}, UAV {i}");
         }
         if env.is_done() {
@@ -207,8 +204,8 @@ fn intruders_fly_the_straight_command_whatever_they_are_told() {
             env.step_velocities(&asked);
         }
         // Only the intruders moved; the hovering UAVs never left their start.
-        for i in 0..n {
-            let moved = env.positions()[i] != starts[i];
+        for (i, start) in starts.iter().enumerate() {
+            let moved = env.positions()[i] != *start;
             assert_eq!(moved, env.intruders()[i], "UAV {i}");
         }
         assert_eq!(EpisodeStats::from_env(&env).uavs.len(), n - want);
@@ -230,7 +227,7 @@ fn dense_preset_has_more_and_faster_balls() {
         assert!(env.balls().len() > base.n_balls);
         for b in env.balls() {
             let speed = b.vel_mps.iter().map(|v| v * v).sum::<f32>().sqrt();
-            assert!(speed >= 1.0 - 1e-4 && speed <= 2.0 + 1e-4, "{speed}");
+            assert!((1.0 - 1e-4..=2.0 + 1e-4).contains(&speed), "{speed}");
         }
         assert!(!env.generation_info().lattice_fallback);
     }

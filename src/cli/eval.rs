@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use dsrnet_sim::baselines::Baseline;
-use dsrnet_sim::{Preset, ScenarioConfig};
+use dsrnet_sim::Preset;
 
 use super::progress::{Bar, EPISODES_TEMPLATE};
 use crate::benchmark::{self, Benchmark};
@@ -31,48 +31,6 @@ impl ControllerArg {
             ControllerArg::Straight => Baseline::Straight,
             ControllerArg::Orca => Baseline::Orca,
         }
-    }
-}
-
-/// The world to evaluate in. The robustness presets are pathway-v1 with one assumption
-/// broken each (docs/WORLD.md, "Robustness presets"); every controller gets the same
-/// corrupted observations on the same seeds.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ScenarioArg {
-    /// The frozen benchmark.
-    PathwayV1,
-    /// pathway-v1 without pillars and balls (a training curriculum stage, not the benchmark).
-    PathwayV1NoObstacles,
-    /// pathway-v1's worlds, with Gaussian noise (σ 0.25 m, 0.25 m/s) on every sensed UAV's
-    /// and obstacle's relative position and velocity; breaks ORCA's exact-state assumption.
-    PathwayV1Noise,
-    /// pathway-v1's worlds, the sensed UAVs and obstacles 3 steps (0.3 s) old, own state
-    /// current; breaks the assumption that neighbours are where they are seen.
-    PathwayV1Latency,
-    /// pathway-v1's worlds, a quarter of the UAVs (at least one) flying straight at their
-    /// goal without yielding, left out of the metrics; breaks ORCA's reciprocity.
-    PathwayV1Intruders,
-    /// 18 balls at 1.0–2.0 m/s instead of 6 at 0.5–1.5 m/s (other worlds than
-    /// pathway-v1's); beyond the traffic the policies were trained in.
-    PathwayV1Dense,
-}
-
-impl ScenarioArg {
-    /// The sim's preset of this name.
-    pub fn preset(self) -> Preset {
-        match self {
-            ScenarioArg::PathwayV1 => Preset::PathwayV1,
-            ScenarioArg::PathwayV1NoObstacles => Preset::PathwayV1NoObstacles,
-            ScenarioArg::PathwayV1Noise => Preset::PathwayV1Noise,
-            ScenarioArg::PathwayV1Latency => Preset::PathwayV1Latency,
-            ScenarioArg::PathwayV1Intruders => Preset::PathwayV1Intruders,
-            ScenarioArg::PathwayV1Dense => Preset::PathwayV1Dense,
-        }
-    }
-
-    /// The world of this name.
-    pub fn config(self) -> ScenarioConfig {
-        self.preset().config()
     }
 }
 
@@ -98,9 +56,11 @@ pub struct EvalArgs {
     /// Also draw and export the first episode of each controller at the largest N.
     #[arg(long)]
     pub render: bool,
-    /// Scenario: the frozen benchmark, or a robustness preset beside it.
-    #[arg(long, value_enum, default_value_t = ScenarioArg::PathwayV1)]
-    pub scenario: ScenarioArg,
+    /// Scenario: the frozen benchmark, or a robustness preset beside it (pathway-v1 with
+    /// one assumption broken; docs/WORLD.md, "Robustness presets"). Every controller gets the
+    /// same corrupted observations on the same seeds.
+    #[arg(long, value_enum, default_value_t = Preset::PathwayV1)]
+    pub scenario: Preset,
 }
 
 /// Runs `dsrnet eval`: the named baselines and models, straight and orca when nothing is
@@ -133,15 +93,15 @@ mod tests {
 
     use super::*;
 
-    /// The command line's names are the sim's preset names, so `--scenario X` writes `X`
-    /// into the CSV's scenario column.
+    /// The command line's scenario names are the sim's preset names, so `--scenario X`
+    /// writes `X` into the CSV's scenario column.
     #[test]
-    fn every_scenario_arg_is_the_preset_of_its_name() {
-        for arg in ScenarioArg::value_variants() {
-            let name = arg.to_possible_value().unwrap().get_name().to_string();
-            assert_eq!(arg.preset().name(), name);
-            assert_eq!(Preset::from_name(&name), Some(arg.preset()));
+    fn every_scenario_value_is_the_preset_of_its_name() {
+        for p in Preset::value_variants() {
+            let name = p.to_possible_value().unwrap().get_name().to_string();
+            assert_eq!(p.name(), name);
+            assert_eq!(Preset::from_name(&name), Some(*p));
         }
-        assert_eq!(ScenarioArg::value_variants().len(), Preset::ALL.len());
+        assert_eq!(Preset::value_variants(), Preset::ALL);
     }
 }

@@ -56,9 +56,7 @@ pub enum Stream {
 
 /// The generator of `stream` for run seed `seed`.
 pub fn stream_rng(seed: u64, stream: Stream) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream as u64);
-    rng
+    dsrnet_sim::chacha_stream(seed, stream as u64)
 }
 
 #[cfg(test)]
