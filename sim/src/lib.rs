@@ -48,6 +48,10 @@
 //!   [`DiscreteController`] adapts a per-UAV discrete policy.
 //! - [`evaluate`] → [`Metrics`]: the benchmark metrics with Wilson 95 % intervals.
 //! - [`baselines`]: `straight` and `orca`.
+//! - [`Preset`]: the named scenarios, the one name → config mapping: `pathway-v1` and the
+//!   robustness presets beside it (`pathway-v1-noise`, `-latency`, `-intruders`, `-dense`;
+//!   [`Robustness`]), whose sensing faults corrupt what [`Env::observation`] delivers to
+//!   every controller; their draws come from streams of their own ([`EpisodeStream`]).
 //! - [`render`]: trajectory recording, JSON export and SVG pictures.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -58,11 +62,15 @@ mod config;
 mod controller;
 mod env;
 mod error;
+mod faults;
 mod geometry;
 mod grid;
+mod intruders;
 mod metrics;
+mod presets;
 pub mod render;
 mod sensing;
+mod streams;
 mod view;
 mod world;
 
@@ -71,7 +79,7 @@ mod equivalence;
 #[cfg(test)]
 mod tests;
 
-pub use config::{RewardConfig, ScenarioConfig};
+pub use config::{RewardConfig, Robustness, ScenarioConfig, MAX_LATENCY_STEPS, MAX_NOISE_SIGMA};
 pub use controller::{Controller, DiscreteController, DiscretePolicy};
 pub use env::{Env, StepOutcome, UavEvent, UavRecord, UavStatus, GLOBAL_STATE_DIM, MAX_UAVS};
 pub use error::SimError;
@@ -79,4 +87,6 @@ pub use metrics::{
     evaluate, evaluate_seeds, run_episode, wilson_interval, EpisodeStats, Metrics,
     MetricsAccumulator, Proportion, UavOutcome,
 };
+pub use presets::Preset;
+pub use streams::{chacha_stream, episode_rng, EpisodeStream};
 pub use world::{Ball, GenerationInfo};

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use dsrnet_sim::baselines::Baseline;
-use dsrnet_sim::ScenarioConfig;
+use dsrnet_sim::Preset;
 
 use super::progress::{Bar, EPISODES_TEMPLATE};
 use crate::benchmark::{self, Benchmark};
@@ -30,25 +30,6 @@ impl ControllerArg {
         match self {
             ControllerArg::Straight => Baseline::Straight,
             ControllerArg::Orca => Baseline::Orca,
-        }
-    }
-}
-
-/// The world to evaluate in.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ScenarioArg {
-    /// The frozen benchmark.
-    PathwayV1,
-    /// pathway-v1 without pillars and balls (a training curriculum stage, not the benchmark).
-    PathwayV1NoObstacles,
-}
-
-impl ScenarioArg {
-    /// The world of this name.
-    pub fn config(self) -> ScenarioConfig {
-        match self {
-            ScenarioArg::PathwayV1 => ScenarioConfig::pathway_v1(),
-            ScenarioArg::PathwayV1NoObstacles => ScenarioConfig::pathway_v1().without_obstacles(),
         }
     }
 }
@@ -75,9 +56,11 @@ pub struct EvalArgs {
     /// Also draw and export the first episode of each controller at the largest N.
     #[arg(long)]
     pub render: bool,
-    /// Scenario.
-    #[arg(long, value_enum, default_value_t = ScenarioArg::PathwayV1)]
-    pub scenario: ScenarioArg,
+    /// Scenario: the frozen benchmark, or a robustness preset beside it (pathway-v1 with
+    /// one assumption broken; docs/WORLD.md, "Robustness presets"). Every controller gets the
+    /// same corrupted observations on the same seeds.
+    #[arg(long, value_enum, default_value_t = Preset::PathwayV1)]
+    pub scenario: Preset,
 }
 
 /// Runs `dsrnet eval`: the named baselines and models, straight and orca when nothing is
@@ -102,4 +85,23 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         render: args.render,
     };
     benchmark::run(&plan, &controllers, &Bar::new(true, EPISODES_TEMPLATE)).map(|_| ())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::ValueEnum;
+
+    use super::*;
+
+    /// The command line's scenario names are the sim's preset names, so `--scenario X`
+    /// writes `X` into the CSV's scenario column.
+    #[test]
+    fn every_scenario_value_is_the_preset_of_its_name() {
+        for p in Preset::value_variants() {
+            let name = p.to_possible_value().unwrap().get_name().to_string();
+            assert_eq!(p.name(), name);
+            assert_eq!(Preset::from_name(&name), Some(*p));
+        }
+        assert_eq!(Preset::value_variants(), Preset::ALL);
+    }
 }
