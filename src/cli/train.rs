@@ -16,7 +16,8 @@ pub struct TrainArgs {
     /// TOML config (see configs/); fields it omits take their defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// UAVs per episode (overrides `n_uavs`).
+    /// UAVs per episode (overrides `n_uavs`, and replaces a config's `n_uavs_choices`: every
+    /// episode has this size).
     #[arg(long)]
     pub uavs: Option<usize>,
     /// Env steps to train for in total (overrides `total_env_steps`; with --resume, extends
@@ -95,6 +96,10 @@ pub fn run_transfer(args: &TransferArgs) -> anyhow::Result<()> {
 fn resolve(args: &TrainArgs, mut cfg: TrainConfig) -> anyhow::Result<(TrainConfig, TrainOptions)> {
     if let Some(n) = args.uavs {
         cfg.n_uavs = n;
+        // One size on the command line means one size, also from a config (or a transfer
+        // source) that trained across several.
+        cfg.n_uavs_choices = None;
+        cfg.n_uavs_weights = None;
     }
     if let Some(s) = args.seed {
         cfg.seed = s;

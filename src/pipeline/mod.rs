@@ -148,6 +148,10 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> anyhow::Result<Plan> {
             let cfg = TrainConfig {
                 exp_name: format!("{kind}{n}"),
                 n_uavs: n,
+                // A study arm trains at its one size, even after a teacher trained across
+                // several (`both_arms` may set a set of sizes again).
+                n_uavs_choices: None,
+                n_uavs_weights: None,
                 total_env_steps: t.steps[k],
                 seed,
                 eval_every_steps: t.eval_every_steps[k],
@@ -396,7 +400,7 @@ fn write_cards(
     };
     let machine = card::machine();
     let t = &plan.teacher.cfg;
-    let best = summary.teacher.best;
+    let best = summary.teacher.best.as_ref();
     let teacher_prov = format!(
         "`cargo run --release -- pipeline --config configs/pipeline.toml` (its `[teacher]` \
          table is `configs/teacher-4.toml`): {:?} with the N-invariant mixer, {} UAVs, seed \

@@ -143,7 +143,7 @@ fn teacher_section(t: &TeacherSummary, threshold: f64) -> String {
         super::with_thousands(dsrnet_trainer::env::FIRST_VALIDATION_SEED),
         t.eval_episodes
     );
-    if let Some(b) = t.best {
+    if let Some(b) = &t.best {
         let _ = writeln!(
             md,
             "Shipped snapshot (`models/teacher.dsr`): the best validation success, {:.3} \

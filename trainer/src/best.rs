@@ -23,7 +23,7 @@ pub const BEST_INFO_FILE: &str = "best.json";
 pub const BEST_CHECKPOINT_FILE: &str = "best.bin";
 
 /// When the best snapshot was taken and its validation figures.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BestSnapshot {
     /// Env steps of the run at the snapshot.
     pub env_steps: u64,
@@ -35,8 +35,13 @@ pub struct BestSnapshot {
     pub success_lo: f64,
     /// Upper end of its Wilson 95 % interval.
     pub success_hi: f64,
-    /// Validation episodes behind the figure.
+    /// Validation episodes behind the figure (per size).
     pub episodes: u32,
+    /// The swarm sizes `success` is the mean over, in a run over several
+    /// (`n_uavs_choices`; its bounds are then the means of the per-size bounds); empty, and
+    /// left out of `best.json`, in a run at one size.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mean_over_n_uavs: Vec<usize>,
 }
 
 impl BestSnapshot {

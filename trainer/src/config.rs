@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::nn::DsrNetConfig;
 use crate::optim::OptimizerKind;
+use crate::swarm::SwarmSizeError;
 
 /// Which world the run trains in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -127,8 +128,24 @@ pub struct TrainConfig {
     pub exp_name: String,
     /// World to train in (default `pathway-v1`).
     pub scenario: Scenario,
-    /// UAVs per episode (default 4).
+    /// UAVs per episode (default 4). With `n_uavs_choices` it must be one of them (left out,
+    /// it is the first): episodes then take their size from the draw, and `n_uavs` is only
+    /// the size the run is named by where one size is needed (the pipeline's teacher
+    /// directory `teacher_n{n_uavs}`).
     pub n_uavs: usize,
+    /// Swarm sizes drawn per training episode, e.g. `[4, 8, 16]` (default: none, every
+    /// episode has `n_uavs` UAVs). Episode k's size comes from the run's own random stream
+    /// ([`crate::swarm::SwarmSizes`]); validation evaluates at every listed size and the best
+    /// snapshot is the one with the best mean validation success over them
+    /// (docs/TRAINING.md, "Training across sizes").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_uavs_choices: Option<Vec<usize>>,
+    /// Relative draw weights of `n_uavs_choices`, one positive integer per size in the same
+    /// order, e.g. `[2, 1, 1]` (default: none, equal weights). A weight is a share of
+    /// *episodes*; larger swarms' episodes tend to run longer, so their share of env steps is
+    /// larger still.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_uavs_weights: Option<Vec<u32>>,
     /// Environment steps to train for, counted once per team step (default 500,000).
     pub total_env_steps: u64,
     /// Learning algorithm (default `qmix`).
@@ -250,6 +267,8 @@ impl Default for TrainConfig {
             exp_name: "qmix".to_owned(),
             scenario: Scenario::default(),
             n_uavs: 4,
+            n_uavs_choices: None,
+            n_uavs_weights: None,
             total_env_steps: 500_000,
             learner: LearnerKind::default(),
             agent: DsrNetConfig::default(),
@@ -309,6 +328,8 @@ pub enum ConfigError {
     Toml(toml::de::Error),
     /// A value is out of its range.
     Invalid(String),
+    /// The swarm sizes (`n_uavs`, `n_uavs_choices`, `n_uavs_weights`) cannot be used.
+    SwarmSizes(SwarmSizeError),
 }
 
 impl std::fmt::Display for ConfigError {
@@ -317,6 +338,7 @@ impl std::fmt::Display for ConfigError {
             ConfigError::Io(e) => write!(f, "cannot read config: {e}"),
             ConfigError::Toml(e) => write!(f, "invalid config TOML: {e}"),
             ConfigError::Invalid(m) => write!(f, "invalid config: {m}"),
+            ConfigError::SwarmSizes(e) => write!(f, "invalid config: {e}"),
         }
     }
 }
@@ -324,9 +346,18 @@ impl std::fmt::Display for ConfigError {
 impl std::error::Error for ConfigError {}
 
 impl TrainConfig {
-    /// Parses TOML text; missing fields take their defaults.
+    /// Parses TOML text; missing fields take their defaults, except that `n_uavs` left out
+    /// beside `n_uavs_choices` is the first choice (not 4, which the set may not list).
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: TrainConfig = toml::from_str(text).map_err(ConfigError::Toml)?;
+        let mut cfg: TrainConfig = toml::from_str(text).map_err(ConfigError::Toml)?;
+        if let Some(&first) = cfg.n_uavs_choices.as_ref().and_then(|c| c.first()) {
+            // Parsed a second time only for a set of sizes: serde's defaults cannot tell a
+            // missing field from one written at its default value.
+            let table: toml::Table = toml::from_str(text).map_err(ConfigError::Toml)?;
+            if !table.contains_key("n_uavs") {
+                cfg.n_uavs = first;
+            }
+        }
         cfg.validate()?;
         Ok(cfg)
     }
@@ -356,6 +387,7 @@ impl TrainConfig {
         if self.n_uavs == 0 {
             return bad("n_uavs must be at least 1".into());
         }
+        crate::swarm::check(self).map_err(ConfigError::SwarmSizes)?;
         if self.agent.n_heads == 0 || self.agent.d_model % self.agent.n_heads != 0 {
             return bad(format!(
                 "agent.n_heads ({}) must divide agent.d_model ({})",

@@ -13,10 +13,13 @@ pub fn scenario_config(scenario: Scenario, max_steps: u32) -> ScenarioConfig {
 
 /// A fresh env for `cfg` (scenario, UAV count, step limit).
 pub fn make_env(cfg: &TrainConfig) -> Result<Env, SimError> {
-    Env::new(
-        scenario_config(cfg.scenario, cfg.max_episode_steps),
-        cfg.n_uavs,
-    )
+    make_env_at(cfg, cfg.n_uavs)
+}
+
+/// A fresh env for `cfg`'s scenario and step limit at `n_uavs` UAVs (one of a run's
+/// `n_uavs_choices`).
+pub fn make_env_at(cfg: &TrainConfig, n_uavs: usize) -> Result<Env, SimError> {
+    Env::new(scenario_config(cfg.scenario, cfg.max_episode_steps), n_uavs)
 }
 
 /// First seed of the validation worlds that in-training greedy evaluation uses: below every

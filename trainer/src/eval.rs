@@ -1,6 +1,10 @@
 //! Periodic greedy evaluation on the validation seeds
 //! `FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + E`, with the sim's metrics. The benchmark's
 //! own evaluation seeds (`0..N`) are left for `dsrnet eval` on the finished model.
+//!
+//! A run over several swarm sizes (`n_uavs_choices`) is validated at every size on the same
+//! seeds; [`Validation`] keeps the per-size metrics and the one figure the best snapshot is
+//! chosen on, the unweighted mean of the per-size success.
 
 use dsrnet_sim::{Metrics, SimError};
 
@@ -15,14 +19,96 @@ pub fn evaluate_greedy(
     cfg: &TrainConfig,
     episodes: u64,
 ) -> Result<Metrics, SimError> {
+    evaluate_greedy_at(net, cfg, cfg.n_uavs, episodes)
+}
+
+/// Greedy metrics of `net` on `cfg`'s scenario at `n_uavs` UAVs over `episodes` validation
+/// seeds.
+pub fn evaluate_greedy_at(
+    net: &DsrNet,
+    cfg: &TrainConfig,
+    n_uavs: usize,
+    episodes: u64,
+) -> Result<Metrics, SimError> {
     let scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
     dsrnet_sim::evaluate_seeds(
         &mut GreedyController::new(net),
         &scenario,
-        cfg.n_uavs,
+        n_uavs,
         FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + episodes,
         |_| {},
     )
+}
+
+/// One in-training validation: the greedy metrics at each of a run's swarm sizes.
+#[derive(Clone, Debug)]
+pub struct Validation {
+    /// `(n_uavs, metrics)` per size, in config order.
+    pub per_size: Vec<(usize, Metrics)>,
+}
+
+impl Validation {
+    /// Evaluates `net` at every size of `sizes`, `episodes` validation seeds each.
+    pub fn run(
+        net: &DsrNet,
+        cfg: &TrainConfig,
+        sizes: &[usize],
+        episodes: u64,
+    ) -> Result<Self, SimError> {
+        let per_size = sizes
+            .iter()
+            .map(|&n| Ok((n, evaluate_greedy_at(net, cfg, n, episodes)?)))
+            .collect::<Result<_, SimError>>()?;
+        Ok(Validation { per_size })
+    }
+
+    /// The mean over sizes of `figure` (the one size's figure in a single-size run).
+    fn mean(&self, figure: impl Fn(&Metrics) -> f64) -> f64 {
+        let sum: f64 = self.per_size.iter().map(|(_, m)| figure(m)).sum();
+        sum / self.per_size.len().max(1) as f64
+    }
+
+    /// The selection figure: mean validation success over the sizes, each size counting
+    /// once whatever its draw weight (a fixed rule, so the best snapshot is the one that
+    /// flies best across the set, not best at the size drawn most).
+    pub fn success(&self) -> f64 {
+        self.mean(|m| m.success.value)
+    }
+
+    /// Mean of the per-size Wilson 95 % bounds `(low, high)`: the exact interval at one
+    /// size; over several, a band at least as wide as the mean's own interval (the mean of
+    /// independent errors is smaller than their sum over k).
+    pub fn success_band(&self) -> (f64, f64) {
+        (self.mean(|m| m.success.low), self.mean(|m| m.success.high))
+    }
+
+    /// The `eval/*` figures to log: at one size exactly [`eval_values`]; over several, the
+    /// mean over sizes of each figure under the same names (what `eval.csv` holds), then each
+    /// size's own as `eval/n{N}/…`.
+    pub fn values(&self) -> Vec<(String, f64)> {
+        if let [(_, m)] = self.per_size.as_slice() {
+            return eval_values(m)
+                .into_iter()
+                .map(|(k, x)| (k.to_owned(), x))
+                .collect();
+        }
+        let tables: Vec<Vec<(&str, f64)>> =
+            self.per_size.iter().map(|(_, m)| eval_values(m)).collect();
+        let k = tables.len() as f64;
+        let mut out: Vec<(String, f64)> = (0..tables[0].len())
+            .map(|j| {
+                let key = tables[0][j].0.to_owned();
+                (key, tables.iter().map(|t| t[j].1).sum::<f64>() / k)
+            })
+            .collect();
+        for ((n, _), table) in self.per_size.iter().zip(&tables) {
+            out.extend(table.iter().map(|(key, x)| {
+                let name = key.strip_prefix("eval/").unwrap_or(key);
+                (format!("eval/n{n}/{name}"), *x)
+            }));
+        }
+        out
+    }
 }
 
 /// The `eval/*` figures of `m` as namespaced metric pairs.

@@ -17,11 +17,17 @@ pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
             "training checkpoint, format version {}\n",
             crate::checkpoint::FORMAT_VERSION
         );
+        let sizes = crate::swarm::SwarmSizes::of(&cfg)?;
         s += &format!(
-            "  run: {} ({:?}, {} UAVs)\n",
+            "  run: {} ({:?}, {} UAVs{})\n",
             cfg.run_name(),
             cfg.learner,
-            cfg.n_uavs
+            sizes.describe(),
+            if sizes.is_mixed() {
+                ", drawn per episode"
+            } else {
+                ""
+            }
         );
         s += &format!(
             "  agent: d_model {}, heads {}, MLP {:?}; {} parameters\n",

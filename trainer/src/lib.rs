@@ -5,8 +5,9 @@
 //! (batched ε-greedy acting), [`runner`] (collecting episodes), [`replay`] (episode buffer),
 //! [`learner`] (QMIX and independent Double DQN updates), [`nn`] (agent network and mixer,
 //! with hand-written backward passes), plus [`config`] (one typed [`config::TrainConfig`]),
-//! [`optim`], [`train`] (the loop), [`eval`], [`logger`], [`checkpoint`], [`best`],
-//! [`export`], [`inspect`] and [`distill`] (teacher → student).
+//! [`optim`], [`swarm`] (the swarm size of each training episode), [`train`] (the loop),
+//! [`eval`], [`logger`], [`checkpoint`], [`best`], [`export`], [`inspect`] and [`distill`]
+//! (teacher → student).
 //!
 //! What it is not: a command line. It parses no arguments and draws no progress bars; the
 //! `dsrnet` binary does both and calls the plain entry points here ([`train::train`],
@@ -47,4 +48,5 @@ pub mod replay;
 pub mod rng;
 pub mod runner;
 pub mod schedule;
+pub mod swarm;
 pub mod train;

@@ -49,6 +49,9 @@ pub enum Stream {
     Replay = 3,
     /// Training-episode seeds.
     EpisodeSeeds = 4,
+    /// The swarm size of each training episode (`n_uavs_choices`; read by random access,
+    /// one u64 per episode: [`crate::swarm::SwarmSizes::of_episode`]).
+    SwarmSize = 5,
     /// Distillation: the dataset's held-out split by episode and its reservoirs. (17, not
     /// 5: the number is part of every stored distillation's results.)
     Dataset = 17,

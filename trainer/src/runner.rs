@@ -1,10 +1,13 @@
-//! The runner: plays one training episode with ε-greedy actions and records it for replay.
+//! The runner: plays one training episode with ε-greedy actions and records it for replay;
+//! [`Runners`] keeps one per swarm size of a run.
 
 use dsrnet_runtime::Action;
-use dsrnet_sim::{Env, GLOBAL_STATE_DIM};
+use dsrnet_sim::{Env, SimError, GLOBAL_STATE_DIM};
 use rand::Rng;
 
+use crate::config::TrainConfig;
 use crate::controller::ActScratch;
+use crate::env::make_env_at;
 use crate::nn::DsrNet;
 use crate::phases::{timed, PhaseTimes};
 use crate::replay::Episode;
@@ -107,5 +110,42 @@ impl Runner {
             success: successes as f32 / n.max(1) as f32,
         };
         (ep, summary)
+    }
+}
+
+/// One [`Runner`] per swarm size of a run (`n_uavs_choices`), all built before the first
+/// episode, so a size the world cannot hold fails the run at its start, not hours in. An env
+/// is reset from its seed before every episode, so which runner played before changes
+/// nothing.
+#[derive(Debug)]
+pub struct Runners {
+    by_size: Vec<(usize, Runner)>,
+}
+
+impl Runners {
+    /// A runner over `cfg`'s world at each of `sizes`.
+    pub fn new(cfg: &TrainConfig, sizes: &[usize]) -> Result<Self, (usize, SimError)> {
+        let by_size = sizes
+            .iter()
+            .map(|&n| Ok((n, Runner::new(make_env_at(cfg, n).map_err(|e| (n, e))?))))
+            .collect::<Result<_, _>>()?;
+        Ok(Runners { by_size })
+    }
+
+    /// The runner at `n_uavs`, `None` when the run has no such size.
+    pub fn at(&mut self, n_uavs: usize) -> Option<&mut Runner> {
+        self.by_size
+            .iter_mut()
+            .find(|(n, _)| *n == n_uavs)
+            .map(|(_, r)| r)
+    }
+
+    /// The runners' phase times, summed.
+    pub fn times(&self) -> PhaseTimes {
+        let mut t = PhaseTimes::default();
+        for (_, r) in &self.by_size {
+            t.add(&r.times);
+        }
+        t
     }
 }

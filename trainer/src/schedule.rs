@@ -99,6 +99,10 @@ pub struct SchedulePlan {
     pub eval_every_steps: u64,
     /// Greedy evaluations in the run, the one at step 0 included (0 when evaluation is off).
     pub evaluations: u64,
+    /// Validation episodes over the run: `evaluations × eval_episodes` at each swarm size
+    /// (a run over `n_uavs_choices` is validated at every size). Env steps, updates and ε do
+    /// not depend on the sizes: they count team steps, whatever the episode's N.
+    pub validation_episodes: u64,
 }
 
 /// A schedule that cannot do what its config says, with the numbers.
@@ -268,6 +272,9 @@ impl SchedulePlan {
             },
             eval_every_steps: cfg.eval_every_steps,
             evaluations,
+            validation_episodes: evaluations
+                * u64::from(cfg.eval_episodes)
+                * cfg.n_uavs_choices.as_ref().map_or(1, |c| c.len() as u64),
         }
     }
 
@@ -410,6 +417,7 @@ mod tests {
         // (15,000 + 400 − 32) / 8.
         assert_eq!(plan.max_updates, Some(1_921));
         assert_eq!(plan.evaluations, 11);
+        assert_eq!(plan.validation_episodes, 11 * 32);
         assert_eq!(
             plan.warnings(),
             vec![
@@ -501,9 +509,17 @@ mod tests {
     }
 
     #[test]
-    fn the_shipped_teacher_config_has_no_warning() {
+    fn the_shipped_teacher_configs_have_no_warning() {
         let text = include_str!("../../configs/teacher-4.toml");
         let cfg = TrainConfig::from_toml_str(text).unwrap();
         assert_eq!(SchedulePlan::of(&cfg).warnings(), vec![]);
+        let text = include_str!("../../configs/teacher-mixed.toml");
+        let mixed = TrainConfig::from_toml_str(text).unwrap();
+        let plan = SchedulePlan::of(&mixed);
+        assert_eq!(plan.warnings(), vec![]);
+        // The same schedules as the 4-UAV teacher; only validation grows, once per size.
+        let single = SchedulePlan::of(&cfg);
+        assert_eq!(plan.max_updates, single.max_updates);
+        assert_eq!(plan.validation_episodes, 3 * single.validation_episodes);
     }
 }

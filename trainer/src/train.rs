@@ -14,8 +14,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::best::{BestSnapshot, BEST_CHECKPOINT_FILE};
 use crate::checkpoint::{Checkpoint, Counters, NetWeights, StoredReplay};
 use crate::config::TrainConfig;
-use crate::env::{make_env, training_episode_seed};
-use crate::eval::{eval_values, evaluate_greedy};
+use crate::env::training_episode_seed;
+use crate::eval::Validation;
 use crate::learner::{Learner, UpdateStats};
 use crate::logger::{MetricsLog, RecordKind};
 use crate::nn::ParametersExt;
@@ -24,8 +24,9 @@ use crate::phases::{timed, PhaseTimes};
 use crate::progress::Progress;
 use crate::replay::ReplayBuffer;
 use crate::rng::{stream_rng, RngState, Stream};
-use crate::runner::Runner;
+use crate::runner::Runners;
 use crate::schedule::EpsilonSchedule;
+use crate::swarm::SwarmSizes;
 
 /// File name of the latest checkpoint in a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
@@ -347,7 +348,13 @@ fn run_loop(
     let cfg = state.cfg.clone();
     let mut phases = PhaseTimes::default();
     let schedule = EpsilonSchedule::from_config(&cfg);
-    let mut runner = Runner::new(make_env(&cfg)?);
+    let sizes = SwarmSizes::of(&cfg)?;
+    let mut runners = Runners::new(&cfg, sizes.sizes()).map_err(|(n, e)| {
+        anyhow::anyhow!(
+            "cannot build the {} world at {n} UAVs: {e}",
+            cfg.scenario.name()
+        )
+    })?;
     progress.stage("training", cfg.total_env_steps);
     // A resumed run starts where its checkpoint left off.
     let mut reported_steps = state.counters.env_steps.min(cfg.total_env_steps);
@@ -365,18 +372,32 @@ fn run_loop(
         // resumed run evaluates exactly where the uninterrupted one would.
         if cfg.eval_every_steps > 0 && c.env_steps >= c.next_eval_at {
             let t0 = Instant::now();
-            let m = evaluate_greedy(&state.learner.agent, &cfg, u64::from(cfg.eval_episodes))?;
-            last_eval = Some(m.success.value);
+            // Every size of the run on the same validation seeds; the best snapshot is chosen
+            // on the mean success over them (one size: its success, as before sizes were
+            // drawn).
+            let v = Validation::run(
+                &state.learner.agent,
+                &cfg,
+                sizes.sizes(),
+                u64::from(cfg.eval_episodes),
+            )?;
+            let success = v.success();
+            last_eval = Some(success);
             if c.updates >= cfg.best_from_updates
-                && BestSnapshot::is_beaten_by(best.as_ref(), m.success.value)
+                && BestSnapshot::is_beaten_by(best.as_ref(), success)
             {
+                let (success_lo, success_hi) = v.success_band();
                 let snap = BestSnapshot {
                     env_steps: c.env_steps,
                     updates: c.updates,
-                    success: m.success.value,
-                    success_lo: m.success.low,
-                    success_hi: m.success.high,
+                    success,
+                    success_lo,
+                    success_hi,
                     episodes: cfg.eval_episodes,
+                    mean_over_n_uavs: match sizes.is_mixed() {
+                        true => sizes.sizes().to_vec(),
+                        false => Vec::new(),
+                    },
                 };
                 snap.save(out_dir, &state.learner.agent)?;
                 // The whole learner at its best (agent, mixer, optimizer; no replay): what a
@@ -388,10 +409,12 @@ fn run_loop(
                     .with_context(|| format!("writing {}", path.display()))?;
                 best = Some(snap);
             }
+            let values = v.values();
+            let values: Vec<(&str, f64)> = values.iter().map(|(k, x)| (k.as_str(), *x)).collect();
             log.record(
                 RecordKind::Eval,
                 (c.env_steps, c.episodes, c.updates),
-                &eval_values(&m),
+                &values,
             )?;
             log.flush()?;
             state.counters.next_eval_at += cfg.eval_every_steps;
@@ -403,9 +426,14 @@ fn run_loop(
         if state.counters.env_steps >= cfg.total_env_steps {
             break;
         }
-        // Collect one episode with the current ε.
+        // Collect one episode with the current ε, at the size drawn for this episode number
+        // (a function of the counters alone, so a resumed run draws the same sizes).
         let epsilon = schedule.at(state.counters.env_steps);
         let seed = training_episode_seed(cfg.seed, state.counters.episodes);
+        let n_uavs = sizes.of_episode(state.counters.episodes);
+        let runner = runners
+            .at(n_uavs)
+            .context("the size draw picked a size the run has no runner for")?;
         let (episode, summary) =
             runner.run(&state.learner.agent, seed, epsilon, &mut state.explore_rng);
         state.counters.env_steps += u64::from(summary.steps);
@@ -431,6 +459,11 @@ fn run_loop(
             ("train/episode_steps", f64::from(summary.steps)),
             ("train/success", f64::from(summary.success)),
         ];
+        // Only runs over several sizes log the episode's size, so single-size runs' metrics
+        // files keep their bytes.
+        if sizes.is_mixed() {
+            values.push(("train/n_uavs", n_uavs as f64));
+        }
         if let Some(s) = stats {
             last_loss = s.loss_td;
             values.extend([
@@ -466,6 +499,6 @@ fn run_loop(
         ));
     }
     progress.finish();
-    phases.add(&runner.times);
+    phases.add(&runners.times());
     Ok((last_eval, phases))
 }
