@@ -366,6 +366,32 @@ mod tests {
     }
 
     #[test]
+    fn a_replay_of_episodes_of_different_sizes_round_trips() {
+        // Every stored episode carries its own agent count, so a run over several swarm
+        // sizes needs no new format: the payload is the one of version 1.
+        let mut ck = sample();
+        let mut three = Episode::new(3, 2);
+        let f = dsrnet_runtime::Features::default();
+        three.push_frame(&[f.clone(), f.clone(), f.clone()], &[0.25; 6], &[true; 3]);
+        three.push_step(&[0, 1, 2], -1.0, &[0.0, -1.0, -2.0], false);
+        three.push_frame(&[f.clone(), f.clone(), f], &[0.5; 6], &[true, false, true]);
+        if let Some(r) = &mut ck.replay {
+            r.episodes.push(three);
+        }
+        let back = Checkpoint::from_bytes(&ck.to_bytes()).unwrap();
+        let sizes: Vec<usize> = back
+            .replay
+            .as_ref()
+            .unwrap()
+            .episodes
+            .iter()
+            .map(|e| e.n_agents)
+            .collect();
+        assert_eq!(sizes, [2, 3]);
+        assert_eq!(back, ck);
+    }
+
+    #[test]
     fn the_anchor_section_is_optional_and_checked() {
         let plain = sample();
         let anchored = Checkpoint {

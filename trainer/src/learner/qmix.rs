@@ -356,6 +356,69 @@ mod tests {
     }
 
     #[test]
+    fn padded_agents_of_a_mixed_size_batch_contribute_nothing() {
+        // A batch of a 4-agent and a 2-agent episode lays the 2-agent one out with two
+        // padded agents, absent from frame 0. The batch loss is the mean over transitions, so
+        // with T_a, T_b steps: L_ab = (T_a L_a + T_b L_b) / (T_a + T_b), and the same for
+        // dL/dθ of agent and mixer. Equality says the padding adds no row, no q and no mixer
+        // input, and each episode is learned from as if it were alone.
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let acfg = DsrNetConfig {
+            d_model: 8,
+            n_heads: 2,
+            mlp_hidden: vec![8],
+        };
+        let mcfg = MixerConfig {
+            d_state: 10,
+            d_embed: 4,
+            d_mix: 4,
+            pooling: Default::default(),
+        };
+        let agent = DsrNet::init(&acfg, &mut rng).unwrap();
+        let target_agent = DsrNet::init(&acfg, &mut rng).unwrap();
+        let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        let target_mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        let big = episode(&mut rng, 4, 5, &[9, 3, 9, 5]);
+        let small = episode(&mut rng, 2, 3, &[9, 2]);
+        let grads = |eps: Vec<&Episode>| {
+            let batch = EpisodeBatch::new(eps);
+            let (mut ag, mut mg) = (agent.zeros_like(), mixer.zeros_like());
+            let l = loss_and_grads(
+                &batch,
+                (&agent, &target_agent),
+                (&mixer, &target_mixer),
+                (0.9, 3),
+                0.0,
+                (&mut ag, &mut mg),
+                &mut AgentBuffers::default(),
+            );
+            let mut flat = ag.flatten();
+            flat.extend(mg.flatten());
+            (l.loss, flat, batch.n_rows())
+        };
+        let (l_mixed, g_mixed, rows_mixed) = grads(vec![&big, &small]);
+        let (l_big, g_big, rows_big) = grads(vec![&big]);
+        let (l_small, g_small, rows_small) = grads(vec![&small]);
+        // The padded agents have no row.
+        assert_eq!(rows_mixed, rows_big + rows_small);
+        let (ta, tb) = (big.n_steps() as f64, small.n_steps() as f64);
+        let l_expected = (ta * l_big + tb * l_small) / (ta + tb);
+        assert!(
+            (l_mixed - l_expected).abs() <= 1e-5 * l_expected.abs().max(1.0),
+            "{l_mixed} vs {l_expected}"
+        );
+        let scale = g_mixed.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+        assert!(scale > 0.0);
+        for (k, ((&m, &a), &b)) in g_mixed.iter().zip(&g_big).zip(&g_small).enumerate() {
+            let expected = ((ta * f64::from(a) + tb * f64::from(b)) / (ta + tb)) as f32;
+            assert!(
+                (m - expected).abs() <= 1e-4 * scale,
+                "parameter {k}: {m} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
     fn dead_agents_do_not_affect_the_loss() {
         // Agent 2 is dead from frame 0 in one copy; in the other it does not exist at all
         // (a 2-agent episode padded by the batch). The loss must be identical.
