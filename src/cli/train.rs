@@ -130,3 +130,30 @@ fn report(s: &TrainSummary) {
         s.out_dir.display()
     );
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uavs_on_the_command_line_replaces_a_set_of_sizes() {
+        let args = TrainArgs {
+            config: None,
+            uavs: Some(32),
+            steps: None,
+            seed: None,
+            learner: None,
+            out: None,
+            resume: false,
+            quiet: true,
+        };
+        let mixed =
+            TrainConfig::from_toml_str("n_uavs_choices = [4, 8]\nn_uavs_weights = [1, 2]\n")
+                .unwrap();
+        let (cfg, _) = resolve(&args, mixed).unwrap();
+        assert_eq!(
+            (cfg.n_uavs, cfg.n_uavs_choices, cfg.n_uavs_weights),
+            (32, None, None)
+        );
+    }
+}

@@ -37,6 +37,22 @@ fn run(dir: &Path, cfg: &TrainConfig, resume: bool, steps: u64) -> Checkpoint {
     Checkpoint::load(&dir.join(CHECKPOINT_FILE)).unwrap()
 }
 
+/// Asserts the two run directories hold the same logs, best record and final model, and the
+/// same `extra` files, byte for byte.
+fn assert_same_files(x: &Path, y: &Path, extra: &[&str]) {
+    let logs = [
+        "train.csv",
+        "eval.csv",
+        "metrics.jsonl",
+        "best.json",
+        "model.dsr",
+    ];
+    for f in logs.iter().chain(extra) {
+        let same = std::fs::read(x.join(f)).unwrap() == std::fs::read(y.join(f)).unwrap();
+        assert!(same, "{f} differs");
+    }
+}
+
 #[test]
 fn a_mixed_size_run_is_deterministic_and_resumes_bit_identically() {
     let cfg = mixed(700);
@@ -75,18 +91,7 @@ fn a_mixed_size_run_is_deterministic_and_resumes_bit_identically() {
     assert_eq!(ck_a.to_bytes(), ck_split.to_bytes(), "resumed run differs");
     // (Not best.bin: a snapshot taken before the interruption stores that part's shorter
     // budget in its config; best.dsr holds the same network.)
-    for f in [
-        "train.csv",
-        "eval.csv",
-        "metrics.jsonl",
-        "best.json",
-        "model.dsr",
-        "best.dsr",
-    ] {
-        let x = std::fs::read(a.path().join(f)).unwrap();
-        let y = std::fs::read(split.path().join(f)).unwrap();
-        assert!(x == y, "{f} differs after resume");
-    }
+    assert_same_files(a.path(), split.path(), &["best.dsr"]);
     // Validation ran at both sizes; eval.csv's figures and the best snapshot are the means.
     let jsonl = std::fs::read_to_string(a.path().join("metrics.jsonl")).unwrap();
     let first_eval: serde_json::Value =
@@ -122,17 +127,7 @@ fn a_set_of_one_size_is_a_run_at_that_size() {
         ..y
     };
     assert_eq!(x, y);
-    for f in [
-        "train.csv",
-        "eval.csv",
-        "metrics.jsonl",
-        "best.json",
-        "model.dsr",
-    ] {
-        let p = std::fs::read(a.path().join(f)).unwrap();
-        let q = std::fs::read(b.path().join(f)).unwrap();
-        assert!(p == q, "{f} differs");
-    }
+    assert_same_files(a.path(), b.path(), &[]);
     // A config without the keys writes none of them (and its checkpoint keeps its bytes).
     assert!(!plain.to_toml_string().contains("n_uavs_choices"));
 }

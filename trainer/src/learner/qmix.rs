@@ -284,11 +284,8 @@ mod tests {
         ep
     }
 
-    #[test]
-    fn qmix_td_loss_gradient_matches_finite_differences() {
-        // d L / d θ for L = mean_(b,t) (Q_tot(t) − y)², y held constant (target nets and the
-        // online argmax at t+1 are not differentiated), checked for agent and mixer θ.
-        let mut rng = ChaCha8Rng::seed_from_u64(11);
+    /// A d 8 agent network and a 4-wide mixer on the sim's 10-value global states.
+    fn small_configs() -> (DsrNetConfig, MixerConfig) {
         let acfg = DsrNetConfig {
             d_model: 8,
             n_heads: 2,
@@ -300,10 +297,26 @@ mod tests {
             d_mix: 4,
             pooling: Default::default(),
         };
-        let agent = DsrNet::init(&acfg, &mut rng).unwrap();
-        let target_agent = DsrNet::init(&acfg, &mut rng).unwrap();
-        let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
-        let target_mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        (acfg, mcfg)
+    }
+
+    /// Online and target agent and mixer of [`small_configs`], drawn in that order.
+    fn small_nets(rng: &mut ChaCha8Rng) -> (DsrNet, DsrNet, Mixer, Mixer) {
+        let (acfg, mcfg) = small_configs();
+        (
+            DsrNet::init(&acfg, rng).unwrap(),
+            DsrNet::init(&acfg, rng).unwrap(),
+            Mixer::init(&mcfg, rng).unwrap(),
+            Mixer::init(&mcfg, rng).unwrap(),
+        )
+    }
+
+    #[test]
+    fn qmix_td_loss_gradient_matches_finite_differences() {
+        // d L / d θ for L = mean_(b,t) (Q_tot(t) − y)², y held constant (target nets and the
+        // online argmax at t+1 are not differentiated), checked for agent and mixer θ.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng);
         // Agent 1 of the first episode dies at frame 2, agent 2 at frame 4; all die by the
         // end (terminal); the second episode is cut at the step limit (bootstrapped).
         let eps = [
@@ -363,21 +376,7 @@ mod tests {
         // dL/dθ of agent and mixer. Equality says the padding adds no row, no q and no mixer
         // input, and each episode is learned from as if it were alone.
         let mut rng = ChaCha8Rng::seed_from_u64(23);
-        let acfg = DsrNetConfig {
-            d_model: 8,
-            n_heads: 2,
-            mlp_hidden: vec![8],
-        };
-        let mcfg = MixerConfig {
-            d_state: 10,
-            d_embed: 4,
-            d_mix: 4,
-            pooling: Default::default(),
-        };
-        let agent = DsrNet::init(&acfg, &mut rng).unwrap();
-        let target_agent = DsrNet::init(&acfg, &mut rng).unwrap();
-        let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
-        let target_mixer = Mixer::init(&mcfg, &mut rng).unwrap();
+        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng);
         let big = episode(&mut rng, 4, 5, &[9, 3, 9, 5]);
         let small = episode(&mut rng, 2, 3, &[9, 2]);
         let grads = |eps: Vec<&Episode>| {
@@ -423,17 +422,7 @@ mod tests {
         // Agent 2 is dead from frame 0 in one copy; in the other it does not exist at all
         // (a 2-agent episode padded by the batch). The loss must be identical.
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let acfg = DsrNetConfig {
-            d_model: 8,
-            n_heads: 2,
-            mlp_hidden: vec![8],
-        };
-        let mcfg = MixerConfig {
-            d_state: 10,
-            d_embed: 4,
-            d_mix: 4,
-            pooling: Default::default(),
-        };
+        let (acfg, mcfg) = small_configs();
         let agent = DsrNet::init(&acfg, &mut rng).unwrap();
         let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
         let three = episode(&mut rng, 3, 4, &[9, 3, 0]);
