@@ -9,6 +9,7 @@ use std::path::Path;
 use dsrnet_trainer::best::BestSnapshot;
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::{LearnerKind, TrainConfig};
+use dsrnet_trainer::inspect::describe;
 use dsrnet_trainer::progress::Silent;
 use dsrnet_trainer::train::{train, TrainOptions, CHECKPOINT_FILE};
 
@@ -105,6 +106,12 @@ fn a_mixed_size_run_is_deterministic_and_resumes_bit_identically() {
     assert!(jsonl.contains("\"train/n_uavs\":16"));
     let best = BestSnapshot::load(a.path()).unwrap().unwrap();
     assert_eq!(best.mean_over_n_uavs, vec![6, 16]);
+    // `dsrnet inspect` names the set.
+    let text = describe(&ck_a.to_bytes()).unwrap();
+    assert!(
+        text.contains("6, 16 (weights 1, 1) UAVs, drawn per episode"),
+        "{text}"
+    );
 }
 
 #[test]
