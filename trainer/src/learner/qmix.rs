@@ -92,6 +92,9 @@ pub(super) fn loss_and_grads(
     let mut taken_at: Vec<Option<usize>> = Vec::with_capacity(n_groups * n);
     let mut rewards = Vec::with_capacity(n_groups);
     let mut terminal = Vec::with_capacity(n_groups);
+    // The episode's own swarm size per transition: in a batch of mixed sizes the slots past
+    // it are padding, which team-scaled pooling must not count as team members.
+    let mut team_sizes = Vec::with_capacity(n_groups);
     let zeros = vec![0.0f32; d_u];
     for (b, ep) in batch.episodes.iter().enumerate() {
         for t in 0..ep.n_steps() {
@@ -129,6 +132,7 @@ pub(super) fn loss_and_grads(
             }
             rewards.push(ep.rewards[t]);
             terminal.push(ep.terminal[t]);
+            team_sizes.push(ep.n_agents);
         }
     }
 
@@ -139,6 +143,7 @@ pub(super) fn loss_and_grads(
         q: &now.q,
         states: &now.u,
         alive: &now.alive,
+        team_sizes: Some(&team_sizes),
     });
     let q_tot_next = target_mixer.q_tot(&MixerBatch {
         n_groups,
@@ -146,6 +151,7 @@ pub(super) fn loss_and_grads(
         q: &next.q,
         states: &next.u,
         alive: &next.alive,
+        team_sizes: Some(&team_sizes),
     });
 
     // 6. Targets and TD errors. A terminal step has no next value; test the flag rather than
@@ -239,7 +245,7 @@ pub fn qmix_td_loss(
 mod tests {
     use super::*;
     use crate::nn::gradcheck::check_param_grads;
-    use crate::nn::{DsrNetConfig, MixerConfig, ParametersExt};
+    use crate::nn::{DsrNetConfig, MixerConfig, MixerPooling, ParametersExt};
     use crate::replay::Episode;
     use dsrnet_runtime::{EntityKind, Features, D_ENT};
     use rand::{Rng, SeedableRng};
@@ -285,7 +291,7 @@ mod tests {
     }
 
     /// A d 8 agent network and a 4-wide mixer on the sim's 10-value global states.
-    fn small_configs() -> (DsrNetConfig, MixerConfig) {
+    fn small_configs(pooling: MixerPooling) -> (DsrNetConfig, MixerConfig) {
         let acfg = DsrNetConfig {
             d_model: 8,
             n_heads: 2,
@@ -295,14 +301,14 @@ mod tests {
             d_state: 10,
             d_embed: 4,
             d_mix: 4,
-            pooling: Default::default(),
+            pooling,
         };
         (acfg, mcfg)
     }
 
     /// Online and target agent and mixer of [`small_configs`], drawn in that order.
-    fn small_nets(rng: &mut ChaCha8Rng) -> (DsrNet, DsrNet, Mixer, Mixer) {
-        let (acfg, mcfg) = small_configs();
+    fn small_nets(rng: &mut ChaCha8Rng, pooling: MixerPooling) -> (DsrNet, DsrNet, Mixer, Mixer) {
+        let (acfg, mcfg) = small_configs(pooling);
         (
             DsrNet::init(&acfg, rng).unwrap(),
             DsrNet::init(&acfg, rng).unwrap(),
@@ -316,7 +322,7 @@ mod tests {
         // d L / d θ for L = mean_(b,t) (Q_tot(t) − y)², y held constant (target nets and the
         // online argmax at t+1 are not differentiated), checked for agent and mixer θ.
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng);
+        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng, MixerPooling::Sum);
         // Agent 1 of the first episode dies at frame 2, agent 2 at frame 4; all die by the
         // end (terminal); the second episode is cut at the step limit (bootstrapped).
         let eps = [
@@ -374,9 +380,16 @@ mod tests {
         // padded agents, absent from frame 0. The batch loss is the mean over transitions, so
         // with T_a, T_b steps: L_ab = (T_a L_a + T_b L_b) / (T_a + T_b), and the same for
         // dL/dθ of agent and mixer. Equality says the padding adds no row, no q and no mixer
-        // input, and each episode is learned from as if it were alone.
+        // input, and each episode is learned from as if it were alone, under every pooling:
+        // team-scaled pooling scales by the episode's own team size (2), not the batch's 4.
+        for pooling in crate::nn::mixer::EVERY_POOLING {
+            padded_agents_contribute_nothing_with(pooling);
+        }
+    }
+
+    fn padded_agents_contribute_nothing_with(pooling: MixerPooling) {
         let mut rng = ChaCha8Rng::seed_from_u64(23);
-        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng);
+        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng, pooling);
         let big = episode(&mut rng, 4, 5, &[9, 3, 9, 5]);
         let small = episode(&mut rng, 2, 3, &[9, 2]);
         let grads = |eps: Vec<&Episode>| {
@@ -404,7 +417,7 @@ mod tests {
         let l_expected = (ta * l_big + tb * l_small) / (ta + tb);
         assert!(
             (l_mixed - l_expected).abs() <= 1e-5 * l_expected.abs().max(1.0),
-            "{l_mixed} vs {l_expected}"
+            "{pooling:?}: {l_mixed} vs {l_expected}"
         );
         let scale = g_mixed.iter().fold(0.0f32, |m, g| m.max(g.abs()));
         assert!(scale > 0.0);
@@ -412,7 +425,7 @@ mod tests {
             let expected = ((ta * f64::from(a) + tb * f64::from(b)) / (ta + tb)) as f32;
             assert!(
                 (m - expected).abs() <= 1e-4 * scale,
-                "parameter {k}: {m} vs {expected}"
+                "{pooling:?}, parameter {k}: {m} vs {expected}"
             );
         }
     }
@@ -422,7 +435,7 @@ mod tests {
         // Agent 2 is dead from frame 0 in one copy; in the other it does not exist at all
         // (a 2-agent episode padded by the batch). The loss must be identical.
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let (acfg, mcfg) = small_configs();
+        let (acfg, mcfg) = small_configs(MixerPooling::Sum);
         let agent = DsrNet::init(&acfg, &mut rng).unwrap();
         let mixer = Mixer::init(&mcfg, &mut rng).unwrap();
         let three = episode(&mut rng, 3, 4, &[9, 3, 0]);

@@ -36,6 +36,7 @@ impl Chain {
             q: &q,
             states: &self.states,
             alive: &self.alive,
+            team_sizes: None,
         };
         mixer
             .q_tot(&mb)
@@ -93,6 +94,7 @@ fn qmix_chain_gradients_match_finite_differences() {
         q: &q,
         states: &chain.states,
         alive: &chain.alive,
+        team_sizes: None,
     };
     let (_, mixer_cache) = mixer.forward(&mb);
     let mut g_mixer = mixer.zeros_like();

@@ -46,6 +46,15 @@ pub enum MixerPooling {
     TeamScaled(u32),
 }
 
+/// One pooling of each kind (team-scaled at N_ref = 2), for the tests that must hold under
+/// every pooling.
+#[cfg(test)]
+pub(crate) const EVERY_POOLING: [MixerPooling; 3] = [
+    MixerPooling::Sum,
+    MixerPooling::Mean,
+    MixerPooling::TeamScaled(2),
+];
+
 /// Sizes of the mixer.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct MixerConfig {
@@ -92,6 +101,11 @@ pub struct MixerBatch<'a> {
     pub states: &'a [f32],
     /// Alive mask, (G, N).
     pub alive: &'a [bool],
+    /// Each group's team size (G), where a batch pads smaller teams up to N slots (episodes
+    /// of several swarm sizes in one batch); `None`: every team has N agents. Padding slots
+    /// are absent, not dead: the alive mask keeps them out of every sum, and only
+    /// team-scaled pooling, whose N counts a team's dead agents, reads this.
+    pub team_sizes: Option<&'a [usize]>,
 }
 
 /// The monotonic, N-invariant QMIX mixer.
@@ -115,6 +129,8 @@ pub struct MixerCache {
     states: Vec<f32>,
     alive: Vec<bool>,
     n_alive: Vec<usize>,
+    /// Team size per group, (G).
+    team_size: Vec<usize>,
     /// p, (G·N, m).
     p: Vec<f32>,
     /// g, (G, m).
@@ -212,12 +228,20 @@ impl Mixer {
         assert_eq!(batch.q.len(), rows, "q shape");
         assert_eq!(batch.alive.len(), rows, "alive shape");
         assert_eq!(batch.states.len(), rows * d_s, "states shape");
+        let team_size = match batch.team_sizes {
+            Some(t) => {
+                assert_eq!(t.len(), n_g, "team sizes shape");
+                t.to_vec()
+            }
+            None => vec![n_a; n_g],
+        };
         let mut c = MixerCache {
             n_groups: n_g,
             n_agents: n_a,
             q: batch.q.to_vec(),
             states: batch.states.to_vec(),
             alive: batch.alive.to_vec(),
+            team_size,
             ..MixerCache::default()
         };
         // 1. p_i for every slot in one GEMM.
@@ -275,7 +299,7 @@ impl Mixer {
         for s in 0..rows {
             if batch.alive[s] {
                 let gi = s / n_a;
-                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi], n_a);
+                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi], c.team_size[gi]);
                 let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
                 for (hk, &pk) in h.iter_mut().zip(pre) {
                     *hk += qs * pk.abs();
@@ -339,7 +363,7 @@ impl Mixer {
         for s in 0..rows {
             if c.alive[s] {
                 let gi = s / n_a;
-                let inv = self.pool_scale(c.n_alive[gi], n_a);
+                let inv = self.pool_scale(c.n_alive[gi], c.team_size[gi]);
                 let dh = &dpre_h[gi * e..(gi + 1) * e];
                 let pre = &c.pre1[s * e..(s + 1) * e];
                 let mut acc = 0.0;
@@ -478,6 +502,7 @@ mod tests {
                 q: &self.q,
                 states: &self.states,
                 alive: &self.alive,
+                team_sizes: None,
             }
         }
     }
@@ -488,11 +513,7 @@ mod tests {
     // L = Σ_g c_g Q_tot_g, with dead agents and one group where nobody is alive.
     #[test]
     fn mixer_gradients_match_finite_differences() {
-        for pooling in [
-            MixerPooling::Sum,
-            MixerPooling::Mean,
-            MixerPooling::TeamScaled(2),
-        ] {
+        for pooling in EVERY_POOLING {
             mixer_gradients_match_finite_differences_with(pooling);
         }
     }
