@@ -64,8 +64,8 @@ fn a_mixed_size_run_is_deterministic_and_resumes_bit_identically() {
     );
     let ck_a = run(a.path(), &cfg, false, 700);
     // Both sizes were drawn and are in replay, and the learner trained on them.
-    let replay = &ck_a.replay.as_ref().unwrap().episodes;
-    let sizes: Vec<usize> = replay.iter().map(|e| e.n_agents).collect();
+    let stored = ck_a.replay.as_ref().unwrap();
+    let (replay, sizes) = (&stored.episodes, stored.episode_sizes());
     assert!(sizes.contains(&6) && sizes.contains(&16), "{sizes:?}");
     assert!(ck_a.counters.updates > 0);
     assert!(ck_a.agent.online.iter().all(|w| w.is_finite()));
@@ -137,4 +137,21 @@ fn a_set_of_one_size_is_a_run_at_that_size() {
     assert_same_files(a.path(), b.path(), &[]);
     // A config without the keys writes none of them (and its checkpoint keeps its bytes).
     assert!(!plain.to_toml_string().contains("n_uavs_choices"));
+}
+
+#[test]
+fn independent_learners_train_across_sizes_too() {
+    // IDDQN reads the same padded batches (its per-agent errors stop at each episode's own
+    // agents): a short mixed run trains to finite weights with both sizes in replay.
+    let cfg = TrainConfig {
+        n_uavs: 2,
+        n_uavs_choices: Some(vec![2, 3]),
+        ..common::tiny(LearnerKind::Iddqn, 400)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let ck = run(dir.path(), &cfg, false, 400);
+    let sizes = ck.replay.as_ref().unwrap().episode_sizes();
+    assert!(sizes.contains(&2) && sizes.contains(&3), "{sizes:?}");
+    assert!(ck.counters.updates > 0);
+    assert!(ck.agent.online.iter().all(|w| w.is_finite()));
 }

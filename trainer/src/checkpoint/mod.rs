@@ -53,6 +53,14 @@ pub struct StoredReplay {
     pub episodes: Vec<Episode>,
 }
 
+impl StoredReplay {
+    /// The agent count of every stored episode, oldest first (several in a run across swarm
+    /// sizes).
+    pub fn episode_sizes(&self) -> Vec<usize> {
+        self.episodes.iter().map(|e| e.n_agents).collect()
+    }
+}
+
 /// A complete checkpoint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Checkpoint {
@@ -379,15 +387,7 @@ mod tests {
             r.episodes.push(three);
         }
         let back = Checkpoint::from_bytes(&ck.to_bytes()).unwrap();
-        let sizes: Vec<usize> = back
-            .replay
-            .as_ref()
-            .unwrap()
-            .episodes
-            .iter()
-            .map(|e| e.n_agents)
-            .collect();
-        assert_eq!(sizes, [2, 3]);
+        assert_eq!(back.replay.as_ref().unwrap().episode_sizes(), [2, 3]);
         assert_eq!(back, ck);
     }
 
