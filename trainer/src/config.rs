@@ -246,6 +246,7 @@ pub struct TrainConfig {
     /// (default 0: off). For from-scratch arms of a study that measure env steps to a
     /// threshold: the budget can be long (1M env steps) without spending it after the
     /// threshold is reached. The run then finishes as at its budget (`model.dsr`, checkpoint).
+    /// With `n_uavs_choices` the success is the mean over the sizes, as for the best snapshot.
     #[serde(skip_serializing_if = "is_zero_f32")]
     pub stop_at_success: f32,
     /// Run seed: network init, exploration, replay sampling; training episode seeds are

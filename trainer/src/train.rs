@@ -419,7 +419,7 @@ fn run_loop(
             log.flush()?;
             state.counters.next_eval_at += cfg.eval_every_steps;
             phases.eval_s += t0.elapsed().as_secs_f64();
-            if cfg.stop_at_success > 0.0 && m.success.value >= f64::from(cfg.stop_at_success) {
+            if cfg.stop_at_success > 0.0 && success >= f64::from(cfg.stop_at_success) {
                 break;
             }
         }
