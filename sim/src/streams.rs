@@ -17,7 +17,7 @@ pub enum EpisodeStream {
     /// World generation (pillars, balls, starts, goals): stream 0, the default stream of
     /// `ChaCha8Rng::seed_from_u64(seed)` that generation has always used.
     World = 0,
-    /// Sensing noise, drawn per step. (32 and up: clear of the trainer's run streams 1–4 and
+    /// Sensing noise, drawn per step. (32 and up: clear of the trainer's run streams 1–5 and
     /// 17, so no stream of an episode seed coincides with one of an equal run seed.)
     SensingNoise = 32,
     /// Which UAVs are intruders, drawn at the reset.
