@@ -2,7 +2,7 @@
 # Runs one stage of the transfer study: for every arm config given, the pipeline's planned
 # transfer (and, with --scratch, scratch) runs, two at a time, from one shared teacher run.
 #
-#   bash reports/study/run.sh TEACHER_RUN_DIR WORK_DIR [--scratch] ARM.toml...
+#   bash reports/study/run.sh TEACHER_RUN_DIR WORK_DIR [--scratch | --only REGEX] ARM.toml...
 #
 # TEACHER_RUN_DIR is a finished `dsrnet train --config configs/teacher-4.toml` run (its
 # best.bin is where every transfer run starts). Each arm gets WORK_DIR/<arm>/, a pipeline
@@ -12,14 +12,21 @@
 # script can be started again after an interruption: finished runs are skipped, interrupted
 # ones resume bit-identically. Checkpoints stay in WORK_DIR, outside the repository.
 #
+# Without options it runs the transfer runs; --scratch adds the scratch runs; --only runs the
+# steps whose plan id matches REGEX (e.g. '^(transfer|scratch)_n16_': one size of a chain
+# whose earlier sizes are done).
+#
 # Environment: DSRNET (binary, default target/release/dsrnet), JOBS (default 2).
 set -euo pipefail
-[ $# -ge 3 ] || { sed -n '2,14p' "$0"; exit 2; }
+[ $# -ge 3 ] || { sed -n '2,18p' "$0"; exit 2; }
 teacher=$(realpath "$1")
 work=$2
 shift 2
-scratch=0
-if [ "${1:-}" = "--scratch" ]; then scratch=1; shift; fi
+pattern='^transfer_'
+case "${1:-}" in
+  --scratch) pattern='^(transfer|scratch)_'; shift ;;
+  --only) pattern=$2; shift 2 ;;
+esac
 dsrnet=$(realpath "${DSRNET:-target/release/dsrnet}")
 jobs=${JOBS:-2}
 [ -f "$teacher/best.bin" ] && [ -f "$teacher/best.dsr" ] || {
@@ -33,8 +40,6 @@ for cfg in "$@"; do
   "$dsrnet" pipeline --config "$cfg" --out "$out" --plan "$out/plan" >/dev/null
   [ -e "$out/runs/teacher_n4" ] || ln -s "$teacher" "$out/runs/teacher_n4"
   [ -e "$out/models/teacher.dsr" ] || cp "$teacher/best.dsr" "$out/models/teacher.dsr"
-  pattern='^transfer_'
-  [ "$scratch" = 1 ] && pattern='^(transfer|scratch)_'
   while read -r id; do
     todo+=("$out $id")
   done < <(python3 -c 'import json,sys; [print(s["id"]) for s in json.load(open(sys.argv[1]))["steps"]]' \
