@@ -142,7 +142,7 @@ def fmt_ci(x: float, ci: tuple[float, float]) -> str:
 
 def svg_curves(curves: list[Curve], n: int, threshold: float) -> str:
     """Validation success against env steps, every seed thin and each arm's mean thick."""
-    w, h, left, right, top, bottom = 760, 420, 60, 170, 20, 45
+    w, h, left, right, top, bottom = 820, 420, 60, 230, 20, 45
     pw, ph = w - left - right, h - top - bottom
     xmax = max(max(c.env_steps) for c in curves) or 1
     palette = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
