@@ -140,11 +140,13 @@ def test_bad_input_raises_with_the_sims_message() -> None:
 def test_robustness_presets_by_name_corrupt_the_observations_and_mark_intruders() -> None:
     # Noise: same seed, same world and the same noisy observations; another world's noise
     # never reaches pathway-v1.
+    # 16 UAVs: their start zone is crowded enough that every UAV senses neighbours at reset.
     def entities(scenario: str) -> np.ndarray:
-        env = dsrnet.PathwayEnv(4, scenario=scenario, seed=3)
+        env = dsrnet.PathwayEnv(16, scenario=scenario, seed=3)
         _, infos = env.reset()
         return np.concatenate([infos[a]["entities"]["rel_pos_m"] for a in env.agents])
 
+    assert len(entities("pathway-v1")) > 0, "the comparison below needs sensed entities"
     assert np.array_equal(entities("pathway-v1-noise"), entities("pathway-v1-noise"))
     assert not np.array_equal(entities("pathway-v1-noise"), entities("pathway-v1"))
     for scenario in ("pathway-v1-latency", "pathway-v1-dense"):
