@@ -13,23 +13,14 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
-use dsrnet_sim::baselines::{Orca, OrcaConfig};
-use dsrnet_sim::{Controller, Env, ScenarioConfig};
+use dsrnet_sim::baselines::orca_mid_episode;
+use dsrnet_sim::Env;
 
 const WARMUP_STEPS: usize = 70;
 const STEPS_PER_SAMPLE: usize = 10;
 
 fn mid_episode(n: usize) -> (Env, Vec<[f32; 3]>) {
-    let mut env = Env::new(ScenarioConfig::pathway_v1(), n).expect("valid swarm size");
-    env.reset(1_000_000);
-    let mut orca = Orca::new(OrcaConfig::default());
-    let mut cmds = vec![[0.0f32; 3]; n];
-    for _ in 0..WARMUP_STEPS {
-        orca.commands(&env, &mut cmds);
-        env.step_velocities(&cmds);
-    }
-    orca.commands(&env, &mut cmds);
-    (env, cmds)
+    orca_mid_episode(n, WARMUP_STEPS)
 }
 
 fn sim_step(c: &mut Criterion) {
