@@ -1,5 +1,6 @@
 //! The benchmark evaluation: a set of controllers (baselines and `.dsr` models flown through
-//! the runtime) at every swarm size on the evaluation seeds `0..episodes`, the metrics table,
+//! the runtime) at every swarm size on the seeds `first_seed..first_seed + episodes` (the
+//! benchmark's are `0..episodes`), the metrics table,
 //! its CSV, the metric plots and optional rendered episodes. `dsrnet eval`, `dsrnet demo`
 //! and the pipeline all run it through [`run`].
 
@@ -24,11 +25,16 @@ pub struct Benchmark {
     pub scenario: ScenarioConfig,
     /// Swarm sizes.
     pub uavs: Vec<usize>,
-    /// Episodes per swarm size (evaluation seeds `0..episodes`).
+    /// Episodes per swarm size.
     pub episodes: u64,
+    /// The first episode seed: episodes run on `first_seed..first_seed + episodes`. The
+    /// benchmark's seeds start at 0; validation (choosing what ships) uses seeds from
+    /// [`dsrnet_trainer::env::FIRST_VALIDATION_SEED`] so the benchmark stays unseen.
+    pub first_seed: u64,
     /// Output directory (created).
     pub out: PathBuf,
-    /// Also draw and export the first episode of each controller at the largest N.
+    /// Also draw and export the first episode (seed `first_seed`) of each controller at the
+    /// largest N.
     pub render: bool,
 }
 
@@ -94,6 +100,13 @@ pub fn run(
     if b.episodes == 0 {
         bail!("the benchmark needs at least one episode per swarm size");
     }
+    let Some(end_seed) = b.first_seed.checked_add(b.episodes) else {
+        bail!(
+            "seeds {} + {} episodes overflow a 64-bit seed",
+            b.first_seed,
+            b.episodes
+        );
+    };
     let config = &b.scenario;
     for &n in &b.uavs {
         Env::new(config.clone(), n).with_context(|| format!("swarm size {n}"))?;
@@ -109,12 +122,15 @@ pub fn run(
         for &n in &b.uavs {
             progress.status(&format!("{} N={n}", nc.name));
             let mut ctl = (nc.make)()?;
-            let m = evaluate_seeds(&mut ctl, config, n, 0..b.episodes, |_| progress.advance(1))?;
+            let m = evaluate_seeds(&mut ctl, config, n, b.first_seed..end_seed, |_| {
+                progress.advance(1)
+            })?;
             results.push((nc.name.clone(), m));
         }
     }
     progress.finish();
 
+    println!("seeds {}..{end_seed} at every swarm size", b.first_seed);
     println!("{}", table(config.name, &results));
     let csv_path = b.out.join("metrics.csv");
     let mut csv = format!("scenario,{}\n", Metrics::CSV_HEADER);
@@ -135,8 +151,8 @@ pub fn run(
             let mut env = Env::new(config.clone(), n)?;
             let mut ctl = (nc.make)()?;
             let mut traj = Trajectory::new(&env);
-            run_episode(&mut env, &mut ctl, 0, |e| traj.record(e));
-            let stem = b.out.join(format!("{}_n{n}_seed0", nc.name));
+            run_episode(&mut env, &mut ctl, b.first_seed, |e| traj.record(e));
+            let stem = b.out.join(format!("{}_n{n}_seed{}", nc.name, b.first_seed));
             let svg = stem.with_extension("svg");
             traj.write_svg(&svg)
                 .with_context(|| format!("drawing {}", svg.display()))?;

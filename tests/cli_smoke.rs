@@ -75,3 +75,37 @@ fn train_export_inspect_through_the_binary() {
         "{ck}"
     );
 }
+
+/// `eval --first-seed` runs the episodes `first..first + episodes`: its CSV row is the one
+/// the sim's own evaluation of those seeds gives, and differs from the benchmark seeds' row.
+#[test]
+fn eval_first_seed_runs_the_named_seeds() {
+    use dsrnet_sim::baselines::Baseline;
+    use dsrnet_sim::{evaluate_seeds, ScenarioConfig};
+
+    let dir = tempfile::tempdir().unwrap();
+    let rows = |first: &str| {
+        let out = dir.path().join(format!("from{first}"));
+        dsrnet(&[
+            "eval",
+            "--controller",
+            "straight",
+            "--uavs",
+            "4",
+            "--episodes",
+            "3",
+            "--first-seed",
+            first,
+            "--out",
+            path(&out),
+        ]);
+        std::fs::read_to_string(out.join("metrics.csv")).unwrap()
+    };
+    let validation = rows("900000");
+    let config = ScenarioConfig::pathway_v1();
+    let mut ctl = Baseline::Straight.controller();
+    let m = evaluate_seeds(&mut ctl, &config, 4, 900_000..900_003, |_| {}).unwrap();
+    let expected = format!("{},{}", config.name, m.csv_row("straight"));
+    assert_eq!(validation.lines().nth(1), Some(expected.as_str()));
+    assert_ne!(validation, rows("0"));
+}

@@ -80,6 +80,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         scenario: ScenarioConfig::pathway_v1(),
         uavs: args.uavs.clone(),
         episodes: args.episodes,
+        first_seed: 0,
         out: args.out.clone(),
         render: false,
     };

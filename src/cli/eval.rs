@@ -4,7 +4,7 @@
 //! cargo run --release -- eval --controller straight --controller orca --uavs 2,4,8,16,32 --episodes 500
 //! ```
 //! Writes `<out>/metrics.csv`, and with `--render` the first episode of every controller at
-//! the largest N as `<out>/<controller>_n<N>_seed0.svg` (top and side views) and `.json`.
+//! the largest N as `<out>/<controller>_n<N>_seed<first-seed>.svg` (top and side views) and `.json`.
 
 use std::path::PathBuf;
 
@@ -47,9 +47,14 @@ pub struct EvalArgs {
     /// Swarm sizes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
     pub uavs: Vec<usize>,
-    /// Episodes per swarm size (evaluation seeds 0..episodes).
+    /// Episodes per swarm size (seeds first-seed..first-seed + episodes).
     #[arg(long, default_value_t = 500)]
     pub episodes: u64,
+    /// First episode seed. The benchmark's seeds start at 0 (the default); to choose between
+    /// candidate policies without looking at the benchmark, evaluate them on validation
+    /// seeds, which start at 900000 (the trainer's validation evaluations use the same).
+    #[arg(long, default_value_t = 0)]
+    pub first_seed: u64,
     /// Output directory.
     #[arg(long, default_value = "reports/eval")]
     pub out: PathBuf,
@@ -81,6 +86,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         scenario: args.scenario.config(),
         uavs: args.uavs.clone(),
         episodes: args.episodes,
+        first_seed: args.first_seed,
         out: args.out.clone(),
         render: args.render,
     };

@@ -285,6 +285,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         scenario: ScenarioConfig::pathway_v1(),
         uavs: cfg.eval.uavs.clone(),
         episodes: cfg.eval.episodes,
+        first_seed: 0,
         out: out.join("eval"),
         render: true,
     };
