@@ -64,26 +64,31 @@ pub fn contenders(
         });
     }
     for path in models {
-        // Fail now, not after the baselines have run, on a missing or corrupt file.
-        RuntimePolicy::load(path)?;
         let mut name = path
             .file_stem()
             .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
         while out.iter().any(|n| n.name == name) {
             name.push('\'');
         }
-        let path = path.clone();
-        out.push(NamedController {
-            name,
-            make: Box::new(move || {
-                Ok(
-                    Box::new(DiscreteController::new(RuntimePolicy::load(&path)?))
-                        as Box<dyn Controller>,
-                )
-            }),
-        });
+        out.push(model_contender(name, path)?);
     }
     Ok(out)
+}
+
+/// The `.dsr` file at `path`, flown through the runtime, under `name`; loaded now, so a bad
+/// file fails before anything runs.
+pub fn model_contender(name: String, path: &std::path::Path) -> anyhow::Result<NamedController> {
+    RuntimePolicy::load(path)?;
+    let path = path.to_path_buf();
+    Ok(NamedController {
+        name,
+        make: Box::new(move || {
+            Ok(
+                Box::new(DiscreteController::new(RuntimePolicy::load(&path)?))
+                    as Box<dyn Controller>,
+            )
+        }),
+    })
 }
 
 /// Evaluates `controllers` at every N of `b`, prints the table, writes the CSV, the plots

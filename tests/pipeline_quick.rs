@@ -133,15 +133,42 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
         "student.dsr is neither candidate"
     );
 
+    // The shipped teacher is the pick among the last size's fine-tuned states, by its
+    // recorded validation figures, and the report and the card say which.
+    let pick: serde_json::Value = serde_json::from_str(&read(&out.join("pick/pick.json"))).unwrap();
+    let candidates = pick["candidates"].as_array().unwrap();
+    assert_eq!(candidates.len(), 2, "one run at N = 4, best and final");
+    let means: Vec<f64> = candidates
+        .iter()
+        .map(|c| c["mean_success"].as_f64().unwrap())
+        .collect();
+    let picked = pick["picked"].as_u64().unwrap() as usize;
+    assert!(means.iter().all(|&m| m <= means[picked]), "{pick}");
+    let file = match candidates[picked]["snapshot"].as_str().unwrap() {
+        "best" => "best.dsr",
+        other => {
+            assert_eq!(other, "final");
+            "model.dsr"
+        }
+    };
+    assert_eq!(
+        std::fs::read(out.join("models/teacher.dsr")).unwrap(),
+        std::fs::read(out.join("runs/transfer_n4_seed0").join(file)).unwrap()
+    );
+    assert!(read(&out.join("pick/metrics.csv")).contains("transfer_n4_seed0/best,3,2,"));
+    assert!(report.contains("## Shipped teacher"), "{report}");
+    let card = read(&out.join("models/teacher.MODEL_CARD.md"));
+    assert!(card.contains("`transfer_n4_seed0`"), "{card}");
+
     // Again on the same folder: nothing is retrained, and the report keeps the recorded
     // wall times of the first invocation.
     let second = pipeline(&out);
     assert!(second.status.success());
     let log = String::from_utf8_lossy(&second.stderr);
-    assert_eq!(log.matches(": already done").count(), 8, "{log}");
+    assert_eq!(log.matches(": already done").count(), 9, "{log}");
     let report = read(&out.join("report.md"));
     let tasks = report.split("## Tasks").nth(1).unwrap();
-    assert_eq!(tasks.matches(" s |").count(), 8, "{tasks}");
+    assert_eq!(tasks.matches(" s |").count(), 9, "{tasks}");
 }
 
 /// Every file under `root` (relative paths) but the wall-time records, which depend on the
@@ -231,8 +258,8 @@ fn planned_steps_and_report_only_write_the_local_report() {
     let plan: serde_json::Value = serde_json::from_str(&read(&plan_dir.join("plan.json"))).unwrap();
     assert_eq!(plan["format"], "dsrnet-pipeline-plan/1");
     let steps = plan["steps"].as_array().unwrap();
-    // 7 training runs, the distillation, the report.
-    assert_eq!(steps.len(), 9);
+    // 7 training runs, the pick, the distillation, the report.
+    assert_eq!(steps.len(), 10);
     assert!(read(&plan_dir.join("slurm.sh")).contains("--step"));
 
     // Before the steps have run, the report refuses and names what is missing.
@@ -263,7 +290,7 @@ fn planned_steps_and_report_only_write_the_local_report() {
     // Every step that ran recorded its time, and the report shows it.
     let report = read(&planned.join("report.md"));
     let tasks = report.split("## Tasks").nth(1).unwrap();
-    assert_eq!(tasks.matches(" s |").count(), 8, "{tasks}");
+    assert_eq!(tasks.matches(" s |").count(), 9, "{tasks}");
 
     let files = report_files(&local);
     assert_eq!(files, report_files(&planned));

@@ -31,6 +31,10 @@ pub struct PipelineConfig {
     pub distill: DistillConfig,
     /// The final evaluation.
     pub eval: FinalEval,
+    /// Ship a fine-tuned transfer run instead of the teacher run (default: the teacher run's
+    /// best snapshot is `models/teacher.dsr`, the policy the student is distilled from).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_teacher: Option<PickTeacher>,
     /// Training runs executed at once (each is single-threaded; default 2 for 2 cores).
     #[serde(default = "default_jobs")]
     pub jobs: usize,
@@ -39,6 +43,14 @@ pub struct PipelineConfig {
     /// batch holds 2,048 agents or more). The distillation reserves `jobs`, the report 1.
     #[serde(default = "default_cpus_per_run")]
     pub cpus_per_run: u32,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 fn default_jobs() -> usize {
@@ -99,6 +111,11 @@ pub struct TransferStudy {
     /// the report lists them as a difference between the arms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transfer_arm: Option<toml::Table>,
+    /// Plan the from-scratch twins (default true). `false` plans the transfer chain alone, for a
+    /// pipeline that ships a fine-tuned teacher ([`PickTeacher`]) and leaves the comparison
+    /// with scratch to a study of its own.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub scratch: bool,
     /// `dsrnet train` config keys set on the from-scratch runs only, e.g. `{ total_env_steps =
     /// 1_000_000, stop_at_success = 0.8 }`: a longer budget that ends at the threshold, so
     /// steps-to-threshold is measured rather than cut off by the transfer arm's budget. The
@@ -142,6 +159,21 @@ impl TransferStudy {
         cfg.validate().with_context(|| format!("transfer.{what}"))?;
         Ok(cfg)
     }
+}
+
+/// `[pick_teacher]`: the shipped teacher is picked, on validation seeds only, among the last
+/// curriculum size's transfer runs: each run's best snapshot (`best.dsr`) and final state
+/// (`model.dsr`) fly `episodes` validation episodes (seeds from 900,000) at every size of
+/// `uavs`, and the one with the highest mean success over those sizes becomes
+/// `models/teacher.dsr` (ties: the lower seed, then the best snapshot before the final state).
+/// The rule is the config's, fixed before any run, so the benchmark seeds never choose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PickTeacher {
+    /// Swarm sizes of the validation evaluation, e.g. `[16, 32]`.
+    pub uavs: Vec<usize>,
+    /// Validation episodes per candidate and size.
+    pub episodes: u64,
 }
 
 /// The final benchmark evaluation of teacher, student and baselines through the runtime.
@@ -229,6 +261,19 @@ impl PipelineConfig {
         }
         if self.jobs == 0 {
             bail!("jobs must be at least 1");
+        }
+        if let Some(p) = &self.pick_teacher {
+            if t.sizes.is_empty() {
+                bail!("pick_teacher picks among the last transfer size's runs; transfer.sizes is empty");
+            }
+            if p.uavs.is_empty() || p.uavs.contains(&0) || p.episodes == 0 {
+                bail!(
+                    "pick_teacher needs at least one swarm size (each ≥ 1) and one episode; found \
+                     uavs = {:?}, episodes = {}",
+                    p.uavs,
+                    p.episodes
+                );
+            }
         }
         if self.cpus_per_run == 0 {
             bail!("cpus_per_run must be at least 1");

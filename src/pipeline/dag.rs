@@ -8,6 +8,13 @@
 //! scratch n seed s                                                  (no dependencies)
 //! ```
 //!
+//! With `[pick_teacher]` the distillation waits instead for the pick, which waits for every
+//! transfer run at the last size and writes `models/teacher.dsr`:
+//!
+//! ```text
+//! transfer n_last seed 0, 1, … ── pick_teacher ── distill
+//! ```
+//!
 //! List order is the local executor's priority: the teacher first, the distillation as soon
 //! as the teacher is done, transfer chains before scratch runs (they are the longest paths).
 //! The benchmark evaluation and the report follow every step (`--report-only`).
@@ -34,12 +41,26 @@ pub struct Step<'a> {
 /// What a step does.
 #[derive(Clone, Copy, Debug)]
 pub enum Work<'a> {
-    /// The teacher's training run; its best snapshot becomes `models/teacher.dsr`.
-    Teacher(&'a RunSpec),
+    /// The teacher's training run; its best snapshot becomes `models/teacher.dsr` when it
+    /// `ships` (no `[pick_teacher]`).
+    Teacher {
+        /// The run.
+        spec: &'a RunSpec,
+        /// Whether its best snapshot is the shipped teacher.
+        ships: bool,
+    },
     /// A transfer or scratch run of the study.
     Train(&'a RunSpec),
+    /// The choice of `models/teacher.dsr` among these transfer runs' best and final states
+    /// on validation seeds (`[pick_teacher]`).
+    Pick(&'a [RunSpec]),
     /// The distillation of `models/teacher.dsr` into `models/student.dsr`.
     Distill,
+}
+
+/// The pick's folder in a report folder: its validation table and decision.
+pub fn pick_dir(out: &Path) -> PathBuf {
+    out.join("pick")
 }
 
 /// The shipped teacher in a report folder.
@@ -63,22 +84,30 @@ fn id_of(spec: &RunSpec) -> String {
         .map_or_else(|| spec.name.clone(), |s| s.to_string_lossy().into_owned())
 }
 
-/// The steps of `plan`, in priority order.
-pub fn steps(plan: &Plan) -> Vec<Step<'_>> {
-    let mut steps = vec![
-        Step {
-            id: id_of(&plan.teacher),
-            name: plan.teacher.name.clone(),
-            work: Work::Teacher(&plan.teacher),
-            deps: vec![],
+/// The id of the pick step.
+pub const PICK_STEP: &str = "pick_teacher";
+
+/// The steps of `plan`, in priority order; with `pick` the shipped teacher is picked among
+/// the last size's transfer runs (and the plan must have a transfer size).
+pub fn steps(plan: &Plan, pick: bool) -> Vec<Step<'_>> {
+    let distill = |dep: usize| Step {
+        id: "distill".into(),
+        name: "distill".into(),
+        work: Work::Distill,
+        deps: vec![dep],
+    };
+    let mut steps = vec![Step {
+        id: id_of(&plan.teacher),
+        name: plan.teacher.name.clone(),
+        work: Work::Teacher {
+            spec: &plan.teacher,
+            ships: !pick,
         },
-        Step {
-            id: "distill".into(),
-            name: "distill".into(),
-            work: Work::Distill,
-            deps: vec![0],
-        },
-    ];
+        deps: vec![],
+    }];
+    if !pick {
+        steps.push(distill(0));
+    }
     // A transfer run depends on the run whose best snapshot it starts from.
     let mut index_of_dir = std::collections::HashMap::new();
     index_of_dir.insert(plan.teacher.dir.as_path(), 0);
@@ -98,6 +127,21 @@ pub fn steps(plan: &Plan) -> Vec<Step<'_>> {
             });
         }
     }
+    if let Some((_, _, last, _)) = plan.study.last().filter(|_| pick) {
+        let deps = last
+            .iter()
+            .map(|spec| index_of_dir[spec.dir.as_path()])
+            .collect();
+        steps.push(Step {
+            id: PICK_STEP.into(),
+            name: "pick teacher".into(),
+            work: Work::Pick(last),
+            deps,
+        });
+        // The distillation reads what the pick writes; it stays after its dependency, so the
+        // list remains a topological order (slurm.sh submits in list order).
+        steps.push(distill(steps.len() - 1));
+    }
     for (_, _, _, scratch) in &plan.study {
         for spec in scratch {
             steps.push(Step {
@@ -115,7 +159,8 @@ impl Step<'_> {
     /// Files and folders the step reads (besides the pipeline config).
     pub fn inputs(&self, out: &Path) -> Vec<PathBuf> {
         match self.work {
-            Work::Teacher(spec) | Work::Train(spec) => spec.from.iter().cloned().collect(),
+            Work::Teacher { spec, .. } | Work::Train(spec) => spec.from.iter().cloned().collect(),
+            Work::Pick(runs) => runs.iter().map(|r| r.dir.clone()).collect(),
             Work::Distill => vec![teacher_model(out)],
         }
     }
@@ -123,8 +168,9 @@ impl Step<'_> {
     /// Files and folders the step writes.
     pub fn outputs(&self, out: &Path) -> Vec<PathBuf> {
         match self.work {
-            Work::Teacher(spec) => vec![spec.dir.clone(), teacher_model(out)],
-            Work::Train(spec) => vec![spec.dir.clone()],
+            Work::Teacher { spec, ships: true } => vec![spec.dir.clone(), teacher_model(out)],
+            Work::Teacher { spec, ships: false } | Work::Train(spec) => vec![spec.dir.clone()],
+            Work::Pick(_) => vec![pick_dir(out), teacher_model(out)],
             Work::Distill => vec![distill_dir(out), student_model(out)],
         }
     }
@@ -132,8 +178,10 @@ impl Step<'_> {
     /// The file whose presence means the step has finished.
     pub fn done_marker(&self, out: &Path) -> PathBuf {
         match self.work {
-            Work::Teacher(_) => teacher_model(out),
-            Work::Train(spec) => spec.dir.join(dsrnet_trainer::train::MODEL_FILE),
+            Work::Teacher { ships: true, .. } | Work::Pick(_) => teacher_model(out),
+            Work::Teacher { spec, ships: false } | Work::Train(spec) => {
+                spec.dir.join(dsrnet_trainer::train::MODEL_FILE)
+            }
             Work::Distill => student_model(out),
         }
     }
@@ -148,7 +196,7 @@ mod tests {
     fn transfer_chains_follow_their_seed_and_scratch_runs_wait_for_nothing() {
         let cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
         let p = plan(&cfg, Path::new("out")).unwrap();
-        let steps = steps(&p);
+        let steps = steps(&p, false);
         let ids: Vec<&str> = steps.iter().map(|s| s.id.as_str()).collect();
         assert_eq!(
             ids,
@@ -182,5 +230,42 @@ mod tests {
             steps[4].inputs(Path::new("out")),
             [Path::new("out/runs/transfer_n3_seed0/best.bin")]
         );
+    }
+
+    #[test]
+    fn a_picked_teacher_waits_for_the_last_size_and_the_distillation_for_the_pick() {
+        let mut cfg = PipelineConfig::from_toml_str(config::QUICK_TOML).unwrap();
+        cfg.transfer.scratch = false;
+        cfg.pick_teacher = Some(config::PickTeacher {
+            uavs: vec![4],
+            episodes: 2,
+        });
+        let p = plan(&cfg, Path::new("out")).unwrap();
+        let steps = steps(&p, true);
+        let ids: Vec<&str> = steps.iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "teacher_n2",
+                "transfer_n3_seed0",
+                "transfer_n3_seed1",
+                "transfer_n4_seed0",
+                PICK_STEP,
+                "distill"
+            ]
+        );
+        assert_eq!(steps[4].deps, [3]);
+        assert_eq!(steps[5].deps, [4]);
+        for (i, s) in steps.iter().enumerate() {
+            assert!(s.deps.iter().all(|&d| d < i), "{}", s.id);
+        }
+        // The teacher run no longer writes the shipped teacher; the pick does.
+        let out = Path::new("out");
+        assert_eq!(
+            steps[0].done_marker(out),
+            Path::new("out/runs/teacher_n2/model.dsr")
+        );
+        assert!(!steps[0].outputs(out).contains(&teacher_model(out)));
+        assert_eq!(steps[4].done_marker(out), teacher_model(out));
     }
 }

@@ -6,6 +6,8 @@
 //! ```text
 //! <out>/pipeline.toml        the config that ran
 //! <out>/runs/…               every training run (eval.csv, train.csv, best.dsr, …)
+//! <out>/pick/…               (with `[pick_teacher]`) the validation table and decision of
+//!                            which fine-tuned transfer run ships as the teacher
 //! <out>/distill/…            the distillation run and its report
 //! <out>/models/{teacher,student}.dsr
 //! <out>/curves_n<N>.svg      transfer vs scratch learning curves per swarm size
@@ -26,6 +28,7 @@ mod card;
 mod config;
 pub mod curves;
 mod dag;
+mod pick;
 mod planfile;
 mod report;
 mod runs;
@@ -205,16 +208,18 @@ pub fn plan(cfg: &PipelineConfig, out: &Path) -> anyhow::Result<Plan> {
                 from: Some(from),
                 cfg: transfer_cfg,
             });
-            scratch.push(RunSpec {
-                name: format!("scratch n{n} seed{s}"),
-                dir: runs.join(format!("scratch_n{n}_seed{s}")),
-                from: None,
-                cfg: TransferStudy::overridden(
-                    &stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates)?,
-                    t.scratch_arm.as_ref(),
-                    "scratch_arm",
-                )?,
-            });
+            if t.scratch {
+                scratch.push(RunSpec {
+                    name: format!("scratch n{n} seed{s}"),
+                    dir: runs.join(format!("scratch_n{n}_seed{s}")),
+                    from: None,
+                    cfg: TransferStudy::overridden(
+                        &stage(s, "scratch", base.epsilon_start, base.freeze_agent_updates)?,
+                        t.scratch_arm.as_ref(),
+                        "scratch_arm",
+                    )?,
+                });
+            }
         }
         study.push((n, prev_n, transfer, scratch));
         prev_n = n;
@@ -258,7 +263,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     if args.step.is_none() {
         warn_schedules(&plan);
     }
-    let steps = dag::steps(&plan);
+    let steps = dag::steps(&plan, cfg.pick_teacher.is_some());
     if let Some(id) = &args.step {
         return step::run_one(&cfg, out, &steps, id);
     }
@@ -292,7 +297,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let results = benchmark::run(&bench, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 
     // Every run is read once, for the cards and the report alike.
-    let summary = summary::Summary::build(&cfg, &plan, &results)?;
+    let summary = summary::Summary::build(&cfg, &plan, out, &results)?;
     write_cards(&cfg, &plan, &summary, out, &task_times, &results)?;
     let report = report::write(&report::Input {
         cfg: &cfg,
@@ -341,7 +346,7 @@ fn write_plan(cfg: &PipelineConfig, args: &PipelineArgs, dir: &Path) -> anyhow::
     std::fs::write(out.join("pipeline.toml"), cfg.to_toml_string()?)?;
     let plan = plan(cfg, &out)?;
     warn_schedules(&plan);
-    let steps = dag::steps(&plan);
+    let steps = dag::steps(&plan, cfg.pick_teacher.is_some());
     let inv = planfile::Invocation {
         cfg,
         quick: args.quick,
@@ -379,6 +384,80 @@ fn remember_times(
             (name, t)
         })
         .collect())
+}
+
+/// How a picked teacher was made: the teacher run, the curriculum that fine-tuned it and the
+/// validation pick.
+fn picked_teacher_provenance(
+    cfg: &PipelineConfig,
+    summary: &summary::Summary,
+    p: &pick::PickRecord,
+) -> String {
+    let r = &cfg.teacher;
+    let run = format!(
+        "{:?} with the N-invariant mixer, {} UAVs, seed {}, {} env steps, agent d_model {} / \
+         {} heads / MLP {:?}{}",
+        r.learner,
+        r.n_uavs,
+        r.seed,
+        with_thousands(r.total_env_steps),
+        r.agent.d_model,
+        r.agent.n_heads,
+        r.agent.mlp_hidden,
+        summary
+            .teacher
+            .best
+            .as_ref()
+            .map_or(String::new(), |b| format!(
+                " (best validation success {:.3} at {} env steps)",
+                b.success, b.env_steps
+            )),
+    );
+    let t = &cfg.transfer;
+    let mut sizes = format!("{}", cfg.teacher.n_uavs);
+    for (n, steps) in t.sizes.iter().zip(&t.steps) {
+        sizes += &format!(" → {n} ({} env steps)", with_thousands(*steps));
+    }
+    let mut keys = String::new();
+    if let Some(k) = &summary.both_arms {
+        keys += &format!(" Every fine-tuning run sets {k}.");
+    }
+    if let Some(k) = &summary.transfer_arm {
+        keys += &format!(" The transfer runs set {k}.");
+    }
+    let c = p.pick();
+    let per_size = c
+        .success
+        .iter()
+        .map(|(n, v, lo, hi)| format!("{v:.3} [{lo:.3}, {hi:.3}] at N = {n}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let last = t.sizes.last().copied().unwrap_or(cfg.teacher.n_uavs);
+    format!(
+        "`cargo run --release -- pipeline --config configs/pipeline.toml`: the pipeline's \
+         teacher run ({run}), fine-tuned by its transfer curriculum {sizes}, each size starting from {} of the size before, with \
+         ε from {}{}.{keys} This file is the {} of \
+         `{}`, picked by the config's fixed rule among the {} candidates at N = {last} (each \
+         run's best validation snapshot and final state): the highest mean success on {} \
+         validation episodes per size at N = {:?} (seeds {}..{}, never the benchmark's), \
+         {:.3}: {per_size}. Every candidate's figures: the pipeline report's \"Shipped \
+         teacher\" section and `pick/metrics.csv`.",
+        report::chain_source(summary.chain),
+        t.transfer_epsilon_start
+            .unwrap_or(cfg.teacher.epsilon_start),
+        match t.lr_warmup_updates.unwrap_or(cfg.teacher.lr_warmup_updates) {
+            0 => String::new(),
+            w => format!(" and a {w}-update learning-rate warm-up"),
+        },
+        c.snapshot.describe(),
+        c.run,
+        p.candidates.len(),
+        p.episodes,
+        p.uavs,
+        with_thousands(p.first_seed),
+        with_thousands(p.first_seed + p.episodes - 1),
+        c.mean_success,
+    )
 }
 
 /// The teacher's and the student's MODEL_CARD files next to them in `out/models`.
@@ -425,6 +504,19 @@ fn write_cards(
         time_of(&plan.teacher.name),
         cfg.jobs
     );
+    let (teacher_role, teacher_prov) = match &summary.pick {
+        None => (
+            "The QMIX teacher: the large policy the transfer study and the student start \
+             from. Runs on a companion computer; too large for a flight controller.",
+            teacher_prov,
+        ),
+        Some(p) => (
+            "The QMIX teacher, fine-tuned at a larger swarm size by the transfer curriculum: \
+             the large policy the student is distilled from. Runs on a companion computer; \
+             too large for a flight controller.",
+            picked_teacher_provenance(cfg, summary, p),
+        ),
+    };
     let d = &cfg.distill;
     let student_prov = format!(
         "Distilled from `teacher.dsr` by the same pipeline (its config's `[distill]` table; \
@@ -456,8 +548,7 @@ fn write_cards(
         &models,
         &card::Card {
             name: "teacher",
-            role: "The QMIX teacher: the large policy the transfer study and the student start \
-                   from. Runs on a companion computer; too large for a flight controller.",
+            role: teacher_role,
             provenance: teacher_prov,
             results,
             episodes: cfg.eval.episodes,

@@ -43,7 +43,7 @@ struct PlannedStep {
     id: String,
     /// Its name in the report's task table.
     name: String,
-    /// `teacher`, `train`, `distill` or `report`.
+    /// `teacher`, `train`, `pick`, `distill` or `report`.
     kind: &'static str,
     /// The command; argv[0] is `dsrnet`, to be replaced by the binary's path.
     argv: Vec<String>,
@@ -95,8 +95,10 @@ pub fn write(inv: &Invocation<'_>, steps: &[Step<'_>], dir: &Path) -> anyhow::Re
         .iter()
         .map(|s| {
             let (kind, num_cpus) = match s.work {
-                Work::Teacher(_) => ("teacher", inv.cfg.cpus_per_run),
+                Work::Teacher { .. } => ("teacher", inv.cfg.cpus_per_run),
                 Work::Train(_) => ("train", inv.cfg.cpus_per_run),
+                // The validation episodes run one after the other.
+                Work::Pick(_) => ("pick", 1),
                 // The distillation's final fits run on `jobs` threads.
                 Work::Distill => ("distill", inv.cfg.jobs as u32),
             };

@@ -11,6 +11,7 @@ use anyhow::Context;
 use dsrnet_sim::Metrics;
 
 use super::curves::{plot_curves, Spread};
+use super::pick::PickRecord;
 use super::summary::{ArmSettings, SizeSummary, Summary, TeacherSummary};
 use super::{ChainRule, PipelineConfig};
 
@@ -40,8 +41,11 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
         plot_size(r.out, size, s.threshold).context("drawing the learning curves")?;
     }
     let mut md = header(r);
-    md += &teacher_section(&s.teacher, s.threshold);
+    md += &teacher_section(&s.teacher, s.threshold, s.pick.is_none());
     md += &transfer_section(s);
+    if let Some(p) = &s.pick {
+        md += &pick_section(p);
+    }
     md += &distill_section(r.cfg, s);
     md += &benchmark_section(r.cfg, r.results);
     md += &tasks_section(&r.task_times);
@@ -67,12 +71,20 @@ fn plot_size(out: &Path, size: &SizeSummary, threshold: f64) -> anyhow::Result<(
     let n = size.n_uavs;
     plot_curves(
         &out.join(format!("curves_n{n}.svg")),
-        &format!(
-            "pathway-v1, {n} UAVs: transfer from {} vs scratch ({} / {} seeds)",
-            size.from_n_uavs,
-            size.transfer.curves.len(),
-            size.scratch.curves.len()
-        ),
+        &if size.scratch.curves.is_empty() {
+            format!(
+                "pathway-v1, {n} UAVs: transfer from {} ({} seeds)",
+                size.from_n_uavs,
+                size.transfer.curves.len()
+            )
+        } else {
+            format!(
+                "pathway-v1, {n} UAVs: transfer from {} vs scratch ({} / {} seeds)",
+                size.from_n_uavs,
+                size.transfer.curves.len(),
+                size.scratch.curves.len()
+            )
+        },
         &[
             ("transfer", &size.transfer.curves),
             ("scratch", &size.scratch.curves),
@@ -130,7 +142,8 @@ fn header(r: &Input<'_>) -> String {
     md
 }
 
-fn teacher_section(t: &TeacherSummary, threshold: f64) -> String {
+/// `ships`: the teacher run's best snapshot is `models/teacher.dsr` (no pick).
+fn teacher_section(t: &TeacherSummary, threshold: f64, ships: bool) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "## Teacher ({} UAVs)\n", t.n_uavs);
     let _ = writeln!(
@@ -146,8 +159,14 @@ fn teacher_section(t: &TeacherSummary, threshold: f64) -> String {
     if let Some(b) = &t.best {
         let _ = writeln!(
             md,
-            "Shipped snapshot (`models/teacher.dsr`): the best validation success, {:.3} \
-             [{:.3}, {:.3}] at {} env steps; final validation success {:.3}. Env steps to {}: {}.\n",
+            "{}: the best validation success, {:.3} [{:.3}, {:.3}] at {} env steps; final \
+             validation success {:.3}. Env steps to {}: {}.\n",
+            if ships {
+                "Shipped snapshot (`models/teacher.dsr`)"
+            } else {
+                "Best snapshot (the start of the transfer curriculum; a fine-tuned run ships, \
+                 see \"Shipped teacher\")"
+            },
             b.success,
             b.success_lo,
             b.success_hi,
@@ -193,16 +212,21 @@ fn arm_clauses(arms: Option<ArmSettings>) -> (String, String) {
     (explore, warmup)
 }
 
-fn transfer_section(s: &Summary) -> String {
-    let th = s.threshold;
-    let (explore, warmup) = arm_clauses(s.arms);
-    let source = match s.chain {
+/// Which state of a run the next size starts from, as the report and the cards say it.
+pub(super) fn chain_source(chain: ChainRule) -> &'static str {
+    match chain {
         ChainRule::Best => "the best validation snapshot",
         ChainRule::BestAfterWarmup => {
             "the best validation snapshot after its learning-rate warm-up and agent freeze"
         }
         ChainRule::Final => "the last state",
-    };
+    }
+}
+
+fn transfer_section(s: &Summary) -> String {
+    let th = s.threshold;
+    let (explore, warmup) = arm_clauses(s.arms);
+    let source = chain_source(s.chain);
     let mut keys = String::new();
     if let Some(k) = &s.both_arms {
         let _ = write!(keys, " Both arms also set {k}.");
@@ -234,6 +258,9 @@ fn transfer_section(s: &Summary) -> String {
             ("transfer", from.as_str(), &size.transfer),
             ("scratch", "", &size.scratch),
         ] {
+            if a.curves.is_empty() {
+                continue;
+            }
             let _ = writeln!(
                 md,
                 "| {} | {arm}{label} | {} | {} | {} | {} |",
@@ -266,6 +293,18 @@ fn transfer_section(s: &Summary) -> String {
 /// Transfer's mean env steps to θ against scratch's at one size.
 fn ratio_line(size: &SizeSummary, th: f64) -> String {
     let (n, budget) = (size.n_uavs, size.budget_env_steps);
+    if size.scratch.curves.is_empty() {
+        return match size.transfer.mean_steps_to_threshold {
+            Some(a) => format!(
+                "N = {n}: transfer reached {th} after {a:.0} env steps (mean over seeds); no \
+                 scratch arm in this pipeline (`transfer.scratch = false`)."
+            ),
+            None => format!(
+                "N = {n}: transfer did not reach {th} within {budget} env steps on every seed; \
+                 no scratch arm in this pipeline."
+            ),
+        };
+    }
     match (
         size.transfer.mean_steps_to_threshold,
         size.scratch.mean_steps_to_threshold,
@@ -295,6 +334,9 @@ fn paper_claim(size: Option<&SizeSummary>, th: f64) -> String {
     let Some(size) = size else {
         return "not measured here (no 16-UAV stage)".into();
     };
+    if size.scratch.curves.is_empty() {
+        return "not measured by this pipeline (no scratch arm)".into();
+    }
     let budget = size.budget_env_steps;
     match (
         size.transfer.mean_steps_to_threshold,
@@ -322,6 +364,47 @@ fn paper_claim(size: Option<&SizeSummary>, th: f64) -> String {
         // Scratch reached θ at step 0: no share to state.
         (Some(_), Some(_)) => "not measured here (no 16-UAV stage)".into(),
     }
+}
+
+/// Which fine-tuned run ships as the teacher: every candidate's validation success.
+fn pick_section(p: &PickRecord) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "## Shipped teacher\n");
+    let c = p.pick();
+    let _ = writeln!(
+        md,
+        "`models/teacher.dsr` is the {} of `{}`: of the candidates below (every transfer run \
+         at the last size, its best validation snapshot and its final state), the highest \
+         mean success on {} validation episodes per size (seeds {}..{}, never the \
+         benchmark's) at N = {:?}. The rule is the config's `[pick_teacher]`, fixed before \
+         the runs. Success with Wilson 95 % intervals:\n",
+        c.snapshot.describe(),
+        c.run,
+        p.episodes,
+        super::with_thousands(p.first_seed),
+        super::with_thousands(p.first_seed + p.episodes - 1),
+        p.uavs
+    );
+    let sizes: String = p.uavs.iter().map(|n| format!(" N = {n} |")).collect();
+    let rule: String = p.uavs.iter().map(|_| "---|").collect();
+    let _ = writeln!(md, "| run | state |{sizes} mean |\n|---|---|{rule}---|");
+    for (i, c) in p.candidates.iter().enumerate() {
+        let cells: String = c
+            .success
+            .iter()
+            .map(|(_, v, lo, hi)| format!(" {v:.3} [{lo:.3}, {hi:.3}] |"))
+            .collect();
+        let mark = if i == p.picked { " **(shipped)**" } else { "" };
+        let _ = writeln!(
+            md,
+            "| {} | {}{mark} |{cells} {:.3} |",
+            c.run,
+            c.snapshot.describe(),
+            c.mean_success
+        );
+    }
+    let _ = writeln!(md, "\nCSV: `pick/metrics.csv`.\n");
+    md
 }
 
 fn distill_section(cfg: &PipelineConfig, s: &Summary) -> String {

@@ -23,13 +23,22 @@ use super::PipelineConfig;
 /// Runs `step`; its wall time in seconds, or `None` when it was already done.
 pub fn execute(cfg: &PipelineConfig, out: &Path, step: &Step<'_>) -> anyhow::Result<Option<f64>> {
     match step.work {
-        Work::Teacher(spec) => {
+        Work::Teacher { spec, ships } => {
             let t = run_training(spec)?;
-            // The shipped teacher is the best validation snapshot.
-            copy(&spec.dir.join(BEST_MODEL_FILE), &teacher_model(out))?;
+            // The shipped teacher is the best validation snapshot (unless a pick ships).
+            if ships {
+                copy(&spec.dir.join(BEST_MODEL_FILE), &teacher_model(out))?;
+            }
             Ok(t)
         }
         Work::Train(spec) => run_training(spec),
+        Work::Pick(runs) => {
+            let rule = cfg
+                .pick_teacher
+                .as_ref()
+                .context("a pick step without [pick_teacher] in the config")?;
+            super::pick::run(rule, out, runs)
+        }
         Work::Distill => distill_teacher(cfg, out),
     }
 }

@@ -19,6 +19,7 @@ use dsrnet_trainer::best::BestSnapshot;
 use dsrnet_trainer::config::LearnerKind;
 
 use super::curves::{Curve, Spread};
+use super::pick::PickRecord;
 use super::runs::RunSpec;
 use super::{PipelineConfig, Plan};
 
@@ -44,6 +45,8 @@ pub struct Summary {
     pub sizes: Vec<SizeSummary>,
     /// Teacher and student success per evaluated N where both were evaluated.
     pub distill: Vec<DistillRow>,
+    /// With `[pick_teacher]`: which fine-tuned run ships as the teacher, and why.
+    pub pick: Option<PickRecord>,
 }
 
 /// The teacher run's figures.
@@ -171,10 +174,12 @@ impl ArmSummary {
 }
 
 impl Summary {
-    /// Reads every run of `plan` once and pairs teacher and student in `results`.
+    /// Reads every run of `plan` (and the pick, in `out`) once and pairs teacher and student
+    /// in `results`.
     pub fn build(
         cfg: &PipelineConfig,
         plan: &Plan,
+        out: &std::path::Path,
         results: &[(String, Metrics)],
     ) -> anyhow::Result<Summary> {
         let threshold = cfg.transfer.threshold;
@@ -250,6 +255,10 @@ impl Summary {
             scratch_arm: inline(&cfg.transfer.scratch_arm),
             sizes,
             distill,
+            pick: match cfg.pick_teacher {
+                Some(_) => Some(PickRecord::load(out)?),
+                None => None,
+            },
         })
     }
 }
