@@ -11,7 +11,8 @@ use anyhow::{bail, Context};
 use dsrnet_sim::baselines::Baseline;
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{
-    evaluate_seeds, run_episode, Controller, DiscreteController, Env, Metrics, ScenarioConfig,
+    evaluate_seeds, evaluate_seeds_with_crashes, run_episode, Controller, CrashKind, CrashTally,
+    DiscreteController, Env, Metrics, ScenarioConfig, EARLY_STEPS,
 };
 use dsrnet_trainer::progress::Progress;
 
@@ -36,6 +37,9 @@ pub struct Benchmark {
     /// Also draw and export the first episode (seed `first_seed`) of each controller at the
     /// largest N.
     pub render: bool,
+    /// Also count what every crashed UAV hit (floor, walls, pillars, balls) and write
+    /// `crashes.csv`.
+    pub crashes: bool,
 }
 
 /// A controller to evaluate: a report name and a factory (one fresh controller per N).
@@ -123,17 +127,35 @@ pub fn run(
         controllers.len() as u64 * b.uavs.len() as u64 * b.episodes,
     );
     let mut results = Vec::new();
+    let mut tallies = Vec::new();
     for nc in controllers {
         for &n in &b.uavs {
             progress.status(&format!("{} N={n}", nc.name));
             let mut ctl = (nc.make)()?;
-            let m = evaluate_seeds(&mut ctl, config, n, b.first_seed..end_seed, |_| {
-                progress.advance(1)
-            })?;
+            let seeds = b.first_seed..end_seed;
+            let m = if b.crashes {
+                let (m, t) = evaluate_seeds_with_crashes(&mut ctl, config, n, seeds, || {
+                    progress.advance(1)
+                })?;
+                tallies.push((nc.name.clone(), t));
+                m
+            } else {
+                evaluate_seeds(&mut ctl, config, n, seeds, |_| progress.advance(1))?
+            };
             results.push((nc.name.clone(), m));
         }
     }
     progress.finish();
+    if b.crashes {
+        println!("{}", crash_table(&tallies));
+        let path = b.out.join("crashes.csv");
+        let mut csv = format!("scenario,{}\n", CrashTally::CSV_HEADER);
+        for (name, t) in &tallies {
+            let _ = writeln!(csv, "{},{}", config.name, t.csv_row(name));
+        }
+        std::fs::write(&path, csv).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
 
     println!("seeds {}..{end_seed} at every swarm size", b.first_seed);
     println!("{}", table(config.name, &results));
@@ -168,6 +190,41 @@ pub fn run(
         }
     }
     Ok(results)
+}
+
+/// What crashed UAVs hit, per controller × N: % of all UAVs under test per kind.
+pub fn crash_table(tallies: &[(String, CrashTally)]) -> String {
+    let w = tallies
+        .iter()
+        .map(|(name, _)| name.len())
+        .max()
+        .unwrap_or(0)
+        .max("controller".len());
+    let mut s = format!(
+        "crashes: % of UAVs, by what they hit (obstacle_early: world crashes in the first {} \
+         steps)\n{:<w$} {:>4} {:>5} {:>7}",
+        EARLY_STEPS, "controller", "N", "eps", "uav"
+    );
+    for k in CrashKind::ALL {
+        let _ = write!(s, " {:>9}", k.name());
+    }
+    let _ = writeln!(s, " {:>14}", "obstacle_early");
+    for (name, t) in tallies {
+        let pct = |k: u64| 100.0 * k as f64 / t.uavs.max(1) as f64;
+        let _ = write!(
+            s,
+            "{:<w$} {:>4} {:>5} {:>7.2}",
+            name,
+            t.n_uavs,
+            t.episodes,
+            pct(t.uav_collisions)
+        );
+        for k in t.by_kind {
+            let _ = write!(s, " {:>9.2}", pct(k));
+        }
+        let _ = writeln!(s, " {:>14.2}", pct(t.early));
+    }
+    s
 }
 
 fn pct(p: &dsrnet_sim::Proportion) -> String {

@@ -60,6 +60,7 @@ pub mod baselines;
 mod collide;
 mod config;
 mod controller;
+mod crashes;
 mod env;
 mod error;
 mod faults;
@@ -81,6 +82,7 @@ mod tests;
 
 pub use config::{RewardConfig, Robustness, ScenarioConfig, MAX_LATENCY_STEPS, MAX_NOISE_SIGMA};
 pub use controller::{Controller, DiscreteController, DiscretePolicy};
+pub use crashes::{evaluate_seeds_with_crashes, CrashKind, CrashTally, EARLY_STEPS};
 pub use env::{Env, StepOutcome, UavEvent, UavRecord, UavStatus, GLOBAL_STATE_DIM, MAX_UAVS};
 pub use error::SimError;
 pub use metrics::{

@@ -83,6 +83,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         first_seed: 0,
         out: args.out.clone(),
         render: false,
+        crashes: false,
     };
     benchmark::run(&plan, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 

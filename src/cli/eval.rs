@@ -3,7 +3,7 @@
 //! ```text
 //! cargo run --release -- eval --controller straight --controller orca --uavs 2,4,8,16,32 --episodes 500
 //! ```
-//! Writes `<out>/metrics.csv`, and with `--render` the first episode of every controller at
+//! Writes `<out>/metrics.csv` (with `--crashes` also `<out>/crashes.csv`), and with `--render` the first episode of every controller at
 //! the largest N as `<out>/<controller>_n<N>_seed<first-seed>.svg` (top and side views) and `.json`.
 
 use std::path::PathBuf;
@@ -61,6 +61,11 @@ pub struct EvalArgs {
     /// Also draw and export the first episode of each controller at the largest N.
     #[arg(long)]
     pub render: bool,
+    /// Also count what every crashed UAV hit (floor, ceiling, side and end walls, pillars,
+    /// balls, and how many of those crashes came in the first 2.5 s): a table, and
+    /// `crashes.csv` beside `metrics.csv`.
+    #[arg(long)]
+    pub crashes: bool,
     /// Scenario: the frozen benchmark, or a robustness preset beside it (pathway-v1 with
     /// one assumption broken; docs/WORLD.md, "Robustness presets"). Every controller gets the
     /// same corrupted observations on the same seeds.
@@ -89,6 +94,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         first_seed: args.first_seed,
         out: args.out.clone(),
         render: args.render,
+        crashes: args.crashes,
     };
     benchmark::run(&plan, &controllers, &Bar::new(true, EPISODES_TEMPLATE)).map(|_| ())
 }

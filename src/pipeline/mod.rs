@@ -293,6 +293,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         first_seed: 0,
         out: out.join("eval"),
         render: true,
+        crashes: false,
     };
     let results = benchmark::run(&bench, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 

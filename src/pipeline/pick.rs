@@ -146,6 +146,7 @@ pub fn run(rule: &PickTeacher, out: &Path, runs: &[RunSpec]) -> anyhow::Result<O
         first_seed: FIRST_VALIDATION_SEED,
         out: pick_dir(out),
         render: false,
+        crashes: false,
     };
     let results = benchmark::run(&plan, &contenders, &Silent)?;
     let candidates: Vec<Candidate> = slots
