@@ -103,6 +103,16 @@ pub fn run(
     controllers: &[NamedController],
     progress: &dyn Progress,
 ) -> anyhow::Result<Vec<(String, Metrics)>> {
+    run_with_crashes(b, controllers, progress).map(|(results, _)| results)
+}
+
+/// [`run`], also returning the crash tallies (one per controller × N when `b.crashes`, none
+/// otherwise).
+pub fn run_with_crashes(
+    b: &Benchmark,
+    controllers: &[NamedController],
+    progress: &dyn Progress,
+) -> anyhow::Result<CrashResults> {
     if b.uavs.is_empty() {
         bail!("the benchmark needs at least one swarm size");
     }
@@ -189,8 +199,11 @@ pub fn run(
             println!("wrote {} and {}", svg.display(), json.display());
         }
     }
-    Ok(results)
+    Ok((results, tallies))
 }
+
+/// The metrics and the crash tallies of a benchmark, per controller × N.
+pub type CrashResults = (Vec<(String, Metrics)>, Vec<(String, CrashTally)>);
 
 /// What crashed UAVs hit, per controller × N: % of all UAVs under test per kind.
 pub fn crash_table(tallies: &[(String, CrashTally)]) -> String {

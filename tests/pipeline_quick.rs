@@ -101,7 +101,12 @@ fn quick_pipeline_writes_every_stage_and_resumes() {
             assert!(csv.contains(&row), "no {row} in\n{csv}");
         }
     }
+    // The same episodes' crash tally: one row per policy and size.
+    let crashes = read(&out.join("eval/crashes.csv"));
+    assert_eq!(crashes.lines().count(), 1 + 4 * 2, "{crashes}");
+    assert!(crashes.contains("pathway-v1,teacher,4,3,12,"), "{crashes}");
     let report = read(&out.join("report.md"));
+    assert!(report.contains("What the crashed UAVs hit"), "{report}");
     for section in [
         "## Teacher",
         "## Transfer vs scratch",

@@ -293,9 +293,10 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         first_seed: 0,
         out: out.join("eval"),
         render: true,
-        crashes: false,
+        crashes: true,
     };
-    let results = benchmark::run(&bench, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
+    let (results, crashes) =
+        benchmark::run_with_crashes(&bench, &controllers, &Bar::new(true, EPISODES_TEMPLATE))?;
 
     // Every run is read once, for the cards and the report alike.
     let summary = summary::Summary::build(&cfg, &plan, out, &results)?;
@@ -306,6 +307,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
         summary: &summary,
         task_times,
         results: &results,
+        crashes: &crashes,
         wall_s: t0.elapsed().as_secs_f64(),
         quick: args.quick,
     })?;

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use dsrnet_sim::Metrics;
+use dsrnet_sim::{CrashTally, Metrics};
 
 use super::curves::{plot_curves, Spread};
 use super::pick::PickRecord;
@@ -27,6 +27,8 @@ pub struct Input<'a> {
     pub task_times: Vec<(String, Option<f64>)>,
     /// (policy, metrics) per policy × N from the final evaluation.
     pub results: &'a [(String, Metrics)],
+    /// (policy, what its crashed UAVs hit) per policy × N, from the same episodes.
+    pub crashes: &'a [(String, CrashTally)],
     /// Wall time of this invocation.
     pub wall_s: f64,
     /// Whether these are the `--quick` budgets.
@@ -47,7 +49,7 @@ pub fn write(r: &Input<'_>) -> anyhow::Result<PathBuf> {
         md += &pick_section(p);
     }
     md += &distill_section(r.cfg, s);
-    md += &benchmark_section(r.cfg, r.results);
+    md += &benchmark_section(r.cfg, r.results, r.crashes);
     md += &tasks_section(&r.task_times);
     let path = r.out.join("report.md");
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
@@ -447,7 +449,11 @@ fn distill_section(cfg: &PipelineConfig, s: &Summary) -> String {
     md
 }
 
-fn benchmark_section(cfg: &PipelineConfig, results: &[(String, Metrics)]) -> String {
+fn benchmark_section(
+    cfg: &PipelineConfig,
+    results: &[(String, Metrics)],
+    crashes: &[(String, CrashTally)],
+) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -466,6 +472,14 @@ fn benchmark_section(cfg: &PipelineConfig, results: &[(String, Metrics)]) -> Str
         "![success](eval/success.svg) ![uav_uav_safe](eval/uav_uav_safe.svg) \
          ![uav_obstacle_safe](eval/uav_obstacle_safe.svg)\n\nCSV: `eval/metrics.csv`.\n"
     );
+    if !crashes.is_empty() {
+        let _ = writeln!(
+            md,
+            "What the crashed UAVs hit, on the same episodes (`eval/crashes.csv`; a UAV that \
+             hits a UAV and the world in one step counts in both):\n\n```text\n{}```\n",
+            crate::benchmark::crash_table(crashes)
+        );
+    }
     md
 }
 
