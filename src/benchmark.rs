@@ -50,8 +50,8 @@ pub struct NamedController {
     pub make: Box<dyn Fn() -> anyhow::Result<Box<dyn Controller>>>,
 }
 
-/// The `baselines` (each once), then every `.dsr` file in `models` (named by its file stem,
-/// primed when two share one); each model is loaded now, so a bad file fails before anything
+/// The `baselines` (each once), then every `.dsr` file in `models` (named by its file stem;
+/// when two share one, the later by its folder and stem, then primed); each model is loaded now, so a bad file fails before anything
 /// runs.
 pub fn contenders(
     baselines: &[Baseline],
@@ -68,9 +68,17 @@ pub fn contenders(
         });
     }
     for path in models {
-        let mut name = path
+        let stem = path
             .file_stem()
             .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
+        // Two files of one stem (`models/pathway-v1/student.dsr` beside an archived
+        // `student.dsr`) are told apart by their folders, then by primes.
+        let mut name = stem.clone();
+        if out.iter().any(|n| n.name == name) {
+            if let Some(dir) = path.parent().and_then(|d| d.file_name()) {
+                name = format!("{}/{stem}", dir.to_string_lossy());
+            }
+        }
         while out.iter().any(|n| n.name == name) {
             name.push('\'');
         }

@@ -109,3 +109,37 @@ fn eval_first_seed_runs_the_named_seeds() {
     assert_eq!(validation.lines().nth(1), Some(expected.as_str()));
     assert_ne!(validation, rows("0"));
 }
+
+/// Two models of one file name are told apart in the CSV by their folders.
+#[test]
+fn eval_names_same_stem_models_by_their_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let student = root.join("models/pathway-v1/student.dsr");
+    let other = dir.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::copy(&student, other.join("student.dsr")).unwrap();
+    let out = dir.path().join("eval");
+    dsrnet(&[
+        "eval",
+        "--model",
+        path(&student),
+        "--model",
+        path(&other.join("student.dsr")),
+        "--model",
+        path(&other.join("student.dsr")),
+        "--uavs",
+        "2",
+        "--episodes",
+        "1",
+        "--out",
+        path(&out),
+    ]);
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let names: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(names, ["student", "other/student", "other/student'"]);
+}
