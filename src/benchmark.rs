@@ -166,24 +166,22 @@ pub fn run_with_crashes(
     progress.finish();
     if b.crashes {
         println!("{}", crash_table(&tallies));
-        let path = b.out.join("crashes.csv");
-        let mut csv = format!("scenario,{}\n", CrashTally::CSV_HEADER);
-        for (name, t) in &tallies {
-            let _ = writeln!(csv, "{},{}", config.name, t.csv_row(name));
-        }
-        std::fs::write(&path, csv).with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {}", path.display());
+        write_csv(
+            &b.out.join("crashes.csv"),
+            CrashTally::CSV_HEADER,
+            config.name,
+            tallies.iter().map(|(name, t)| t.csv_row(name)),
+        )?;
     }
 
     println!("seeds {}..{end_seed} at every swarm size", b.first_seed);
     println!("{}", table(config.name, &results));
-    let csv_path = b.out.join("metrics.csv");
-    let mut csv = format!("scenario,{}\n", Metrics::CSV_HEADER);
-    for (name, m) in &results {
-        let _ = writeln!(csv, "{},{}", config.name, m.csv_row(name));
-    }
-    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
-    println!("wrote {}", csv_path.display());
+    write_csv(
+        &b.out.join("metrics.csv"),
+        Metrics::CSV_HEADER,
+        config.name,
+        results.iter().map(|(name, m)| m.csv_row(name)),
+    )?;
     if b.uavs.len() > 1 {
         for p in figures::write_metric_plots(&results, &b.out)? {
             println!("wrote {p}");
@@ -208,6 +206,22 @@ pub fn run_with_crashes(
         }
     }
     Ok((results, tallies))
+}
+
+/// Writes a CSV whose first column is the scenario, then says so.
+fn write_csv(
+    path: &std::path::Path,
+    header: &str,
+    scenario: &str,
+    rows: impl Iterator<Item = String>,
+) -> anyhow::Result<()> {
+    let mut csv = format!("scenario,{header}\n");
+    for row in rows {
+        let _ = writeln!(csv, "{scenario},{row}");
+    }
+    std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
+    println!("wrote {}", path.display());
+    Ok(())
 }
 
 /// The metrics and the crash tallies of a benchmark, per controller × N.
