@@ -227,14 +227,18 @@ fn write_csv(
 /// The metrics and the crash tallies of a benchmark, per controller × N.
 pub type CrashResults = (Vec<(String, Metrics)>, Vec<(String, CrashTally)>);
 
-/// What crashed UAVs hit, per controller × N: % of all UAVs under test per kind.
-pub fn crash_table(tallies: &[(String, CrashTally)]) -> String {
-    let w = tallies
-        .iter()
+/// Width of a table's controller column: its longest name, at least the header's.
+fn name_width<T>(rows: &[(String, T)]) -> usize {
+    rows.iter()
         .map(|(name, _)| name.len())
         .max()
         .unwrap_or(0)
-        .max("controller".len());
+        .max("controller".len())
+}
+
+/// What crashed UAVs hit, per controller × N: % of all UAVs under test per kind.
+pub fn crash_table(tallies: &[(String, CrashTally)]) -> String {
+    let w = name_width(tallies);
     let mut s = format!(
         "crashes: % of UAVs, by what they hit (obstacle_early: world crashes in the first {} \
          steps)\n{:<w$} {:>4} {:>5} {:>7}",
@@ -273,12 +277,7 @@ fn pct(p: &dsrnet_sim::Proportion) -> String {
 
 /// The metrics as a fixed-width text table (percentages with Wilson 95 % intervals).
 pub fn table(scenario: &str, results: &[(String, Metrics)]) -> String {
-    let w = results
-        .iter()
-        .map(|(name, _)| name.len())
-        .max()
-        .unwrap_or(0)
-        .max("controller".len());
+    let w = name_width(results);
     let mut s = format!(
         "{scenario}: % of UAVs (episode_success: % of episodes), Wilson 95% intervals\n\
          {:<w$} {:>3} {:>5}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:<19}  {:>7}  {:>7}\n",
