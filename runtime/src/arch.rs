@@ -70,7 +70,78 @@ pub(crate) mod id {
     pub const MLP: usize = 13;
 }
 
+/// How the attention pools the tokens (`docs/NETWORK.md`).
+///
+/// In a TOML config it is written `"shared"` or `"per-kind"`. In a `.dsr` file the choice is
+/// the format version: version 1 has no such field and is always [`Attention::Shared`];
+/// version 2 records it ([`Attention::code`]) after the rest of the spec.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Attention {
+    /// One softmax over all tokens, `e_0` and every entity (format version 1).
+    #[default]
+    Shared,
+    /// One softmax per entity kind, over `e_0` and that kind's entities, so a crowd of one
+    /// kind cannot drown the other; the two pooled outputs are concatenated, UAVs first, and
+    /// `attn.o.w` is `[d, 2d]` (format version 2).
+    PerKind,
+}
+
+impl Attention {
+    /// Number of token pools: 1 for [`Attention::Shared`], 2 for [`Attention::PerKind`].
+    pub const fn n_pools(self) -> usize {
+        match self {
+            Attention::Shared => 1,
+            Attention::PerKind => 2,
+        }
+    }
+
+    /// The value a version-2 spec records: 0 for shared, 1 for per-kind.
+    pub const fn code(self) -> u16 {
+        match self {
+            Attention::Shared => 0,
+            Attention::PerKind => 1,
+        }
+    }
+
+    /// The attention a version-2 spec's `code` names, if any.
+    pub const fn from_code(code: u16) -> Option<Self> {
+        match code {
+            0 => Some(Attention::Shared),
+            1 => Some(Attention::PerKind),
+            _ => None,
+        }
+    }
+
+    /// The `.dsr` format version the writer uses: 1 for shared (so those files stay
+    /// byte-identical to the files written before per-kind attention existed), 2 otherwise.
+    pub const fn format_version(self) -> u16 {
+        match self {
+            Attention::Shared => 1,
+            Attention::PerKind => 2,
+        }
+    }
+
+    /// The config spelling: `"shared"` or `"per-kind"`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Attention::Shared => "shared",
+            Attention::PerKind => "per-kind",
+        }
+    }
+}
+
+impl core::fmt::Display for Attention {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Sizes of a DSRNet agent network, as recorded in the model file.
+///
+/// Its serde form is the version-1 spec's architecture, which has no attention field
+/// (`attention` is skipped and reads back as [`Attention::Shared`]); the format layer writes
+/// and reads `attention` itself, as version 2 (`docs/FORMAT.md`).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Architecture {
     /// Token width `d`.
@@ -85,6 +156,9 @@ pub struct Architecture {
     pub d_ent: u16,
     /// Number of Q-values; must equal [`N_ACTIONS`].
     pub n_actions: u16,
+    /// How the attention pools the tokens; not part of the serde form (see above).
+    #[serde(skip)]
+    pub attention: Attention,
 }
 
 /// One tensor an architecture requires: its name and shape.
@@ -133,6 +207,7 @@ impl Architecture {
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
             n_actions: N_ACTIONS as u16,
+            attention: Attention::Shared,
         };
         arch.validate()?;
         Ok(arch)
@@ -156,7 +231,14 @@ impl Architecture {
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
             n_actions: N_ACTIONS as u16,
+            attention: Attention::Shared,
         }
+    }
+
+    /// The same sizes with `attention` pooling (`Architecture::student().with_attention(..)`).
+    pub fn with_attention(mut self, attention: Attention) -> Self {
+        self.attention = attention;
+        self
     }
 
     /// Checks the architecture against the runtime: feature and action sizes, capacities,
@@ -220,7 +302,8 @@ impl Architecture {
             &[d, d],
             &[d, d],
             &[d],
-            &[d, d],
+            // attn.o.w reads the concatenation of every pool's heads.
+            &[d, self.attention.n_pools() as u32 * d],
             &[d],
         ];
         let mut out = heapless::Vec::new();
@@ -269,17 +352,20 @@ impl Architecture {
     pub fn flops_per_forward(&self, n_entities: usize) -> u64 {
         let d = u64::from(self.d_model);
         let heads = u64::from(self.n_heads);
+        let pools = self.attention.n_pools() as u64;
         let n_tok = n_entities.min(MAX_ENTITIES) as u64 + 1;
+        // Tokens scored and pooled: every pool holds e_0, so per-kind scores it twice.
+        let n_scored = n_tok + pools - 1;
         let affine = |rows: u64, cols: u64| 2 * rows * cols;
         let mut flops = affine(d, u64::from(self.d_own))
             + (n_tok - 1) * affine(d, u64::from(self.d_ent))
             + affine(d, d) // q
             + affine(d, d) // r_h = W_k,hᵀ q_h over all heads
-            + heads * affine(n_tok, d) // scores
-            + heads * 3 * n_tok // softmax: max, exp, normalise
-            + heads * affine(n_tok, d) // pooling
-            + affine(d, d) // value projection over all heads
-            + affine(d, d); // output projection
+            + heads * affine(n_scored, d) // scores
+            + heads * 3 * n_scored // softmax: max, exp, normalise
+            + heads * affine(n_scored, d) // pooling
+            + pools * affine(d, d) // value projection over all heads and pools
+            + affine(d, pools * d); // output projection
         let mut fan_in = 2 * d;
         for &h in &self.mlp_hidden {
             flops += affine(u64::from(h), fan_in);
@@ -299,6 +385,27 @@ mod tests {
         assert_eq!(Architecture::student().param_count(), 4_057);
         assert_eq!(Architecture::teacher().validate(), Ok(()));
         assert_eq!(Architecture::student().validate(), Ok(()));
+    }
+
+    #[test]
+    fn per_kind_doubles_only_the_output_projection() {
+        let student = Architecture::student().with_attention(Attention::PerKind);
+        let teacher = Architecture::teacher().with_attention(Attention::PerKind);
+        // + d² each: attn.o.w is [d, 2d].
+        assert_eq!(student.param_count(), 4_057 + 16 * 16);
+        assert_eq!(teacher.param_count(), 53_065 + 64 * 64);
+        assert_eq!(student.param_count(), 4_313);
+        assert_eq!(teacher.param_count(), 57_161);
+        let t = student.expected_tensors();
+        assert_eq!(t.len(), 19);
+        assert_eq!(t[id::O_W].name, "attn.o.w");
+        assert_eq!(t[id::O_W].shape.as_slice(), &[16, 32]);
+        assert_eq!(student.validate(), Ok(()));
+        for a in [Attention::Shared, Attention::PerKind] {
+            assert_eq!(Attention::from_code(a.code()), Some(a));
+        }
+        assert_eq!(Attention::from_code(2), None);
+        assert!(student.flops_per_forward(8) > Architecture::student().flops_per_forward(8));
     }
 
     #[test]

@@ -3,9 +3,12 @@
 //! Single-query attention never projects the tokens: `q_h·(W_{k,h} t_j) = t_j·(W_{k,h}ᵀ q_h)`
 //! and `Σ_j α_hj (W_{v,h} t_j + b_{v,h}) = W_{v,h} (Σ_j α_hj t_j) + b_{v,h}` (the weights sum
 //! to one), so attention costs `O(d² + n·d·H)` rather than `O(n·d²)`.
+//!
+//! Per-kind attention ([`Attention::PerKind`]) runs the same per-head pooling twice with the
+//! same `r_h`, once over `[e_0, UAV tokens]` and once over `[e_0, obstacle tokens]`.
 
 use crate::action::N_ACTIONS;
-use crate::arch::{id, Architecture, MAX_MLP_LAYERS, MAX_TENSORS};
+use crate::arch::{id, Architecture, Attention, MAX_MLP_LAYERS, MAX_TENSORS};
 use crate::featurize::{Features, D_ENT, MAX_ENTITIES};
 use crate::format::validate::TensorRange;
 use crate::kernels::Kernels;
@@ -22,6 +25,7 @@ pub(crate) struct Dims {
     pub mlp: [usize; MAX_MLP_LAYERS],
     pub n_mlp: usize,
     pub inv_sqrt_d_head: f32,
+    pub attention: Attention,
 }
 
 impl Dims {
@@ -41,6 +45,7 @@ impl Dims {
             mlp,
             n_mlp: arch.mlp_hidden.len(),
             inv_sqrt_d_head: 1.0 / libm::sqrtf(d_head as f32),
+            attention: arch.attention,
         }
     }
 
@@ -119,7 +124,7 @@ impl<'w> Weights<'w> {
 /// compile-time constant ([`forward_fixed`]), so LLVM unrolls the per-row and per-head loops
 /// and drops the length logic of those tiny matrices. The copies run the same operations in
 /// the same order as the general one (only what the compiler knows differs), so the results
-/// are bit-identical (tested). Bare-metal targets (`target_os = "none"`) keep the one general
+/// are bit-identical (tested). Per-kind models always take the general copy. Bare-metal targets (`target_os = "none"`) keep the one general
 /// copy: their flash is too small for two more, and their decisions are the same anyway.
 pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     w: &Weights<'_>,
@@ -128,7 +133,7 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     b: &mut Buffers<D, H>,
 ) -> [f32; N_ACTIONS] {
     #[cfg(not(target_os = "none"))]
-    {
+    if dims.attention == Attention::Shared {
         let shape = (dims.d_model, dims.n_heads, dims.n_mlp, dims.mlp);
         if shape == (16, 2, 2, [32, 32, 0, 0]) {
             return forward_fixed::<K, D, H, 16, 2, 32, 32>(w, dims.inv_sqrt_d_head, f, b);
@@ -166,6 +171,7 @@ fn forward_fixed<
         mlp: [M0, M1, 0, 0],
         n_mlp: 2,
         inv_sqrt_d_head,
+        attention: Attention::Shared,
     };
     forward_dims::<K, D, H>(w, &dims, f, b)
 }
@@ -183,9 +189,6 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     let n_tok = n + 1;
     // Nested arrays read flat, rows of stride `d <= D`.
     let b_tokens = b.tokens.0.as_flattened_mut();
-    let b_keys = b.keys.0.as_flattened_mut();
-    let b_pooled = b.pooled.0.as_flattened_mut();
-    let b_z = b.z.0.as_flattened_mut();
 
     // 1. Tokens: the own token e_0, then the entities grouped by kind (UAVs, then
     //    obstacles; attention does not depend on token order), each group through its
@@ -226,32 +229,42 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     // 2. Query from the own token.
     let q = &mut b.query.0[..d];
     K::affine(w.q_w, w.q_b, e0, q, false);
+    let q = &b.query.0[..d];
 
-    // 3. Per head: reassociated key r_h, scores over all tokens, softmax, pooled token p_h,
-    //    then the value projection of the pooled token only.
-    for h in 0..dims.n_heads {
-        let head_rows = h * d_head..(h + 1) * d_head;
-        let head_block = h * d_head * d..(h + 1) * d_head * d;
-        let r = &mut b_keys[h * d..(h + 1) * d];
-        K::matvec_t(&w.k_w[head_block.clone()], &q[head_rows.clone()], r);
-        let alpha = &mut b.scores[h * n_tok..(h + 1) * n_tok];
-        K::matvec(tokens, r, alpha);
-        softmax_scaled(alpha, dims.inv_sqrt_d_head);
-        let p = &mut b_pooled[h * d..(h + 1) * d];
-        K::matvec_t(tokens, alpha, p);
-        K::affine(
-            &w.v_w[head_block],
-            &w.v_b[head_rows.clone()],
-            p,
-            &mut b.heads.0[head_rows],
-            false,
-        );
+    if dims.attention == Attention::PerKind {
+        // 3.–4. as below, one pool per kind (`attend_per_kind`).
+        attend_per_kind::<K, D, H>(w, dims, n_uav, n_tok, b);
+    } else {
+        let b_keys = b.keys.0.as_flattened_mut();
+        let b_pooled = b.pooled.0.as_flattened_mut();
+        let b_z = b.z.0.as_flattened_mut();
+        // 3. Per head: reassociated key r_h, scores over all tokens, softmax, pooled token p_h,
+        //    then the value projection of the pooled token only.
+        for h in 0..dims.n_heads {
+            let head_rows = h * d_head..(h + 1) * d_head;
+            let head_block = h * d_head * d..(h + 1) * d_head * d;
+            let r = &mut b_keys[h * d..(h + 1) * d];
+            K::matvec_t(&w.k_w[head_block.clone()], &q[head_rows.clone()], r);
+            let alpha = &mut b.scores[h * n_tok..(h + 1) * n_tok];
+            K::matvec(tokens, r, alpha);
+            softmax_scaled(alpha, dims.inv_sqrt_d_head);
+            let p = &mut b_pooled[h * d..(h + 1) * d];
+            K::matvec_t(tokens, alpha, p);
+            K::affine(
+                &w.v_w[head_block],
+                &w.v_b[head_rows.clone()],
+                p,
+                &mut b.heads.0[head_rows],
+                false,
+            );
+        }
+
+        // 4. z = [e_0; c], c = W_o concat_h(o_h) + b_o.
+        let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
+        z_own.copy_from_slice(e0);
+        K::affine(w.o_w, w.o_b, &b.heads.0[..d], z_c, false);
     }
-
-    // 4. z = [e_0; c], c = W_o concat_h(o_h) + b_o.
-    let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
-    z_own.copy_from_slice(e0);
-    K::affine(w.o_w, w.o_b, &b.heads.0[..d], z_c, false);
+    let b_z = b.z.0.as_flattened();
 
     // 5. MLP (relu), ping-ponging between the two hidden buffers, then the linear head.
     let [h0, h1] = &mut b.hidden.0;
@@ -285,6 +298,72 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     let mut out = [0.0; N_ACTIONS];
     K::affine(w.head_w, w.head_b, &last[..last_width], &mut out, false);
     out
+}
+
+/// Steps 3 and 4 of the forward for [`Attention::PerKind`]: the reassociated keys `r_h` once,
+/// then for each kind the per-head pooling of the shared path over `[e_0, that kind's
+/// tokens]`, then `z = [e_0; W_o [o_uav; o_obs] + b_o]`.
+///
+/// The tokens are `[e_0, UAVs, obstacles]` (step 1), so the UAV pool is rows `0 ..= n_uav`.
+/// For the obstacle pool, `e_0` is then copied over row `n_uav` (the last UAV token, no
+/// longer needed, or `e_0` itself when there is none), which makes rows `n_uav .. n_tok`
+/// read `[e_0, obstacles]`: no extra token buffer. Likewise `o` (2d) is built in `z` and `c`
+/// in the head buffer before `z` is filled, so per-kind needs no more scratch than shared.
+#[inline(always)]
+fn attend_per_kind<K: Kernels, const D: usize, const H: usize>(
+    w: &Weights<'_>,
+    dims: &Dims,
+    n_uav: usize,
+    n_tok: usize,
+    b: &mut Buffers<D, H>,
+) {
+    let (d, d_head) = (dims.d_model, dims.d_head);
+    let b_tokens = b.tokens.0.as_flattened_mut();
+    let b_keys = b.keys.0.as_flattened_mut();
+    let b_pooled = b.pooled.0.as_flattened_mut();
+    let b_z = b.z.0.as_flattened_mut();
+    let q = &b.query.0[..d];
+    for h in 0..dims.n_heads {
+        let head_rows = h * d_head..(h + 1) * d_head;
+        let head_block = h * d_head * d..(h + 1) * d_head * d;
+        K::matvec_t(
+            &w.k_w[head_block],
+            &q[head_rows],
+            &mut b_keys[h * d..(h + 1) * d],
+        );
+    }
+    // UAVs first, then obstacles: `o[k·d + h·d_h + i] = o_{k,h}[i]`.
+    let pools = [0..n_uav + 1, n_uav..n_tok];
+    for (kind, rows) in pools.into_iter().enumerate() {
+        if kind == 1 {
+            b_tokens.copy_within(0..d, n_uav * d);
+        }
+        let tokens = &b_tokens[rows.start * d..rows.end * d];
+        let n_pool = rows.len();
+        let o = &mut b_z[kind * d..(kind + 1) * d];
+        for h in 0..dims.n_heads {
+            let head_rows = h * d_head..(h + 1) * d_head;
+            let head_block = h * d_head * d..(h + 1) * d_head * d;
+            let alpha = &mut b.scores[h * n_pool..(h + 1) * n_pool];
+            K::matvec(tokens, &b_keys[h * d..(h + 1) * d], alpha);
+            softmax_scaled(alpha, dims.inv_sqrt_d_head);
+            let p = &mut b_pooled[h * d..(h + 1) * d];
+            K::matvec_t(tokens, alpha, p);
+            K::affine(
+                &w.v_w[head_block],
+                &w.v_b[head_rows.clone()],
+                p,
+                &mut o[head_rows],
+                false,
+            );
+        }
+    }
+    let c = &mut b.heads.0[..d];
+    K::affine(w.o_w, w.o_b, &b_z[..2 * d], c, false);
+    // Row 0 still holds e_0: it was only ever copied from.
+    let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
+    z_own.copy_from_slice(&b_tokens[..d]);
+    z_c.copy_from_slice(c);
 }
 
 #[cfg(test)]

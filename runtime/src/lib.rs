@@ -79,7 +79,8 @@ pub mod splitmix;
 
 pub use action::{Action, ACTION_SET_VERSION, ALL_ACTIONS, N_ACTIONS};
 pub use arch::{
-    Architecture, ExpectedTensor, Shape, MAX_D_MODEL, MAX_HEADS, MAX_HIDDEN, MAX_MLP_LAYERS,
+    Architecture, Attention, ExpectedTensor, Shape, MAX_D_MODEL, MAX_HEADS, MAX_HIDDEN,
+    MAX_MLP_LAYERS,
 };
 pub use featurize::{
     featurize, FallbackReason, Features, D_ENT, D_OWN, FEATURE_SPEC_VERSION, MAX_ENTITIES,

@@ -61,30 +61,43 @@ pub fn q_values(model: &Model<'_>, features: &Features) -> [f32; N_ACTIONS] {
         affine(w.v_w, Some(w.v_b), &tokens[j][..d], &mut values[j][..d]);
     }
 
-    let mut attended = [0.0f32; MAX_D_MODEL];
-    for h in 0..n_heads {
-        let rows = h * d_head..(h + 1) * d_head;
-        let mut scores = [0.0f32; MAX_TOKENS];
-        for j in 0..=n {
-            let dot: f32 = rows.clone().map(|i| q[i] * keys[j][i]).sum();
-            scores[j] = dot / libm::sqrtf(d_head as f32);
-        }
-        let max = scores[..=n]
-            .iter()
-            .fold(f32::NEG_INFINITY, |m, &s| m.max(s));
-        let mut sum = 0.0;
-        for s in &mut scores[..=n] {
-            *s = libm::expf(*s - max);
-            sum += *s;
-        }
-        for i in rows {
-            attended[i] = (0..=n).map(|j| scores[j] / sum * values[j][i]).sum();
+    // One pool of every token (shared), or one per kind, UAVs first, each with e_0 (per-kind).
+    let n_pools = dims.attention.n_pools();
+    let mut attended = [0.0f32; 2 * MAX_D_MODEL];
+    for pool in 0..n_pools {
+        let in_pool = |j: usize| j == 0 || n_pools == 1 || features.kinds[j - 1].index() == pool;
+        for h in 0..n_heads {
+            let rows = h * d_head..(h + 1) * d_head;
+            let mut scores = [0.0f32; MAX_TOKENS];
+            for j in (0..=n).filter(|&j| in_pool(j)) {
+                let dot: f32 = rows.clone().map(|i| q[i] * keys[j][i]).sum();
+                scores[j] = dot / libm::sqrtf(d_head as f32);
+            }
+            let max = (0..=n)
+                .filter(|&j| in_pool(j))
+                .fold(f32::NEG_INFINITY, |m, j| m.max(scores[j]));
+            let mut sum = 0.0;
+            for j in (0..=n).filter(|&j| in_pool(j)) {
+                scores[j] = libm::expf(scores[j] - max);
+                sum += scores[j];
+            }
+            for i in rows {
+                attended[pool * d + i] = (0..=n)
+                    .filter(|&j| in_pool(j))
+                    .map(|j| scores[j] / sum * values[j][i])
+                    .sum();
+            }
         }
     }
 
     let mut z = [0.0f32; 2 * MAX_D_MODEL];
     z[..d].copy_from_slice(&tokens[0][..d]);
-    affine(w.o_w, Some(w.o_b), &attended[..d], &mut z[d..2 * d]);
+    affine(
+        w.o_w,
+        Some(w.o_b),
+        &attended[..n_pools * d],
+        &mut z[d..2 * d],
+    );
 
     let mut x = [0.0f32; 2 * MAX_D_MODEL + crate::arch::MAX_HIDDEN];
     let mut width = 2 * d;

@@ -5,8 +5,8 @@ mod common;
 
 use common::{assert_close, model_bytes, random_entities, random_own, rng};
 use dsrnet_runtime::{
-    featurize, random_tensors, reference, write_model, Action, Architecture, Entity, EntityKind,
-    FallbackReason, Features, Model, Observation, Scratch, ALL_ACTIONS,
+    featurize, random_tensors, reference, write_model, Action, Architecture, Attention, Entity,
+    EntityKind, FallbackReason, Features, Model, Observation, Scratch, ALL_ACTIONS,
 };
 use proptest::prelude::*;
 use rand::seq::SliceRandom;
@@ -33,7 +33,12 @@ fn margin(q: &[f32]) -> f32 {
 #[test]
 fn decide_is_featurize_then_forward_then_argmax() {
     let mut scratch = Scratch::new();
-    for (arch, seed) in [(Architecture::student(), 3), (Architecture::teacher(), 4)] {
+    let per_kind = Architecture::student().with_attention(Attention::PerKind);
+    for (arch, seed) in [
+        (Architecture::student(), 3),
+        (Architecture::teacher(), 4),
+        (per_kind, 5),
+    ] {
         let model = Model::from_bytes_owned(&model_bytes(&arch, seed)).unwrap();
         let mut r = rng(seed);
         for n in [0, 1, 3, 8, 16, 17, 40] {

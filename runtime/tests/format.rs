@@ -177,12 +177,12 @@ fn wrong_magic_and_version_are_named() {
         LoadError::BadMagic { found: *b"GGUF" }
     );
     let mut b = bytes.clone();
-    b[4..6].copy_from_slice(&2u16.to_le_bytes());
+    b[4..6].copy_from_slice(&3u16.to_le_bytes());
     let err = load(&b).unwrap_err();
-    assert_eq!(err, LoadError::UnsupportedVersion { found: 2 });
+    assert_eq!(err, LoadError::UnsupportedVersion { found: 3 });
     assert_eq!(
         err.to_string(),
-        "unsupported .dsr format version: expected 1, found 2"
+        "unsupported .dsr format version: expected 1 or 2, found 3"
     );
 }
 

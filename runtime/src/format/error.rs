@@ -36,6 +36,11 @@ pub enum LoadError {
         /// The version found.
         found: u16,
     },
+    /// A version-2 spec names an attention kind this runtime does not know.
+    UnknownAttention {
+        /// The code found ([`crate::Attention::code`] knows 0 and 1).
+        found: u16,
+    },
     /// Header flags this runtime does not know (it knows none).
     UnsupportedFlags {
         /// The flags found.
@@ -204,8 +209,11 @@ impl fmt::Display for LoadError {
             ),
             UnsupportedVersion { found } => write!(
                 f,
-                "unsupported .dsr format version: expected {}, found {found}",
-                super::FORMAT_VERSION
+                "unsupported .dsr format version: expected 1 or 2, found {found}"
+            ),
+            UnknownAttention { found } => write!(
+                f,
+                "architecture attention: expected 0 (shared) or 1 (per-kind), found {found}"
             ),
             UnsupportedFlags { found } => {
                 write!(f, "unsupported header flags: expected 0x0000, found {found:#06x}")

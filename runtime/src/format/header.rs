@@ -3,7 +3,7 @@
 //! | bytes | field |
 //! |---|---|
 //! | 0..4 | magic `b"DSRN"` |
-//! | 4..6 | format version (u16) |
+//! | 4..6 | format version (u16): 1, or 2 for a spec that records the attention |
 //! | 6..8 | flags (u16, none defined: must be 0) |
 //! | 8..12 | spec section length (u32) |
 //! | 12..16 | tensor data length (u32, bytes) |
@@ -17,8 +17,13 @@ use crate::format::LoadError;
 
 /// File magic.
 pub const MAGIC: [u8; 4] = *b"DSRN";
-/// The format version this runtime reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The newest format version this runtime reads and writes. The writer uses the oldest
+/// version that can hold a model ([`crate::Attention::format_version`]): 1 for shared
+/// attention, 2 for per-kind; the reader takes every version in [`FORMAT_VERSIONS`].
+pub const FORMAT_VERSION: u16 = 2;
+/// Every format version this runtime reads: 1 (no attention field, shared attention) and 2
+/// (the spec ends with the attention kind).
+pub const FORMAT_VERSIONS: [u16; 2] = [1, 2];
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 20;
 /// Alignment of the tensor data's file offset, bytes.
@@ -27,6 +32,8 @@ pub const DATA_ALIGN: usize = 16;
 /// The parsed header and the section positions it implies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Header {
+    /// One of [`FORMAT_VERSIONS`].
+    pub version: u16,
     pub spec_len: u32,
     pub data_len: u32,
     pub crc: u32,
@@ -73,7 +80,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, LoadError> {
         return Err(LoadError::BadMagic { found: magic });
     }
     let version = u16_at(head, 4);
-    if version != FORMAT_VERSION {
+    if !FORMAT_VERSIONS.contains(&version) {
         return Err(LoadError::UnsupportedVersion { found: version });
     }
     let flags = u16_at(head, 6);
@@ -99,6 +106,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, LoadError> {
     }
     // Both fit in usize: they are at most `bytes.len()`.
     Ok(Header {
+        version,
         spec_len,
         data_len,
         crc,
@@ -107,12 +115,12 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, LoadError> {
     })
 }
 
-/// Header bytes for the given sections.
+/// Header bytes of a file of format `version` with the given sections.
 #[cfg(feature = "alloc")]
-pub(crate) fn encode(spec_len: u32, data_len: u32, crc: u32) -> [u8; HEADER_LEN] {
+pub(crate) fn encode(version: u16, spec_len: u32, data_len: u32, crc: u32) -> [u8; HEADER_LEN] {
     let mut h = [0u8; HEADER_LEN];
     h[..4].copy_from_slice(&MAGIC);
-    h[4..6].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    h[4..6].copy_from_slice(&version.to_le_bytes());
     h[6..8].copy_from_slice(&0u16.to_le_bytes());
     h[8..12].copy_from_slice(&spec_len.to_le_bytes());
     h[12..16].copy_from_slice(&data_len.to_le_bytes());

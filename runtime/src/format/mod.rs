@@ -1,7 +1,8 @@
 //! The `.dsr` model file: header, spec, tensor data; validation; the writer (`alloc`).
 //!
 //! Layout: a fixed little-endian [header](mod@header) (magic, version, flags, section lengths,
-//! CRC-32 over everything after it), the postcard-encoded [`ModelSpec`], zero padding to a
+//! CRC-32 over everything after it), the postcard-encoded [`ModelSpec`] (in version 2
+//! followed by the attention kind, [`crate::Attention::code`]), zero padding to a
 //! 16-byte file offset, then every tensor as little-endian f32, row-major (`W[out][in]`),
 //! in the order of [`crate::Architecture::expected_tensors`]. `docs/FORMAT.md` describes every
 //! byte, the spec's postcard encoding field by field, and the checks a file must pass.
@@ -17,7 +18,7 @@ pub(crate) mod validate;
 mod writer;
 
 pub use error::{LoadError, TensorName};
-pub use header::{DATA_ALIGN, FORMAT_VERSION, HEADER_LEN, MAGIC};
+pub use header::{DATA_ALIGN, FORMAT_VERSION, FORMAT_VERSIONS, HEADER_LEN, MAGIC};
 #[cfg(feature = "alloc")]
 pub use random::{random_model_bytes, random_tensors};
 pub use spec::{ModelSpec, TensorEntry};

@@ -4,6 +4,7 @@ use crate::action::ACTION_SET_VERSION;
 use crate::arch::{ExpectedTensor, MAX_TENSORS};
 use crate::featurize::FEATURE_SPEC_VERSION;
 use crate::format::header::{self, HEADER_LEN};
+use crate::format::spec::{self, SpecError};
 use crate::format::{LoadError, ModelSpec};
 
 /// Where one tensor lives, f32 elements from the start of the tensor data.
@@ -49,10 +50,12 @@ pub(crate) fn validate(bytes: &[u8]) -> Result<Validated, LoadError> {
     // 3. Spec, exactly filling its section, then zero padding.
     let spec_end = HEADER_LEN + h.spec_len as usize;
     let spec_bytes = bytes.get(HEADER_LEN..spec_end).unwrap_or_default();
-    let (spec, rest): (ModelSpec, &[u8]) =
-        postcard::take_from_bytes(spec_bytes).map_err(|_| LoadError::SpecDecode {
+    let (spec, rest) = spec::decode(h.version, spec_bytes).map_err(|e| match e {
+        SpecError::Decode => LoadError::SpecDecode {
             spec_len: h.spec_len,
-        })?;
+        },
+        SpecError::UnknownAttention(found) => LoadError::UnknownAttention { found },
+    })?;
     if !rest.is_empty() {
         return Err(LoadError::SpecTrailingBytes {
             spec_len: h.spec_len,

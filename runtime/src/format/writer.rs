@@ -8,6 +8,7 @@ use crate::action::ACTION_SET_VERSION;
 use crate::arch::Architecture;
 use crate::featurize::FEATURE_SPEC_VERSION;
 use crate::format::header::{self, HEADER_LEN};
+use crate::format::spec;
 use crate::format::validate::validate;
 use crate::format::{LoadError, ModelSpec, TensorEntry, TensorName};
 
@@ -150,12 +151,13 @@ pub fn write_model(arch: &Architecture, tensors: &[(&str, &[f32])]) -> Result<Ve
 }
 
 /// Encodes `spec` and `data` as a `.dsr` file with a correct header, padding and checksum,
-/// **without** checking that they agree.
+/// **without** checking that they agree. The format version follows the attention: 1 for
+/// shared, 2 for per-kind ([`crate::Attention::format_version`]).
 ///
 /// For tools and tests that need well-formed files with wrong contents (a bad shape, a NaN
 /// weight) to check that loading rejects them; use [`write_model`] otherwise.
 pub fn encode_raw(spec: &ModelSpec, data: &[f32]) -> Result<Vec<u8>, WriteError> {
-    let spec_bytes = postcard::to_allocvec(spec).map_err(|_| WriteError::Encode)?;
+    let (version, spec_bytes) = spec::encode(spec).map_err(|_| WriteError::Encode)?;
     let spec_len = u32::try_from(spec_bytes.len()).map_err(|_| WriteError::TooLarge)?;
     let data_len = data
         .len()
@@ -171,6 +173,6 @@ pub fn encode_raw(spec: &ModelSpec, data: &[f32]) -> Result<Vec<u8>, WriteError>
         out.extend_from_slice(&w.to_le_bytes());
     }
     let crc = super::crc32::hash(&out[HEADER_LEN..]);
-    out[..HEADER_LEN].copy_from_slice(&header::encode(spec_len, data_len, crc));
+    out[..HEADER_LEN].copy_from_slice(&header::encode(version, spec_len, data_len, crc));
     Ok(out)
 }
