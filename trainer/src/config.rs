@@ -502,6 +502,35 @@ mod tests {
     }
 
     #[test]
+    fn agent_attention_is_shared_unless_per_kind_is_asked_for() {
+        use dsrnet_runtime::Attention;
+        let cfg = TrainConfig::default();
+        assert_eq!(cfg.agent.attention, Attention::Shared);
+        // Shared is left out of the TOML, so older configs and checkpoints keep their bytes.
+        assert!(!cfg.to_toml_string().contains("attention"));
+        let agent = "[agent]\nd_model = 64\nn_heads = 4\nmlp_hidden = [128, 128]\n";
+        let with = |a: &str| format!("{agent}attention = \"{a}\"\n");
+        let pk = TrainConfig::from_toml_str(&with("per-kind")).unwrap();
+        assert_eq!(pk.agent.attention, Attention::PerKind);
+        assert_eq!((pk.agent.d_model, pk.agent.n_heads), (64, 4));
+        let text = pk.to_toml_string();
+        assert!(text.contains("attention = \"per-kind\""), "{text}");
+        assert_eq!(TrainConfig::from_toml_str(&text).unwrap(), pk);
+        assert_eq!(TrainConfig::from_toml_str(&with("shared")).unwrap(), cfg);
+        assert_eq!(TrainConfig::from_toml_str(agent).unwrap(), cfg);
+        match TrainConfig::from_toml_str(&with("per_kind")) {
+            Err(e @ ConfigError::Toml(_)) => {
+                let m = e.to_string();
+                assert!(
+                    m.contains("per_kind") && m.contains("`shared`") && m.contains("`per-kind`"),
+                    "{m}"
+                );
+            }
+            other => panic!("attention = per_kind accepted: {other:?}"),
+        }
+    }
+
+    #[test]
     fn unknown_fields_and_bad_values_are_errors() {
         assert!(matches!(
             TrainConfig::from_toml_str("n_uav = 2"),

@@ -43,6 +43,7 @@ fn distillation_gradient_through_the_student_matches_finite_differences() {
         d_model: 8,
         n_heads: 2,
         mlp_hidden: vec![8],
+        attention: dsrnet_runtime::Attention::Shared,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let samples: Vec<Sample> = [3, 0, 5, 1, 16]

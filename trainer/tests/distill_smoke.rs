@@ -42,6 +42,7 @@ fn tiny_cfg() -> DistillConfig {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![16],
+            attention: dsrnet_runtime::Attention::Shared,
         },
         ..DistillConfig::default()
     }

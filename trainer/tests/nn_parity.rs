@@ -2,8 +2,8 @@
 //! Q-values from the same weights (exported through the runtime's writer) to 1e-5.
 
 use dsrnet_runtime::{
-    featurize, Entity, EntityKind, Features, Model, Observation, OwnState, Scratch, MAX_ENTITIES,
-    N_ACTIONS,
+    featurize, Attention, Entity, EntityKind, Features, Model, Observation, OwnState, Scratch,
+    MAX_ENTITIES, N_ACTIONS,
 };
 use dsrnet_trainer::nn::{AgentBatch, DsrNet, DsrNetConfig, ParametersExt};
 use rand::{Rng, SeedableRng};
@@ -115,12 +115,42 @@ fn student_matches_the_runtime_on_featurized_observations() {
         d_model: 24,
         n_heads: 3,
         mlp_hidden: vec![40, 20, 16],
+        attention: dsrnet_runtime::Attention::Shared,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let feats: Vec<Features> = (0..40)
         .map(|_| random_observation_features(&mut rng))
         .collect();
     assert_parity(&net, &feats);
+}
+
+#[test]
+fn per_kind_networks_match_the_runtime_and_export_as_version_2() {
+    let per_kind = |cfg: DsrNetConfig| DsrNetConfig {
+        attention: Attention::PerKind,
+        ..cfg
+    };
+    for (seed, cfg) in [
+        (11, per_kind(DsrNetConfig::teacher())),
+        (12, per_kind(DsrNetConfig::student())),
+    ] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let net = DsrNet::init(&cfg, &mut rng).unwrap();
+        let mut feats: Vec<Features> = (0..40)
+            .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
+            .collect();
+        feats.extend((0..40).map(|_| random_observation_features(&mut rng)));
+        assert_parity(&net, &feats);
+        let bytes = net.export_dsr().unwrap();
+        assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
+        let model = Model::from_bytes_owned(&bytes).unwrap();
+        assert_eq!(model.architecture().attention, Attention::PerKind);
+        assert_eq!(DsrNet::from_model(&model).unwrap(), net);
+    }
+    // Shared networks still export as version 1.
+    let net = DsrNet::init(&DsrNetConfig::student(), &mut ChaCha8Rng::seed_from_u64(13)).unwrap();
+    let bytes = net.export_dsr().unwrap();
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 1);
 }
 
 #[test]
@@ -140,6 +170,7 @@ fn export_rejects_sizes_beyond_the_runtime() {
         d_model: 8,
         n_heads: 2,
         mlp_hidden: vec![300],
+        attention: dsrnet_runtime::Attention::Shared,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     assert!(net.export_dsr().is_err());

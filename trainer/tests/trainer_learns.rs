@@ -25,6 +25,7 @@ fn easy() -> TrainConfig {
             d_model: 16,
             n_heads: 2,
             mlp_hidden: vec![32],
+            attention: dsrnet_runtime::Attention::Shared,
         },
         mixer: MixerNetConfig {
             d_embed: 8,

@@ -461,4 +461,19 @@ mod tests {
         );
         assert!(parse_student_spec("/no/such/file.toml").is_err());
     }
+
+    #[test]
+    fn the_student_can_use_per_kind_attention() {
+        let cfg = DistillConfig::from_toml_str(
+            "[student]\nd_model = 16\nn_heads = 2\nmlp_hidden = [32, 32]\nattention = \"per-kind\"\n",
+        )
+        .unwrap();
+        assert_eq!(cfg.student.attention, dsrnet_runtime::Attention::PerKind);
+        assert_eq!(DistillConfig::from_toml_str(&cfg.to_toml()).unwrap(), cfg);
+        assert_eq!(
+            DistillConfig::default().student.attention,
+            dsrnet_runtime::Attention::Shared
+        );
+        assert!(DistillConfig::from_toml_str("[student]\nattention = \"both\"\n").is_err());
+    }
 }

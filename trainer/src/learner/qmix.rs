@@ -296,6 +296,7 @@ mod tests {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![8],
+            attention: dsrnet_runtime::Attention::Shared,
         };
         let mcfg = MixerConfig {
             d_state: 10,

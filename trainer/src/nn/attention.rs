@@ -18,7 +18,14 @@
 //! `ds_hj = α_hj (dα_hj − Σ_k α_hk dα_hk)`, `dt_j += α_hj dp_h + ds_hj r_h / √d_h`,
 //! `dr_h = Σ_j ds_hj t_j / √d_h`, `dW_{k,h} += q_hᵀ dr_h`, `dq_h = W_{k,h} dr_h`.
 //! A row with no present token pools to zero (the own token is always present in DSRNet).
+//!
+//! Per-kind attention ([`Attention::PerKind`]) pools each agent twice: the caller passes two
+//! token rows per agent (`pools` = 2), both holding every token, the first masked to e_0 and
+//! the UAVs, the second to e_0 and the obstacles. Every step above then runs unchanged over
+//! those rows, so `concat_h o_h` of an agent's two rows, read back to back, is
+//! `o = [o_uav ; o_obs]` (2d), and `W_o` is (d, 2d). Shared attention has one row per agent.
 
+use dsrnet_runtime::Attention;
 use rand::Rng;
 
 use super::kernels::{
@@ -32,6 +39,8 @@ use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
 #[derive(Clone, Debug, PartialEq)]
 pub struct AttentionPool {
     n_heads: usize,
+    /// One token row per agent (shared) or two (per-kind); `o` reads `n_pools · d` values.
+    attention: Attention,
     q: Linear,
     /// W_k, (d, d) row-major; no bias (it cancels in the softmax).
     k_w: Vec<f32>,
@@ -42,6 +51,7 @@ pub struct AttentionPool {
 /// What attention saves for backward.
 #[derive(Clone, Debug, Default)]
 pub struct AttentionCache {
+    /// Token rows: agents × pools.
     batch: usize,
     n_tok: usize,
     /// q, (batch, d).
@@ -52,7 +62,7 @@ pub struct AttentionCache {
     alpha: Vec<f32>,
     /// p, (batch, H, d).
     p: Vec<f32>,
-    /// concat_h o_h, (batch, d).
+    /// concat_h o_h, (batch, d) = (agents, pools · d).
     o: Vec<f32>,
     /// Input copy, kept only by [`AttentionPool::forward`].
     tokens: Vec<f32>,
@@ -87,7 +97,8 @@ impl AttentionCache {
 }
 
 impl AttentionPool {
-    /// Attention from given weights: q, v, o are (d → d) layers, `k_w` is W_k (d, d).
+    /// Attention from given weights: q, v are (d → d) layers, `k_w` is W_k (d, d), o is
+    /// (d → d) for shared attention and (2d → d) for per-kind, which is how it is told apart.
     pub fn new(
         n_heads: usize,
         q: Linear,
@@ -96,11 +107,17 @@ impl AttentionPool {
         o: Linear,
     ) -> Result<Self, ParamError> {
         let d = q.d_out();
-        for (name, l) in [("attn.q", &q), ("attn.v", &v), ("attn.o", &o)] {
-            if l.d_in() != d || l.d_out() != d {
+        let attention = if o.d_in() == 2 * d && d > 0 {
+            Attention::PerKind
+        } else {
+            Attention::Shared
+        };
+        let o_in = attention.n_pools() * d;
+        for (name, l, d_in) in [("attn.q", &q, d), ("attn.v", &v, d), ("attn.o", &o, o_in)] {
+            if l.d_in() != d_in || l.d_out() != d {
                 return Err(ParamError::BadTensor {
                     name,
-                    expected: d * d,
+                    expected: d_in * d,
                     found: l.d_in() * l.d_out(),
                 });
             }
@@ -121,6 +138,7 @@ impl AttentionPool {
         }
         Ok(AttentionPool {
             n_heads,
+            attention,
             q,
             k_w,
             v,
@@ -128,8 +146,20 @@ impl AttentionPool {
         })
     }
 
-    /// Random weights for `d` = d_model and `n_heads` heads (`n_heads` must divide `d`).
+    /// Random weights for `d` = d_model and `n_heads` heads (`n_heads` must divide `d`),
+    /// shared attention.
     pub fn init<R: Rng + ?Sized>(d: usize, n_heads: usize, rng: &mut R) -> Self {
+        Self::init_with(d, n_heads, Attention::Shared, rng)
+    }
+
+    /// Random weights as [`AttentionPool::init`] for either attention; the draws are the same
+    /// up to `W_o`, which per-kind draws at fan-in 2d.
+    pub fn init_with<R: Rng + ?Sized>(
+        d: usize,
+        n_heads: usize,
+        attention: Attention,
+        rng: &mut R,
+    ) -> Self {
         assert!(
             n_heads > 0 && d % n_heads == 0,
             "n_heads {n_heads} must divide d {d}"
@@ -137,9 +167,10 @@ impl AttentionPool {
         let q = Linear::init(d, d, rng);
         let k_w = uniform_fan_in(d * d, d, rng);
         let v = Linear::init(d, d, rng);
-        let o = Linear::init(d, d, rng);
+        let o = Linear::init(attention.n_pools() * d, d, rng);
         AttentionPool {
             n_heads,
+            attention,
             q,
             k_w,
             v,
@@ -157,22 +188,33 @@ impl AttentionPool {
         self.n_heads
     }
 
-    /// Pools `tokens` (batch, n_tok, d) under `mask` (batch, n_tok) into (batch, d).
+    /// Shared or per-kind pooling.
+    pub fn attention(&self) -> Attention {
+        self.attention
+    }
+
+    /// Token rows per agent: 1 (shared) or 2 (per-kind; UAV pool, then obstacle pool).
+    pub fn n_pools(&self) -> usize {
+        self.attention.n_pools()
+    }
+
+    /// Pools `tokens` (batch, n_tok, d) under `mask` (batch, n_tok) into
+    /// (batch / [`AttentionPool::n_pools`], d).
     pub fn forward(
         &self,
         tokens: &[f32],
         n_tok: usize,
         mask: &[bool],
     ) -> (Vec<f32>, AttentionCache) {
-        let batch = mask.len() / n_tok;
+        let agents = mask.len() / n_tok / self.n_pools();
         let d = self.d();
-        let mut out = vec![0.0; batch * d];
+        let mut out = vec![0.0; agents * d];
         let mut cache = AttentionCache::default();
         self.forward_into(
             tokens,
             n_tok,
             mask,
-            ViewMut::new(&mut out, batch, d),
+            ViewMut::new(&mut out, agents, d),
             &mut cache,
         );
         cache.tokens = tokens.to_vec();
@@ -188,7 +230,7 @@ impl AttentionPool {
         grads: &mut AttentionPool,
     ) -> Vec<f32> {
         let mut dt = vec![0.0; cache.tokens.len()];
-        let dc = View::new(dc, cache.batch, self.d());
+        let dc = View::new(dc, cache.batch / self.n_pools(), self.d());
         let mut scratch = AttentionScratch::default();
         self.backward_into(
             cache,
@@ -202,7 +244,8 @@ impl AttentionPool {
         dt
     }
 
-    /// Forward writing c into `out` (batch, d), which may be a column block of a wider buffer.
+    /// Forward writing c into `out` (agents, d), which may be a column block of a wider
+    /// buffer; `tokens` and `mask` hold [`AttentionPool::n_pools`] rows per agent.
     pub fn forward_into(
         &self,
         tokens: &[f32],
@@ -215,7 +258,9 @@ impl AttentionPool {
         let batch = mask.len() / n_tok;
         assert_eq!(mask.len(), batch * n_tok, "mask shape");
         assert_eq!(tokens.len(), batch * n_tok * d, "token shape");
-        assert_eq!((out.rows(), out.cols()), (batch, d), "output shape");
+        let pools = self.n_pools();
+        assert_eq!(batch % pools, 0, "token rows: {pools} per agent");
+        assert_eq!((out.rows(), out.cols()), (batch / pools, d), "output shape");
         // 1.–2. q and r.
         self.project_query(tokens, n_tok, batch, cache);
         // 3. Scores, softmax and pooling per row, all heads at once.
@@ -229,8 +274,9 @@ impl AttentionPool {
         });
         // 4. o.
         self.project_values(batch, cache);
-        // 5. c = W_o o + b_o.
-        self.o.forward_into(View::new(&cache.o, batch, d), out.rb());
+        // 5. c = W_o o + b_o, o read as (agents, pools · d): an agent's rows back to back.
+        self.o
+            .forward_into(View::new(&cache.o, batch / pools, pools * d), out.rb());
     }
 
     /// What [`AttentionPool::forward_into`] saves for backward, rebuilt from the tokens and
@@ -327,15 +373,17 @@ impl AttentionPool {
         let (d, n_heads) = (self.d(), self.n_heads);
         let d_h = d / n_heads;
         let (batch, n_tok) = (cache.batch, cache.n_tok);
-        assert_eq!((dc.rows(), dc.cols()), (batch, d), "dc shape");
+        let pools = self.n_pools();
+        let agents = batch / pools;
+        assert_eq!((dc.rows(), dc.cols()), (agents, d), "dc shape");
         assert_eq!(dtokens.len(), batch * n_tok * d, "dtokens shape");
 
-        // 5. c = W_o o + b_o
-        let o = View::new(&cache.o, batch, d);
+        // 5. c = W_o o + b_o, o as (agents, pools · d)
+        let o = View::new(&cache.o, agents, pools * d);
         self.o.backward_params(o, dc, &mut grads.o);
         let d_o = sized(&mut scratch.d_o, batch * d, false);
         self.o
-            .backward_input_into(dc, ViewMut::new(d_o, batch, d), false);
+            .backward_input_into(dc, ViewMut::new(d_o, agents, pools * d), false);
         // 4. o_h = W_{v,h} p_h + b_{v,h}
         let d_o = View::new(d_o, batch, d);
         add_col_sums(&mut grads.v.b, d_o);
@@ -733,6 +781,82 @@ mod tests {
         }
         let (after, _) = att.forward(&tokens, n_tok, &mask);
         assert_eq!(before, after);
+    }
+
+    /// Three agents as per-kind input: each agent's 5 tokens twice, the UAV copy's mask then
+    /// the obstacle copy's (agent 1 senses no obstacle, agent 2 no UAV).
+    fn setup_per_kind() -> (AttentionPool, Vec<f32>, Vec<bool>, usize) {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let (d, heads, n_tok) = (8, 2, 5);
+        let att = AttentionPool::init_with(d, heads, Attention::PerKind, &mut rng);
+        let mut tokens = Vec::new();
+        for _ in 0..3 {
+            let agent = rand_vec(n_tok * d, 1.0, &mut rng);
+            tokens.extend_from_slice(&agent);
+            tokens.extend_from_slice(&agent);
+        }
+        let mask = [
+            [true, true, false, true, false],
+            [true, false, true, false, true],
+            [true, true, true, false, false],
+            [true, false, false, false, false],
+            [true, false, false, false, false],
+            [true, true, false, true, false],
+        ]
+        .concat();
+        (att, tokens, mask, n_tok)
+    }
+
+    #[test]
+    fn per_kind_output_reads_both_pools_of_an_agent() {
+        let (att, tokens, mask, n_tok) = setup_per_kind();
+        assert_eq!(att.n_pools(), 2);
+        let (c, cache) = att.forward(&tokens, n_tok, &mask);
+        assert_eq!(c.len(), 3 * 8);
+        assert_eq!(cache.alpha().len(), 6 * 2 * n_tok);
+        // c = W_o [o_uav ; o_obs] + b_o from the cached per-row o.
+        for b in 0..3 {
+            let (want, _) = att.o.forward(&cache.o[b * 16..(b + 1) * 16]);
+            for (x, y) in c[b * 8..(b + 1) * 8].iter().zip(&want) {
+                assert!((x - y).abs() < 1e-5, "agent {b}: {x} vs {y}");
+            }
+        }
+        // Each row's o is the shared pooling of that row (same q/k/v, W_o aside).
+        let shared = AttentionPool::new(
+            2,
+            att.q.clone(),
+            att.k_w.clone(),
+            att.v.clone(),
+            Linear::init(8, 8, &mut ChaCha8Rng::seed_from_u64(1)),
+        )
+        .unwrap();
+        let mut sc = AttentionCache::default();
+        let mut out = vec![0.0; 6 * 8];
+        shared.forward_into(&tokens, n_tok, &mask, ViewMut::new(&mut out, 6, 8), &mut sc);
+        assert_eq!(sc.o, cache.o);
+    }
+
+    // Checks dL/dθ and dL/dT of L = Σ c ⊙ attn(T; masks) for per-kind pooling: q/k/v get
+    // gradient from both pools, W_o (d, 2d) from both halves.
+    #[test]
+    fn per_kind_attention_gradients_match_finite_differences() {
+        let (att, tokens, mask, n_tok) = setup_per_kind();
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let c = rand_vec(3 * 8, 1.0, &mut rng);
+        let loss = |a: &AttentionPool, t: &[f32]| -> f64 {
+            let (y, _) = a.forward(t, n_tok, &mask);
+            y.iter().zip(&c).map(|(&a, &b)| f64::from(a * b)).sum()
+        };
+        let (_, cache) = att.forward(&tokens, n_tok, &mask);
+        let mut g = att.zeros_like();
+        let dt = att.backward(&cache, &c, &mut g);
+        for (i, m) in mask.iter().enumerate() {
+            if !m {
+                assert!(dt[i * 8..(i + 1) * 8].iter().all(|&v| v == 0.0));
+            }
+        }
+        check_param_grads(&att, &g, |a| loss(a, &tokens), 1e-2, 0.01);
+        check_input_grad(&tokens, &dt, |t| loss(&att, t), 1e-2, 0.01);
     }
 
     // Checks dL/dθ (W_q, b_q, W_k, W_v, b_v, W_o, b_o) and dL/dT of L = Σ c ⊙ attn(T; mask)

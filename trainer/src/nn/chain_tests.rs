@@ -56,6 +56,7 @@ fn qmix_chain_gradients_match_finite_differences() {
         d_model: 8,
         n_heads: 2,
         mlp_hidden: vec![10],
+        attention: dsrnet_runtime::Attention::Shared,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let mixer = Mixer::init(

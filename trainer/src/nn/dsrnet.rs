@@ -4,6 +4,7 @@
 //! e_0 = relu(W_own s + b_own)                     own token            (B, d)
 //! e_j = relu(W_kind(j) x_j + b_kind(j))           entity tokens        (B, k_pad, d)
 //! c   = attention_pool([e_0, e_1 .. e_n])         query from e_0       (B, d)
+//!       (per-kind: one pool over [e_0, UAVs], one over [e_0, obstacles], W_o (d, 2d))
 //! z   = [e_0 ; c]                                                      (B, 2d)
 //! Q   = MLP(z)                                    relu hidden, linear head (B, A)
 //! ```
@@ -15,7 +16,7 @@
 //! Forward keeps z, the MLP activations, α and a copy of the input; backward rebuilds each
 //! chunk's tokens and attention cache from those, then differentiates it while it is hot.
 
-use dsrnet_runtime::{Architecture, D_ENT, D_OWN, N_ACTIONS};
+use dsrnet_runtime::{Architecture, Attention, EntityKind, D_ENT, D_OWN, N_ACTIONS};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +41,16 @@ pub struct DsrNetConfig {
     pub n_heads: usize,
     /// MLP hidden sizes after the attention pooling (default [128, 128]).
     pub mlp_hidden: Vec<usize>,
+    /// `"shared"` (default: one softmax over all tokens) or `"per-kind"` (one over e_0 and the
+    /// UAVs, one over e_0 and the obstacles; `attn.o.w` becomes (d, 2d), `docs/NETWORK.md`).
+    /// Left out of the TOML when shared, so configs and checkpoints of shared runs keep the
+    /// bytes they had before the option existed.
+    #[serde(default, skip_serializing_if = "is_shared")]
+    pub attention: Attention,
+}
+
+fn is_shared(a: &Attention) -> bool {
+    *a == Attention::Shared
 }
 
 /// A [`DsrNetConfig`] that cannot be built.
@@ -170,6 +181,10 @@ struct Encoder {
     /// Tokens T, (chunk, k_pad + 1, d): own token first, absent rows zero.
     tokens: Vec<f32>,
     token_mask: Vec<bool>,
+    /// Per-kind only: every agent's tokens twice, (chunk, 2, k_pad + 1, d), and their masks
+    /// (chunk, 2, k_pad + 1): copy 0 keeps e_0 and the UAVs, copy 1 e_0 and the obstacles.
+    pool_tokens: Vec<f32>,
+    pool_mask: Vec<bool>,
     emb: EmbeddingCache,
     attn: AttentionCache,
 }
@@ -195,7 +210,7 @@ pub struct DsrCache {
     input: AgentBatch,
     /// Q, (B, A).
     q: Vec<f32>,
-    /// α, (B, H, k_pad + 1).
+    /// α, (B, P, H, k_pad + 1), P = 1 pool (shared) or 2 (per-kind: UAVs, then obstacles).
     alpha: Vec<f32>,
     /// Row ranges of the shards, and what each kept.
     ranges: Vec<std::ops::Range<usize>>,
@@ -218,7 +233,8 @@ impl DsrCache {
         self.batch
     }
 
-    /// Attention weights of the last forward, (B, H, k_pad + 1).
+    /// Attention weights of the last forward, (B, P, H, k_pad + 1) with P pools (1 shared,
+    /// 2 per-kind: the UAV pool's heads, then the obstacle pool's).
     pub fn attention(&self) -> &[f32] {
         &self.alpha
     }
@@ -241,6 +257,11 @@ impl DsrNet {
         check_layer("own", (D_OWN, d), (own.d_in(), own.d_out()))?;
         check_layer("entity", (D_ENT, d), (ent.d_in(), ent.d_out()))?;
         check_layer("attention", (d, cfg.n_heads), (attn.d(), attn.n_heads()))?;
+        check_layer(
+            "attention pools",
+            (cfg.attention.n_pools(), d),
+            (attn.n_pools(), attn.d()),
+        )?;
         if mlp.layers().len() + 1 != sizes.len() {
             return Err(ConfigError::MlpDepth {
                 expected: sizes.len() - 1,
@@ -265,7 +286,7 @@ impl DsrNet {
         let d = cfg.d_model;
         let own = Linear::init(D_OWN, d, rng);
         let ent = KindEmbedding::init(D_ENT, d, rng);
-        let attn = AttentionPool::init(d, cfg.n_heads, rng);
+        let attn = AttentionPool::init_with(d, cfg.n_heads, cfg.attention, rng);
         let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, N_ACTIONS, rng);
         Ok(DsrNet {
             cfg: cfg.clone(),
@@ -279,6 +300,11 @@ impl DsrNet {
     /// The sizes.
     pub fn config(&self) -> &DsrNetConfig {
         &self.cfg
+    }
+
+    /// Attention weights per agent for `n_tok` tokens: pools × heads × tokens.
+    fn alpha_per_agent(&self, n_tok: usize) -> usize {
+        self.cfg.attention.n_pools() * self.cfg.n_heads * n_tok
     }
 
     /// Q-values (B, A) row-major and the cache for backward, in fresh buffers (tests, one-off
@@ -319,7 +345,7 @@ impl DsrNet {
         plan: Plan,
     ) {
         let n = batch.n_agents();
-        let per_agent_alpha = self.cfg.n_heads * batch.n_tokens();
+        let per_agent_alpha = self.alpha_per_agent(batch.n_tokens());
         cache.batch = n;
         cache.chunk_agents = plan.chunk_agents;
         if keep_input {
@@ -359,7 +385,7 @@ impl DsrNet {
     ) {
         let d = self.cfg.d_model;
         let n = range.len();
-        let per_agent_alpha = self.cfg.n_heads * batch.n_tokens();
+        let per_agent_alpha = self.alpha_per_agent(batch.n_tokens());
         shard.z.resize(n * 2 * d, 0.0);
         let chunk = chunk_agents.max(1);
         for c0 in (0..n).step_by(chunk) {
@@ -392,8 +418,14 @@ impl DsrNet {
                 .copy_from_slice(&enc.tokens[b * n_tok * d..b * n_tok * d + d]);
         }
         let c = ViewMut::new(z, nb, 2 * d).into_cols(d, d);
-        self.attn
-            .forward_into(&enc.tokens, n_tok, &enc.token_mask, c, &mut enc.attn);
+        if self.cfg.attention == Attention::PerKind {
+            split_pools(batch, b0, nb, d, enc);
+            let (t, m) = (&enc.pool_tokens, &enc.pool_mask);
+            self.attn.forward_into(t, n_tok, m, c, &mut enc.attn);
+        } else {
+            self.attn
+                .forward_into(&enc.tokens, n_tok, &enc.token_mask, c, &mut enc.attn);
+        }
     }
 
     /// Tokens and token mask of agents `b0 .. b0 + nb` (steps 1 and 2).
@@ -534,7 +566,7 @@ impl DsrNet {
             let nb = chunk.min(n - c0);
             let dz_c = &dz[c0 * 2 * d..(c0 + nb) * 2 * d];
             let b0 = range.start + c0;
-            let per_agent = self.cfg.n_heads * input.n_tokens();
+            let per_agent = self.alpha_per_agent(input.n_tokens());
             let alpha_c = &alpha[b0 * per_agent..(b0 + nb) * per_agent];
             self.backward_chunk(input, b0, nb, alpha_c, dz_c, grads, &mut bufs.chunk);
         }
@@ -559,26 +591,37 @@ impl DsrNet {
         // Recompute the chunk's tokens and attention intermediates (bit-identical to forward);
         // α comes from the forward, so scores, softmax and the output layer are not rerun.
         self.embed_chunk(input, b0, nb, &mut s.enc);
-        self.attn.restore_into(
-            &s.enc.tokens,
-            n_tok,
-            &s.enc.token_mask,
-            alpha,
-            &mut s.enc.attn,
-        );
-        let enc = &s.enc;
+        let per_kind = self.cfg.attention == Attention::PerKind;
+        if per_kind {
+            split_pools(input, b0, nb, d, &mut s.enc);
+        }
+        let enc = &mut s.enc;
+        let (att_tokens, att_mask) = if per_kind {
+            (&enc.pool_tokens, &enc.pool_mask)
+        } else {
+            (&enc.tokens, &enc.token_mask)
+        };
+        self.attn
+            .restore_into(att_tokens, n_tok, att_mask, alpha, &mut enc.attn);
         // 3. attention, then the direct e_0 path of z
-        let dtokens = sized(&mut s.dtokens, nb * n_tok * d, true);
+        let pools = self.attn.n_pools();
+        let dtokens = sized(&mut s.dtokens, pools * nb * n_tok * d, true);
         let dc = View::new(dz, nb, 2 * d).cols_range(d, d);
         self.attn.backward_into(
             &enc.attn,
-            &enc.tokens,
-            &enc.token_mask,
+            att_tokens,
+            att_mask,
             dc,
             &mut grads.attn,
             dtokens,
             &mut s.attn,
         );
+        if per_kind {
+            // Each token's gradient is the sum over the two copies it was pooled in.
+            fold_pools(dtokens, nb, n_tok * d);
+        }
+        let dtokens = &s.dtokens[..nb * n_tok * d];
+        let enc = &s.enc;
         let d_own = sized(&mut s.d_own, nb * d, false);
         for b in 0..nb {
             let t0 = b * n_tok * d;
@@ -595,6 +638,39 @@ impl DsrNet {
         let slot = |m: usize| (m / k) * n_tok + 1 + m % k;
         self.ent
             .backward_gather_into(&enc.emb, dtokens, slot, &mut grads.ent, None, &mut s.emb);
+    }
+}
+
+/// Per-kind attention's input (see [`Encoder::pool_tokens`]): each agent's tokens copied
+/// twice, the first copy masked to e_0 and the UAVs, the second to e_0 and the obstacles.
+fn split_pools(batch: &AgentBatch, b0: usize, nb: usize, d: usize, enc: &mut Encoder) {
+    let k = batch.k_pad();
+    let n_tok = k + 1;
+    let kinds = &batch.kinds[b0 * k..(b0 + nb) * k];
+    enc.pool_tokens.clear();
+    enc.pool_mask.clear();
+    for b in 0..nb {
+        let toks = &enc.tokens[b * n_tok * d..(b + 1) * n_tok * d];
+        let mask = &enc.token_mask[b * n_tok..(b + 1) * n_tok];
+        for kind in [EntityKind::Uav, EntityKind::Obstacle] {
+            enc.pool_tokens.extend_from_slice(toks);
+            enc.pool_mask.push(mask[0]);
+            for j in 0..k {
+                let ours = usize::from(kinds[b * k + j]) == kind.index();
+                enc.pool_mask.push(mask[1 + j] && ours);
+            }
+        }
+    }
+}
+
+/// `dt[b] = dt[2b] + dt[2b + 1]` for `nb` agents of `row` values each, in place: per-kind
+/// attention's gradients of an agent's two token copies, folded onto its tokens. Row `b` is
+/// written after every copy it overlaps (rows `b` and `b + 1`, agent `b / 2`'s) was read.
+fn fold_pools(dt: &mut [f32], nb: usize, row: usize) {
+    for b in 0..nb {
+        for i in 0..row {
+            dt[b * row + i] = dt[2 * b * row + i] + dt[(2 * b + 1) * row + i];
+        }
     }
 }
 
@@ -706,6 +782,7 @@ mod tests {
             d_model: 10,
             n_heads: 3,
             mlp_hidden: vec![4],
+            attention: Attention::Shared,
         };
         assert!(matches!(
             DsrNet::init(&bad, &mut rng),
@@ -845,6 +922,160 @@ mod tests {
         assert_eq!((q2, g2), (q3, g3));
     }
 
+    fn per_kind(cfg: DsrNetConfig) -> DsrNetConfig {
+        DsrNetConfig {
+            attention: Attention::PerKind,
+            ..cfg
+        }
+    }
+
+    #[test]
+    fn per_kind_doubles_only_the_output_projection() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let teacher = DsrNet::init(&per_kind(DsrNetConfig::teacher()), &mut rng).unwrap();
+        let student = DsrNet::init(&per_kind(DsrNetConfig::student()), &mut rng).unwrap();
+        assert_eq!(teacher.n_params(), 53_065 + 64 * 64);
+        assert_eq!(student.n_params(), 4_057 + 16 * 16);
+        let shapes = student.tensor_shapes();
+        let o = shapes.iter().find(|(n, _)| n == "attn.o.w").unwrap();
+        assert_eq!(o.1, 16 * 32);
+        // The same tensor names as shared, in the same order: the runtime's table.
+        let shared = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+        let names =
+            |n: &DsrNet| -> Vec<String> { n.tensor_shapes().into_iter().map(|(n, _)| n).collect() };
+        assert_eq!(names(&student), names(&shared));
+        // A per-kind attention layer in a shared network is a named size error.
+        let attn = AttentionPool::init_with(16, 2, Attention::PerKind, &mut rng);
+        let err = DsrNet::new(
+            DsrNetConfig::student(),
+            shared.own.clone(),
+            shared.ent.clone(),
+            attn,
+            shared.mlp.clone(),
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("attention pools"), "{err}");
+    }
+
+    #[test]
+    fn per_kind_batched_forward_equals_one_agent_at_a_time_in_any_entity_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let net = DsrNet::init(&per_kind(DsrNetConfig::student()), &mut rng).unwrap();
+        let feats: Vec<_> = [0, 3, 16, 7, 1]
+            .iter()
+            .map(|&n| random_features(n, &mut rng))
+            .collect();
+        let (q_all, _) = net.forward(&AgentBatch::from_features(&feats));
+        for (b, f) in feats.iter().enumerate() {
+            let mut g = f.clone();
+            g.entities[..f.n_entities].reverse();
+            g.kinds[..f.n_entities].reverse();
+            for h in [f, &g] {
+                let q_one = net.q_values(&AgentBatch::from_features(std::slice::from_ref(h)));
+                for (a, o) in q_all[b * N_ACTIONS..(b + 1) * N_ACTIONS].iter().zip(&q_one) {
+                    assert!((a - o).abs() < 1e-5, "agent {b}: {a} vs {o}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn per_kind_obstacles_do_not_enter_the_uav_pool() {
+        // Changing an obstacle changes Q only through the obstacle pool: with that pool's
+        // half of W_o zeroed, Q does not move.
+        let mut rng = ChaCha8Rng::seed_from_u64(18);
+        let mut net = DsrNet::init(&per_kind(DsrNetConfig::student()), &mut rng).unwrap();
+        let d = 16;
+        net.visit_mut(&mut |name, v| {
+            if name == "attn.o.w" {
+                v.chunks_exact_mut(2 * d).for_each(|row| row[d..].fill(0.0));
+            }
+        });
+        let mut f = random_features(6, &mut rng);
+        f.kinds[..6].copy_from_slice(&[
+            dsrnet_runtime::EntityKind::Uav,
+            dsrnet_runtime::EntityKind::Obstacle,
+            dsrnet_runtime::EntityKind::Uav,
+            dsrnet_runtime::EntityKind::Obstacle,
+            dsrnet_runtime::EntityKind::Obstacle,
+            dsrnet_runtime::EntityKind::Uav,
+        ]);
+        let mut g = f.clone();
+        g.entities[1] = [0.9; D_ENT];
+        let qf = net.q_values(&AgentBatch::from_features(&[f.clone()]));
+        let qg = net.q_values(&AgentBatch::from_features(&[g]));
+        assert_eq!(qf, qg);
+        let mut h = f;
+        h.entities[0] = [0.9; D_ENT];
+        assert_ne!(qf, net.q_values(&AgentBatch::from_features(&[h])));
+    }
+
+    #[test]
+    fn per_kind_shards_and_chunks_give_the_one_piece_result() {
+        let mut rng = ChaCha8Rng::seed_from_u64(19);
+        let net = DsrNet::init(&per_kind(DsrNetConfig::student()), &mut rng).unwrap();
+        let feats: Vec<_> = (0..23).map(|i| random_features(i % 6, &mut rng)).collect();
+        let batch = AgentBatch::from_features(&feats);
+        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let whole = Plan {
+            chunk_agents: usize::MAX,
+            n_shards: 1,
+            min_shard_agents: 1,
+        };
+        let cut = Plan {
+            chunk_agents: 3,
+            n_shards: 3,
+            min_shard_agents: 2,
+        };
+        let (q1, g1) = grads_under(&net, &batch, &c, whole);
+        let (q2, g2) = grads_under(&net, &batch, &c, cut);
+        for (a, b) in q1.iter().zip(&q2) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        let scale = g1.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!((a - b).abs() <= 1e-5 * scale.max(1.0), "{a} vs {b}");
+        }
+        assert_eq!((q2, g2), grads_under(&net, &batch, &c, cut));
+    }
+
+    // Checks dL/dθ for every per-kind DSRNet tensor (the shared q/k/v get gradient from both
+    // pools, W_o (d, 2d) from both halves) of L = Σ c ⊙ Q(features) on a batch with agents
+    // that sense both kinds, one kind only, and nothing.
+    #[test]
+    fn per_kind_dsrnet_gradients_match_finite_differences() {
+        use dsrnet_runtime::EntityKind::{Obstacle, Uav};
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        let cfg = per_kind(DsrNetConfig {
+            d_model: 8,
+            n_heads: 2,
+            mlp_hidden: vec![12, 10],
+            attention: Attention::Shared,
+        });
+        let net = DsrNet::init(&cfg, &mut rng).unwrap();
+        let mut feats: Vec<_> = [4, 0, 3, 5]
+            .iter()
+            .map(|&n| random_features(n, &mut rng))
+            .collect();
+        feats[0].kinds[..4].copy_from_slice(&[Uav, Obstacle, Obstacle, Uav]);
+        feats[2].kinds[..3].copy_from_slice(&[Uav; 3]);
+        feats[3].kinds[..5].copy_from_slice(&[Obstacle; 5]);
+        let batch = AgentBatch::from_features(&feats);
+        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let loss = |m: &DsrNet| -> f64 {
+            m.q_values(&batch)
+                .iter()
+                .zip(&c)
+                .map(|(&a, &b)| f64::from(a * b))
+                .sum()
+        };
+        let (_, cache) = net.forward(&batch);
+        assert_eq!(cache.attention().len(), 4 * 2 * 2 * 6);
+        let mut g = net.zeros_like();
+        net.backward(&cache, &c, &mut g);
+        check_param_grads(&net, &g, loss, 1e-3, 0.02);
+    }
+
     // Checks dL/dθ for every DSRNet tensor (own, both kind tables, attention, MLP, head) of
     // L = Σ c ⊙ Q(features) on a batch with absent entities and an agent with n = 0.
     #[test]
@@ -854,6 +1085,7 @@ mod tests {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![12, 10],
+            attention: Attention::Shared,
         };
         let net = DsrNet::init(&cfg, &mut rng).unwrap();
         let feats: Vec<_> = [4, 0, 2, 5]

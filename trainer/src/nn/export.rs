@@ -58,6 +58,7 @@ impl DsrNetConfig {
     pub fn architecture(&self) -> Result<Architecture, LoadError> {
         let hidden: Vec<u16> = self.mlp_hidden.iter().map(|&h| to_u16(h)).collect();
         Architecture::new(to_u16(self.d_model), to_u16(self.n_heads), &hidden)
+            .map(|a| a.with_attention(self.attention))
     }
 
     /// The configuration of a runtime architecture.
@@ -66,6 +67,7 @@ impl DsrNetConfig {
             d_model: arch.d_model.into(),
             n_heads: arch.n_heads.into(),
             mlp_hidden: arch.mlp_hidden.iter().map(|&h| h.into()).collect(),
+            attention: arch.attention,
         }
     }
 }

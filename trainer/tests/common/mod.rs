@@ -17,6 +17,7 @@ pub fn tiny(learner: LearnerKind, total_env_steps: u64) -> TrainConfig {
             d_model: 8,
             n_heads: 2,
             mlp_hidden: vec![8],
+            attention: dsrnet_runtime::Attention::Shared,
         },
         mixer: MixerNetConfig {
             d_embed: 4,
