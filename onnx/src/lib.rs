@@ -30,7 +30,7 @@
 mod graph;
 mod proto;
 
-use dsrnet_runtime::{LoadError, Model, ACTION_SET_VERSION, FEATURE_SPEC_VERSION};
+use dsrnet_runtime::{Attention, LoadError, Model, ACTION_SET_VERSION, FEATURE_SPEC_VERSION};
 
 use crate::proto::Msg;
 
@@ -61,6 +61,15 @@ pub enum ExportError {
         /// The tensor's name (`docs/NETWORK.md`).
         name: &'static str,
     },
+    /// The model uses an architecture option this exporter does not write as a graph.
+    Unsupported {
+        /// The option, as in a training config (`attention`).
+        option: &'static str,
+        /// The model's value (`per-kind`).
+        value: &'static str,
+        /// The value the exporter supports (`shared`).
+        supported: &'static str,
+    },
 }
 
 impl core::fmt::Display for ExportError {
@@ -70,6 +79,14 @@ impl core::fmt::Display for ExportError {
             ExportError::MissingTensor { name } => {
                 write!(f, "the model has no tensor `{name}`")
             }
+            ExportError::Unsupported {
+                option,
+                value,
+                supported,
+            } => write!(
+                f,
+                "cannot export to ONNX: {option} = \"{value}\" is not supported (expected {option} = \"{supported}\"; the runtime flies the .dsr file as it is)"
+            ),
         }
     }
 }
@@ -78,7 +95,7 @@ impl std::error::Error for ExportError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             ExportError::Load(e) => Some(e),
-            ExportError::MissingTensor { .. } => None,
+            ExportError::MissingTensor { .. } | ExportError::Unsupported { .. } => None,
         }
     }
 }
@@ -90,7 +107,19 @@ impl From<LoadError> for ExportError {
 }
 
 /// The ONNX model (`ModelProto` bytes) of a loaded policy.
+///
+/// Shared attention only: a per-kind model (`Attention::PerKind`) is refused with
+/// [`ExportError::Unsupported`] rather than written as a graph nobody has checked against
+/// the runtime.
 pub fn export(model: &Model<'_>) -> Result<Vec<u8>, ExportError> {
+    let attention = model.architecture().attention;
+    if attention != Attention::Shared {
+        return Err(ExportError::Unsupported {
+            option: "attention",
+            value: attention.name(),
+            supported: Attention::Shared.name(),
+        });
+    }
     let graph = graph::graph(model)?;
     let opset = Msg::default().string(1, "").int(2, OPSET_VERSION);
     let meta = |k: &str, v: &str| Msg::default().string(1, k).string(2, v);

@@ -184,3 +184,23 @@ fn corrupt_model_gives_the_runtime_error() {
         Err(ExportError::Load(_))
     ));
 }
+
+#[test]
+fn per_kind_models_are_refused_with_the_option_named() {
+    let arch = Architecture::student().with_attention(dsrnet_runtime::Attention::PerKind);
+    let dsr = random_model_bytes(&arch, 3).unwrap();
+    let err = export_dsr(&dsr).unwrap_err();
+    assert_eq!(
+        err,
+        ExportError::Unsupported {
+            option: "attention",
+            value: "per-kind",
+            supported: "shared",
+        }
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.contains("attention = \"per-kind\" is not supported"),
+        "{msg}"
+    );
+}

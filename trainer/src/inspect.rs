@@ -72,6 +72,14 @@ pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
             a.d_ent,
             a.n_actions
         );
+        // Only the new option is named, so a shared model's description is unchanged.
+        if a.attention != dsrnet_runtime::Attention::Shared {
+            s += &format!(
+                "  attention: {} (format version {})\n",
+                a.attention,
+                a.attention.format_version()
+            );
+        }
         s += &format!("  parameters: {}\n", model.param_count());
         s += &format!(
             "  size: {} bytes ({} bytes of weights)\n",
@@ -80,4 +88,23 @@ pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
         );
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::describe;
+    use dsrnet_runtime::{random_model_bytes, Architecture, Attention};
+
+    #[test]
+    fn per_kind_models_say_so_and_shared_ones_are_described_as_before() {
+        let shared = describe(&random_model_bytes(&Architecture::student(), 1).unwrap()).unwrap();
+        assert!(!shared.contains("attention"), "{shared}");
+        let arch = Architecture::student().with_attention(Attention::PerKind);
+        let pk = describe(&random_model_bytes(&arch, 1).unwrap()).unwrap();
+        assert!(
+            pk.contains("attention: per-kind (format version 2)"),
+            "{pk}"
+        );
+        assert!(pk.contains("parameters: 4313"), "{pk}");
+    }
 }
