@@ -10,6 +10,10 @@
 #   4. C ABI: the committed header is cbindgen's output; the C test program (golden decisions
 #      and bad input) against the static library, also under valgrind; the library also
 #      builds without std for thumbv7em, referencing no allocator
+#   5. per-kind attention (.dsr format version 2): a seeded random per-kind student and its
+#      host golden decisions, checked on aarch64, through the C ABI (x86_64 and aarch64) and
+#      in a second Cortex-M7 firmware image (flash/RAM reported, never enforced: the budget
+#      check above is the shipped model's)
 #
 # Runs as root on a fresh Debian 12 machine (CI=true, no stdin) and installs what it needs;
 # idempotent; stops at the first failure with a message saying what failed.
@@ -204,4 +208,47 @@ awk -v mn="$tick_min" -v mx="$tick_max" -v tot="$tick_total" -v n="$n_dec" -v ci
 }'
 if [ "$budget_ok" = 0 ] && [ "$BUDGETS" = enforce ]; then fail "Cortex-M7 memory targets missed (DSRNET_DEPLOY_BUDGETS=enforce)"; fi
 
-step "done: aarch64 Linux, Cortex-M7 and the C ABI decide exactly like the host"
+# ---------------------------------------------------------------------------------------------
+step "per-kind attention fixture (format version 2): host golden decisions"
+PK_MODEL=$OUT/student-per-kind-seed${DSRNET_DEPLOY_SEED:-7}.dsr
+"$GOLDEN_TOOL" model --seed "${DSRNET_DEPLOY_SEED:-7}" --attention per-kind --out "$PK_MODEL" \
+  || fail "write the per-kind fixture"
+PK_GOLDEN=$OUT/golden-per-kind.txt
+"$GOLDEN_TOOL" write --model "$PK_MODEL" --out "$PK_GOLDEN" || fail "per-kind golden decisions"
+pk_compare() { "$GOLDEN_TOOL" compare --golden "$PK_GOLDEN" --actual "$1" --label "$2" || fail "$2 per-kind decisions differ from the host's"; }
+
+step "per-kind fixture: aarch64 Linux (qemu-user) and the C ABI (x86_64, aarch64)"
+qemu-aarch64 -L /usr/aarch64-linux-gnu "$AARCH64_TOOL" decide --model "$PK_MODEL" > "$OUT/aarch64-per-kind.txt" \
+  || fail "dsrnet-golden decide (per-kind) under qemu-aarch64"
+pk_compare "$OUT/aarch64-per-kind.txt" aarch64-linux-per-kind
+"$OUT/test_decide" "$PK_MODEL" "$PK_GOLDEN" > "$OUT/c-x86_64-per-kind.txt" \
+  || { grep -v '^out ' "$OUT/c-x86_64-per-kind.txt"; fail "C test program (x86_64, per-kind)"; }
+pk_compare "$OUT/c-x86_64-per-kind.txt" c-abi-x86_64-per-kind
+qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$PK_MODEL" "$PK_GOLDEN" > "$OUT/c-aarch64-per-kind.txt" \
+  || { grep -v '^out ' "$OUT/c-aarch64-per-kind.txt"; fail "C test program (aarch64, per-kind)"; }
+pk_compare "$OUT/c-aarch64-per-kind.txt" c-abi-aarch64-per-kind
+
+step "per-kind fixture: Cortex-M7 (qemu-system-arm mps2-an500), a second firmware image"
+# Its own target dir, so the shipped model's ELF above stays the one on record.
+PK_FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7-per-kind
+(cd deploy/cortex-m7 && DSRNET_MODEL="$PK_MODEL" CARGO_TARGET_DIR="$PK_FW_TARGET_DIR" cargo build -q --release) \
+  || fail "build the per-kind Cortex-M7 firmware"
+ELF=$PK_FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
+set +e
+timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -icount shift=0 -semihosting-config enable=on,target=native \
+  -nographic -monitor none -serial none -kernel "$ELF" > "$OUT/cortex-m7-per-kind.txt" 2> "$OUT/cortex-m7-per-kind.err"
+fw_status=$?
+set -e
+grep -v '^out ' "$OUT/cortex-m7-per-kind.txt" | grep -E '^(model|stack_high_water_bytes|done)' || true
+cat "$OUT/cortex-m7-per-kind.err" >&2
+[ "$fw_status" = 0 ] || fail "per-kind firmware exited with status $fw_status (124 = timeout)"
+grep -qx done "$OUT/cortex-m7-per-kind.txt" || fail "per-kind firmware did not finish"
+pk_compare "$OUT/cortex-m7-per-kind.txt" cortex-m7-per-kind
+pk_flash=$(( $(num .vector_table) + $(num .text) + $(num .rodata) + $(num .data) ))
+pk_static_ram=$(( $(num .data) + $(num .bss) + $(num .uninit) ))
+read -r _ _ pk_load_stack _ pk_decide_stack _ _ < <(grep '^stack_high_water_bytes' "$OUT/cortex-m7-per-kind.txt") \
+  || fail "no stack figure in the per-kind firmware output"
+pk_stack=$(( pk_load_stack > pk_decide_stack ? pk_load_stack : pk_decide_stack ))
+echo "per-kind firmware (report only): flash $pk_flash bytes ($(kib $pk_flash)), RAM $(( pk_static_ram + pk_stack )) bytes ($(kib $(( pk_static_ram + pk_stack )))), model file $(stat -c %s "$PK_MODEL") bytes"
+
+step "done: aarch64 Linux, Cortex-M7 and the C ABI decide exactly like the host (shipped model and per-kind fixture)"

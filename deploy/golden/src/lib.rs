@@ -324,6 +324,22 @@ mod tests {
     }
 
     #[test]
+    fn a_per_kind_fixture_has_golden_decisions_of_its_own() {
+        let arch = Architecture::student().with_attention(dsrnet_runtime::Attention::PerKind);
+        let bytes = random_model_bytes(&arch, 7).unwrap();
+        assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
+        let model = load(&bytes).unwrap();
+        let g = parse_decisions(&golden_file(&bytes, &model)).unwrap();
+        assert_eq!(g.len(), N_CASES);
+        let a = parse_decisions(&decision_lines(&model)).unwrap();
+        assert_eq!(compare(&g, &a, 0.0).bit_exact, N_CASES);
+        // Not the shared student's decisions: the pools change the Q-values.
+        let (_, shared) = student();
+        let s = parse_decisions(&decision_lines(&shared)).unwrap();
+        assert!(!compare(&g, &s, 1e-3).passed());
+    }
+
+    #[test]
     fn compare_catches_every_kind_of_difference() {
         let (_, model) = student();
         let g = parse_decisions(&decision_lines(&model)).unwrap();

@@ -1,7 +1,8 @@
 //! `dsrnet-golden`: the golden-decision fixture's command line.
 //!
 //! ```text
-//! dsrnet-golden model   --seed <u64> --out <student.dsr>       seeded random student
+//! dsrnet-golden model   --seed <u64> [--attention shared|per-kind] --out <student.dsr>
+//!                                                               seeded random student
 //! dsrnet-golden write   --model <file.dsr> --out <golden.txt>   host decisions + inputs
 //! dsrnet-golden decide  --model <file.dsr>                      decision lines to stdout
 //! dsrnet-golden compare --golden <golden.txt> --actual <out.txt> [--label <name>] [--q-rel-tol <x>]
@@ -14,9 +15,9 @@ use std::collections::HashMap;
 use std::process::ExitCode;
 
 use dsrnet_deploy_golden::{compare, decision_lines, golden_file, load, parse_decisions};
-use dsrnet_runtime::{random_model_bytes, Architecture};
+use dsrnet_runtime::{random_model_bytes, Architecture, Attention};
 
-const USAGE: &str = "usage: dsrnet-golden model --seed N --out FILE | write --model FILE --out FILE \
+const USAGE: &str = "usage: dsrnet-golden model --seed N [--attention shared|per-kind] --out FILE | write --model FILE --out FILE \
                      | decide --model FILE | compare --golden FILE --actual FILE [--label NAME] [--q-rel-tol X]";
 
 /// `--key value` pairs after the command word.
@@ -55,10 +56,24 @@ fn run(args: &[String]) -> Result<bool, String> {
             let seed: u64 = required(&opts, "seed")?
                 .parse()
                 .map_err(|e| format!("--seed: {e}"))?;
-            let bytes = random_model_bytes(&Architecture::student(), seed)
-                .map_err(|e| format!("writing the model: {e}"))?;
+            // The per-kind fixture (format version 2) has the student's sizes too.
+            let attention = match opts.get("attention").map(String::as_str) {
+                None | Some("shared") => Attention::Shared,
+                Some("per-kind") => Attention::PerKind,
+                Some(other) => {
+                    return Err(format!(
+                        "--attention: expected shared or per-kind, found {other:?}"
+                    ))
+                }
+            };
+            let arch = Architecture::student().with_attention(attention);
+            let bytes =
+                random_model_bytes(&arch, seed).map_err(|e| format!("writing the model: {e}"))?;
             write(required(&opts, "out")?, &bytes)?;
-            println!("student seed {seed}: {} bytes", bytes.len());
+            println!(
+                "student seed {seed}, {attention} attention: {} bytes",
+                bytes.len()
+            );
             Ok(true)
         }
         "write" => {
