@@ -112,7 +112,7 @@ impl From<LoadError> for ExportError {
 /// [`ExportError::Unsupported`] rather than written as a graph nobody has checked against
 /// the runtime.
 pub fn export(model: &Model<'_>) -> Result<Vec<u8>, ExportError> {
-    let attention = model.architecture().attention;
+    let attention = model.architecture().attention();
     if attention != Attention::Shared {
         return Err(ExportError::Unsupported {
             option: "attention",

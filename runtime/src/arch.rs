@@ -139,9 +139,10 @@ impl core::fmt::Display for Attention {
 
 /// Sizes of a DSRNet agent network, as recorded in the model file.
 ///
-/// Its serde form is the version-1 spec's architecture, which has no attention field
-/// (`attention` is skipped and reads back as [`Attention::Shared`]); the format layer writes
-/// and reads `attention` itself, as version 2 (`docs/FORMAT.md`).
+/// Its serde form is the version-1 spec's architecture, which has no attention field (the
+/// attention is skipped and reads back as [`Attention::Shared`]); the format layer writes and
+/// reads it itself, as version 2 (`docs/FORMAT.md`). Read it with
+/// [`Architecture::attention`], set it with [`Architecture::with_attention`].
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Architecture {
     /// Token width `d`.
@@ -156,9 +157,11 @@ pub struct Architecture {
     pub d_ent: u16,
     /// Number of Q-values; must equal [`N_ACTIONS`].
     pub n_actions: u16,
-    /// How the attention pools the tokens; not part of the serde form (see above).
+    /// [`Attention::code`] of the attention. A code rather than the enum, and private so it
+    /// only ever holds a valid one: an enum field gives `ModelSpec` a niche, and decoding a
+    /// spec then took 1.6 KiB more stack on the Cortex-M7, past its 16 KiB RAM budget.
     #[serde(skip)]
-    pub attention: Attention,
+    attention_code: u8,
 }
 
 /// One tensor an architecture requires: its name and shape.
@@ -207,7 +210,7 @@ impl Architecture {
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
             n_actions: N_ACTIONS as u16,
-            attention: Attention::Shared,
+            attention_code: 0,
         };
         arch.validate()?;
         Ok(arch)
@@ -231,14 +234,26 @@ impl Architecture {
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
             n_actions: N_ACTIONS as u16,
-            attention: Attention::Shared,
+            attention_code: 0,
         }
     }
 
     /// The same sizes with `attention` pooling (`Architecture::student().with_attention(..)`).
     pub fn with_attention(mut self, attention: Attention) -> Self {
-        self.attention = attention;
+        self.set_attention(attention);
         self
+    }
+
+    /// Sets how the attention pools the tokens.
+    pub fn set_attention(&mut self, attention: Attention) {
+        // Codes are 0 and 1.
+        self.attention_code = attention.code() as u8;
+    }
+
+    /// How the attention pools the tokens.
+    pub fn attention(&self) -> Attention {
+        // Only `set_attention` writes the code, always a valid one.
+        Attention::from_code(u16::from(self.attention_code)).unwrap_or_default()
     }
 
     /// Checks the architecture against the runtime: feature and action sizes, capacities,
@@ -303,7 +318,7 @@ impl Architecture {
             &[d, d],
             &[d],
             // attn.o.w reads the concatenation of every pool's heads.
-            &[d, self.attention.n_pools() as u32 * d],
+            &[d, self.attention().n_pools() as u32 * d],
             &[d],
         ];
         let mut out = heapless::Vec::new();
@@ -352,7 +367,7 @@ impl Architecture {
     pub fn flops_per_forward(&self, n_entities: usize) -> u64 {
         let d = u64::from(self.d_model);
         let heads = u64::from(self.n_heads);
-        let pools = self.attention.n_pools() as u64;
+        let pools = self.attention().n_pools() as u64;
         let n_tok = n_entities.min(MAX_ENTITIES) as u64 + 1;
         // Tokens scored and pooled: every pool holds e_0, so per-kind scores it twice.
         let n_scored = n_tok + pools - 1;

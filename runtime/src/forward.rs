@@ -25,7 +25,9 @@ pub(crate) struct Dims {
     pub mlp: [usize; MAX_MLP_LAYERS],
     pub n_mlp: usize,
     pub inv_sqrt_d_head: f32,
-    pub attention: Attention,
+    /// [`Attention::n_pools`]: 1 shared, 2 per-kind. A count, not the enum, for the reason
+    /// `Architecture` keeps a code: no niche in `Model`, no extra stack at load.
+    pub n_pools: usize,
 }
 
 impl Dims {
@@ -45,7 +47,7 @@ impl Dims {
             mlp,
             n_mlp: arch.mlp_hidden.len(),
             inv_sqrt_d_head: 1.0 / libm::sqrtf(d_head as f32),
-            attention: arch.attention,
+            n_pools: arch.attention().n_pools(),
         }
     }
 
@@ -133,7 +135,7 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     b: &mut Buffers<D, H>,
 ) -> [f32; N_ACTIONS] {
     #[cfg(not(target_os = "none"))]
-    if dims.attention == Attention::Shared {
+    if dims.n_pools == Attention::Shared.n_pools() {
         let shape = (dims.d_model, dims.n_heads, dims.n_mlp, dims.mlp);
         if shape == (16, 2, 2, [32, 32, 0, 0]) {
             return forward_fixed::<K, D, H, 16, 2, 32, 32>(w, dims.inv_sqrt_d_head, f, b);
@@ -171,7 +173,7 @@ fn forward_fixed<
         mlp: [M0, M1, 0, 0],
         n_mlp: 2,
         inv_sqrt_d_head,
-        attention: Attention::Shared,
+        n_pools: Attention::Shared.n_pools(),
     };
     forward_dims::<K, D, H>(w, &dims, f, b)
 }
@@ -231,7 +233,7 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     K::affine(w.q_w, w.q_b, e0, q, false);
     let q = &b.query.0[..d];
 
-    if dims.attention == Attention::PerKind {
+    if dims.n_pools == Attention::PerKind.n_pools() {
         // 3.–4. as below, one pool per kind (`attend_per_kind`).
         attend_per_kind::<K, D, H>(w, dims, n_uav, n_tok, b);
     } else {
@@ -335,8 +337,11 @@ fn attend_per_kind<K: Kernels, const D: usize, const H: usize>(
     // UAVs first, then obstacles: `o[k·d + h·d_h + i] = o_{k,h}[i]`.
     let pools = [0..n_uav + 1, n_uav..n_tok];
     for (kind, rows) in pools.into_iter().enumerate() {
-        if kind == 1 {
-            b_tokens.copy_within(0..d, n_uav * d);
+        if kind == 1 && n_uav > 0 {
+            // A split copy, not `copy_within`: that would link a 1.5 KiB `memmove` into the
+            // firmware for one row.
+            let (e0, rest) = b_tokens.split_at_mut(n_uav * d);
+            rest[..d].copy_from_slice(&e0[..d]);
         }
         let tokens = &b_tokens[rows.start * d..rows.end * d];
         let n_pool = rows.len();

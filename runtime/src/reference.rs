@@ -62,7 +62,7 @@ pub fn q_values(model: &Model<'_>, features: &Features) -> [f32; N_ACTIONS] {
     }
 
     // One pool of every token (shared), or one per kind, UAVs first, each with e_0 (per-kind).
-    let n_pools = dims.attention.n_pools();
+    let n_pools = dims.n_pools;
     let mut attended = [0.0f32; 2 * MAX_D_MODEL];
     for pool in 0..n_pools {
         let in_pool = |j: usize| j == 0 || n_pools == 1 || features.kinds[j - 1].index() == pool;

@@ -56,7 +56,7 @@ fn a_per_kind_model_round_trips_as_version_2() {
         let placed = PlacedBytes::new(&bytes, 0);
         let in_place = Model::from_bytes(placed.bytes()).unwrap();
         assert_eq!(in_place.architecture(), &arch);
-        assert_eq!(in_place.architecture().attention, Attention::PerKind);
+        assert_eq!(in_place.architecture().attention(), Attention::PerKind);
         let d = arch.d_model as usize;
         assert_eq!(in_place.tensor("attn.o.w").unwrap().len(), d * 2 * d);
         for (name, values) in &tensors {
@@ -92,7 +92,7 @@ fn shared_models_are_still_written_as_version_1_byte_for_byte() {
         let bytes = shipped(name);
         assert_eq!(version(&bytes), 1, "{name}");
         let model = load(&bytes).unwrap();
-        assert_eq!(model.architecture().attention, Attention::Shared);
+        assert_eq!(model.architecture().attention(), Attention::Shared);
         let arch = model.architecture().clone();
         let tensors: Vec<(&str, &[f32])> = arch
             .expected_tensors()
@@ -359,7 +359,7 @@ fn unknown_versions_and_attention_codes_are_named() {
     );
     // A per-kind table with a shared-sized attn.o.w is a shape error, named.
     let (mut spec, data) = parts(&pk);
-    spec.architecture.attention = Attention::Shared;
+    spec.architecture.set_attention(Attention::Shared);
     let err = load(&encode_raw(&spec, &data).unwrap()).unwrap_err();
     assert!(
         matches!(

@@ -73,11 +73,11 @@ pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
             a.n_actions
         );
         // Only the new option is named, so a shared model's description is unchanged.
-        if a.attention != dsrnet_runtime::Attention::Shared {
+        if a.attention() != dsrnet_runtime::Attention::Shared {
             s += &format!(
                 "  attention: {} (format version {})\n",
-                a.attention,
-                a.attention.format_version()
+                a.attention(),
+                a.attention().format_version()
             );
         }
         s += &format!("  parameters: {}\n", model.param_count());

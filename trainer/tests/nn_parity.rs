@@ -144,7 +144,7 @@ fn per_kind_networks_match_the_runtime_and_export_as_version_2() {
         let bytes = net.export_dsr().unwrap();
         assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
         let model = Model::from_bytes_owned(&bytes).unwrap();
-        assert_eq!(model.architecture().attention, Attention::PerKind);
+        assert_eq!(model.architecture().attention(), Attention::PerKind);
         assert_eq!(DsrNet::from_model(&model).unwrap(), net);
     }
     // Shared networks still export as version 1.

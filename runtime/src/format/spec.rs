@@ -18,7 +18,7 @@ pub struct TensorEntry {
 
 /// Everything in a model file but the weights.
 ///
-/// Its serde form is the version-1 spec; version 2 appends `architecture.attention`
+/// Its serde form is the version-1 spec; version 2 appends the architecture's attention
 /// ([`crate::Attention::code`]), which the format layer reads and writes around it.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ModelSpec {
@@ -32,26 +32,25 @@ pub struct ModelSpec {
     pub tensors: heapless::Vec<TensorEntry, MAX_TENSORS>,
 }
 
-/// Decodes a spec section of format `version`: the postcard [`ModelSpec`], and in version 2
-/// the attention code after it ([`crate::Attention::code`], a varint). Returns the spec with
-/// its attention set and the bytes of the section left over.
+/// The attention of a spec of format `version`, read from `rest`, the bytes of the spec
+/// section after the postcard [`ModelSpec`]: none in version 1 ([`Attention::Shared`]), one
+/// varint code in version 2 ([`crate::Attention::code`]). Returns it and the bytes left over.
 ///
 /// Version 2 appends rather than inserts the field, so a version-1 spec mislabelled as 2
-/// runs out of bytes (`SpecDecode`) instead of being read shifted by one field.
-pub(crate) fn decode(version: u16, bytes: &[u8]) -> Result<(ModelSpec, &[u8]), SpecError> {
-    let (mut spec, rest): (ModelSpec, &[u8]) =
-        postcard::take_from_bytes(bytes).map_err(|_| SpecError::Decode)?;
+/// runs out of bytes (`SpecDecode`) instead of being read shifted by one field. Kept apart
+/// from the `ModelSpec` decoding (which the validator does in place) so no extra copy of the
+/// ~1 KiB spec lands on a flight controller's stack.
+pub(crate) fn take_attention(version: u16, rest: &[u8]) -> Result<(Attention, &[u8]), SpecError> {
     if version < 2 {
-        return Ok((spec, rest));
+        return Ok((Attention::Shared, rest));
     }
     let (code, rest): (u16, &[u8]) =
         postcard::take_from_bytes(rest).map_err(|_| SpecError::Decode)?;
-    spec.architecture.attention =
-        Attention::from_code(code).ok_or(SpecError::UnknownAttention(code))?;
-    Ok((spec, rest))
+    let attention = Attention::from_code(code).ok_or(SpecError::UnknownAttention(code))?;
+    Ok((attention, rest))
 }
 
-/// Why [`decode`] failed (the caller adds the section's length to make a `LoadError`).
+/// Why [`take_attention`] failed (the caller adds the section's length to make a `LoadError`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum SpecError {
     /// Not a postcard spec of that version.
@@ -64,7 +63,7 @@ pub(crate) enum SpecError {
 /// written before version 2 existed) for shared attention, version 2 otherwise.
 #[cfg(feature = "alloc")]
 pub(crate) fn encode(spec: &ModelSpec) -> Result<(u16, alloc::vec::Vec<u8>), postcard::Error> {
-    let attention = spec.architecture.attention;
+    let attention = spec.architecture.attention();
     let version = attention.format_version();
     let mut bytes = postcard::to_allocvec(spec)?;
     if version >= 2 {

@@ -50,12 +50,17 @@ pub(crate) fn validate(bytes: &[u8]) -> Result<Validated, LoadError> {
     // 3. Spec, exactly filling its section, then zero padding.
     let spec_end = HEADER_LEN + h.spec_len as usize;
     let spec_bytes = bytes.get(HEADER_LEN..spec_end).unwrap_or_default();
-    let (spec, rest) = spec::decode(h.version, spec_bytes).map_err(|e| match e {
+    let (mut spec, rest): (ModelSpec, &[u8]) =
+        postcard::take_from_bytes(spec_bytes).map_err(|_| LoadError::SpecDecode {
+            spec_len: h.spec_len,
+        })?;
+    let (attention, rest) = spec::take_attention(h.version, rest).map_err(|e| match e {
         SpecError::Decode => LoadError::SpecDecode {
             spec_len: h.spec_len,
         },
         SpecError::UnknownAttention(found) => LoadError::UnknownAttention { found },
     })?;
+    spec.architecture.set_attention(attention);
     if !rest.is_empty() {
         return Err(LoadError::SpecTrailingBytes {
             spec_len: h.spec_len,

@@ -67,7 +67,7 @@ impl DsrNetConfig {
             d_model: arch.d_model.into(),
             n_heads: arch.n_heads.into(),
             mlp_hidden: arch.mlp_hidden.iter().map(|&h| h.into()).collect(),
-            attention: arch.attention,
+            attention: arch.attention(),
         }
     }
 }
