@@ -126,8 +126,9 @@ impl<'w> Weights<'w> {
 /// compile-time constant ([`forward_fixed`]), so LLVM unrolls the per-row and per-head loops
 /// and drops the length logic of those tiny matrices. The copies run the same operations in
 /// the same order as the general one (only what the compiler knows differs), so the results
-/// are bit-identical (tested). Per-kind models always take the general copy. Bare-metal targets (`target_os = "none"`) keep the one general
-/// copy: their flash is too small for two more, and their decisions are the same anyway.
+/// are bit-identical (tested). Per-kind models always take the general copy. Bare-metal
+/// targets (`target_os = "none"`) keep the one general copy: their flash is too small for two
+/// more, and their decisions are the same anyway.
 pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     w: &Weights<'_>,
     dims: &Dims,
@@ -308,7 +309,7 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
 ///
 /// The tokens are `[e_0, UAVs, obstacles]` (step 1), so the UAV pool is rows `0 ..= n_uav`.
 /// For the obstacle pool, `e_0` is then copied over row `n_uav` (the last UAV token, no
-/// longer needed, or `e_0` itself when there is none), which makes rows `n_uav .. n_tok`
+/// longer needed; with no UAV that row is `e_0` already), which makes rows `n_uav .. n_tok`
 /// read `[e_0, obstacles]`: no extra token buffer. Likewise `o` (2d) is built in `z` and `c`
 /// in the head buffer before `z` is filled, so per-kind needs no more scratch than shared.
 #[inline(always)]
