@@ -134,6 +134,12 @@ fn check_against_reference(model: &Model<'_>, f: &Features, what: &str) {
     let nalgebra = model.q_values_with::<Nalgebra, MAX_D_MODEL, MAX_HIDDEN>(f, &mut big);
     assert_close(&blocked, &slow, 1e-5, what);
     assert_close(&nalgebra, &slow, 1e-5, what);
+    #[cfg(feature = "faer")]
+    {
+        use dsrnet_runtime::kernels::Faer;
+        let faer = model.q_values_with::<Faer, MAX_D_MODEL, MAX_HIDDEN>(f, &mut big);
+        assert_close(&faer, &slow, 1e-5, what);
+    }
     if model.fits_scratch::<16, 32>() {
         let small = model.q_values(f, &mut StudentScratch::zeroed());
         assert_eq!(blocked.map(f32::to_bits), small.map(f32::to_bits), "{what}");
