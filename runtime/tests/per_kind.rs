@@ -87,9 +87,27 @@ fn a_per_kind_model_round_trips_as_version_2() {
 
 #[test]
 fn shared_models_are_still_written_as_version_1_byte_for_byte() {
-    // Re-writing the shipped files from their own tensors gives the shipped bytes.
-    for name in ["student.dsr", "teacher.dsr"] {
-        let bytes = shipped(name);
+    // Re-writing every shipped file (models/, archive included) from its own tensors gives
+    // the shipped bytes.
+    fn dsr_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dsr_files(&path, out);
+            } else if path.extension().is_some_and(|e| e == "dsr") {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    dsr_files(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models"),
+        &mut files,
+    );
+    assert!(files.len() >= 2, "{files:?}");
+    for path in &files {
+        let name = path.display();
+        let bytes = std::fs::read(path).unwrap();
         assert_eq!(version(&bytes), 1, "{name}");
         let model = load(&bytes).unwrap();
         assert_eq!(model.architecture().attention(), Attention::Shared);
