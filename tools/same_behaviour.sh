@@ -7,7 +7,7 @@
 #   bash tools/same_behaviour.sh OLD_BINARY NEW_BINARY [WORK_DIR]
 #
 # Run from the repository root (it reads configs/ and models/). Exits non-zero on any
-# difference. Wall-clock files (task_times.json) are skipped; the distillation's
+# difference. Wall-clock files (task_times.json) and the report's wall-time line are skipped; the distillation's
 # metrics.jsonl is compared sorted (its parallel fits write lines in any order).
 set -uo pipefail
 old=${1:?old binary}; new=${2:?new binary}; work=${3:-$(mktemp -d)}
@@ -34,10 +34,15 @@ for f in eval/metrics.csv smoke/model.dsr smoke/best.dsr smoke/checkpoint.bin sm
   t8/checkpoint.bin t8/eval.csv; do
   if cmp -s "$work/old/$f" "$work/new/$f"; then echo "same: $f"; else echo "DIFFERENT: $f"; status=1; fi
 done
-if diff -r -q -x task_times.json -x metrics.jsonl -x '*.log' "$work/old/pq" "$work/new/pq"; then
+if diff -r -q -x task_times.json -x metrics.jsonl -x report.md -x '*.log' "$work/old/pq" "$work/new/pq"; then
   echo "same: pipeline --quick folder (but wall times)"
 else
   status=1
+fi
+# The report states the invocation's wall time; every other line must match.
+wall='s/This invocation took [0-9,]* s wall/This invocation took N s wall/'
+if ! cmp -s <(sed "$wall" "$work/old/pq/report.md") <(sed "$wall" "$work/new/pq/report.md"); then
+  echo "DIFFERENT: pq/report.md (beyond its wall time)"; status=1
 fi
 if ! cmp -s <(sort "$work/old/pq/distill/metrics.jsonl") <(sort "$work/new/pq/distill/metrics.jsonl"); then
   echo "DIFFERENT: pq/distill/metrics.jsonl (sorted)"; status=1
