@@ -248,17 +248,16 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
             let head_block = h * d_head * d..(h + 1) * d_head * d;
             let r = &mut b_keys[h * d..(h + 1) * d];
             K::matvec_t(&w.k_w[head_block.clone()], &q[head_rows.clone()], r);
-            let alpha = &mut b.scores[h * n_tok..(h + 1) * n_tok];
-            K::matvec(tokens, r, alpha);
-            softmax_scaled(alpha, dims.inv_sqrt_d_head);
-            let p = &mut b_pooled[h * d..(h + 1) * d];
-            K::matvec_t(tokens, alpha, p);
-            K::affine(
-                &w.v_w[head_block],
-                &w.v_b[head_rows.clone()],
-                p,
+            pool_head::<K>(
+                tokens,
+                r,
+                dims.inv_sqrt_d_head,
+                (
+                    &mut b.scores[h * n_tok..(h + 1) * n_tok],
+                    &mut b_pooled[h * d..(h + 1) * d],
+                ),
+                (&w.v_w[head_block], &w.v_b[head_rows.clone()]),
                 &mut b.heads.0[head_rows],
-                false,
             );
         }
 
@@ -350,17 +349,16 @@ fn attend_per_kind<K: Kernels, const D: usize, const H: usize>(
         for h in 0..dims.n_heads {
             let head_rows = h * d_head..(h + 1) * d_head;
             let head_block = h * d_head * d..(h + 1) * d_head * d;
-            let alpha = &mut b.scores[h * n_pool..(h + 1) * n_pool];
-            K::matvec(tokens, &b_keys[h * d..(h + 1) * d], alpha);
-            softmax_scaled(alpha, dims.inv_sqrt_d_head);
-            let p = &mut b_pooled[h * d..(h + 1) * d];
-            K::matvec_t(tokens, alpha, p);
-            K::affine(
-                &w.v_w[head_block],
-                &w.v_b[head_rows.clone()],
-                p,
+            pool_head::<K>(
+                tokens,
+                &b_keys[h * d..(h + 1) * d],
+                dims.inv_sqrt_d_head,
+                (
+                    &mut b.scores[h * n_pool..(h + 1) * n_pool],
+                    &mut b_pooled[h * d..(h + 1) * d],
+                ),
+                (&w.v_w[head_block], &w.v_b[head_rows.clone()]),
                 &mut o[head_rows],
-                false,
             );
         }
     }
@@ -370,6 +368,24 @@ fn attend_per_kind<K: Kernels, const D: usize, const H: usize>(
     let (z_own, z_c) = b_z[..2 * d].split_at_mut(d);
     z_own.copy_from_slice(&b_tokens[..d]);
     z_c.copy_from_slice(c);
+}
+
+/// One head of the attention over `tokens` (rows of width `d`), given its reassociated key
+/// `r`: scores, softmax, the pooled token `p` and its value projection `o_h = W_{v,h} p + b_{v,h}`.
+/// Both attention kinds run exactly these operations per head and pool.
+#[inline(always)]
+fn pool_head<K: Kernels>(
+    tokens: &[f32],
+    r: &[f32],
+    inv_sqrt_d_head: f32,
+    (alpha, p): (&mut [f32], &mut [f32]),
+    (v_w, v_b): (&[f32], &[f32]),
+    o_h: &mut [f32],
+) {
+    K::matvec(tokens, r, alpha);
+    softmax_scaled(alpha, inv_sqrt_d_head);
+    K::matvec_t(tokens, alpha, p);
+    K::affine(v_w, v_b, p, o_h, false);
 }
 
 #[cfg(test)]
