@@ -1,7 +1,7 @@
 //! The DSRNet forward pass of `docs/NETWORK.md` as an ONNX graph, batch dimension dynamic.
 //!
 //! Shapes (`B` batch, `E` = [`MAX_ENTITIES`], `T = E + 1` tokens, `d` width, `H` heads,
-//! `d_h = d / H`):
+//! `d_h = d / H`, `P` pools: 1 for shared attention, 2 per-kind):
 //!
 //! ```text
 //! present   = mask > 0.5                                        (B, E)    bool
@@ -12,17 +12,29 @@
 //! tokens    = [e_0, e_1 .. e_E]                                 (B, T, d)
 //! q_h       = (e_0 W_qᵀ + b_q) split into heads                 (B, H, 1, d_h)
 //! r_h       = q_h W_{k,h}                                       (B, H, 1, d)   reassociated key
-//! s_h       = r_h tokensᵀ / sqrt(d_h), −∞ where absent          (B, H, 1, T)   own token always present
-//! α_h       = softmax(s_h)                                      (B, H, 1, T)
-//! o_h       = (α_h tokens) W_{v,h}ᵀ + b_{v,h}                   (B, H, 1, d_h) reassociated value
-//! c         = concat_h(o_h) W_oᵀ + b_o                          (B, d)
+//! s_h       = r_h tokensᵀ / sqrt(d_h)                           (B, H, 1, T)   once, every pool
+//! α_{k,h}   = softmax(where(in_k, s_h, −∞))                     (B, H, 1, T)   per pool k (below)
+//! o_{k,h}   = (α_{k,h} tokens) W_{v,h}ᵀ + b_{v,h}               (B, H, 1, d_h) reassociated value
+//! o         = [concat_h(o_{k,h}) for k in pools]                (B, P·d)  UAV pool first
+//! c         = o W_oᵀ + b_o                                      (B, d)    attn.o.w is [d, P·d]
 //! Q         = MLP([e_0 ; c]) → head                             (B, A)
 //! ```
 //!
+//! The pools: shared attention has one, per-kind two, UAVs then obstacles (the order of `o`).
+//! `in_k` marks the tokens of pool `k` (`T` wide, the own token first): shared, the own token
+//! and every present row; per-kind UAV, the own token and the present rows with
+//! `kind ≤ 0.5`; per-kind obstacle, the own token and the present rows with `kind > 0.5`.
+//! The own token is in every pool, so no softmax sees only −∞ (an empty pool would be NaN).
+//! Both per-kind pools use the same `r_h`, `W_v` and `b_v`, as `docs/NETWORK.md` defines.
+//!
 //! The same reassociation as the runtime (`W_{k,h}ᵀ q_h` instead of a key per token), so the
-//! graph computes what `Model::q_values` computes, in a different summation order.
+//! graph computes what `Model::q_values` computes, in a different summation order. A
+//! shared-attention model's graph is node for node and byte for byte the one written before
+//! per-kind export existed.
 
-use dsrnet_runtime::{Architecture, EntityKind, Model, D_ENT, D_OWN, MAX_ENTITIES, N_ACTIONS};
+use dsrnet_runtime::{
+    Architecture, Attention, EntityKind, Model, D_ENT, D_OWN, MAX_ENTITIES, N_ACTIONS,
+};
 
 use crate::proto::{float_tensor, float_value_info, int64_tensor, node, Attr, Dim, Msg};
 use crate::{ExportError, INPUT_ENTITIES, INPUT_KIND, INPUT_MASK, INPUT_OWN, OUTPUT_Q};
@@ -134,6 +146,31 @@ fn embed_entities(
     Ok(out)
 }
 
+/// One softmax of the attention: the prefix of its value names and its token mask.
+struct Pool {
+    /// `attn` for the shared pool (the names of the exporter before per-kind attention),
+    /// `attn.uav` and `attn.obstacle` for the per-kind pools.
+    prefix: &'static str,
+    /// `(B, 1, 1, T)` bool: the tokens this pool attends over ([`token_members`]).
+    members: String,
+}
+
+/// A pool's token mask from its `(B, E)` float row mask: the own token prepended as present
+/// (padded with 1: it is in every pool, so no pool is empty), `> 0.5`, then shaped to
+/// broadcast over heads and the query, `(B, 1, 1, T)`. `suffix` tells the pools' values
+/// apart; the shared pool's is empty.
+fn token_members(g: &mut Builder, mask: &str, suffix: &str) -> String {
+    let (padded, present, members) = (
+        format!("token_mask{suffix}"),
+        format!("token_present{suffix}"),
+        format!("token_present{suffix}.4d"),
+    );
+    g.op("Pad", &[mask, "pad_own_token", "one"], &padded, &[]);
+    g.op("Greater", &[&padded, "half"], &present, &[]);
+    g.op("Unsqueeze", &[&present, "axes_1_2"], &members, &[]);
+    members
+}
+
 /// The `GraphProto` of `model`.
 pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     let arch: &Architecture = model.architecture();
@@ -209,53 +246,99 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     g.op("Unsqueeze", &["tokens.T", "axes_1"], "tokens.T.4d", &[]);
     g.op("MatMul", &["attn.r", "tokens.T.4d"], "attn.dot", &[]);
     g.op("Mul", &["attn.dot", "inv_sqrt_d_head"], "attn.scores", &[]);
-    g.op(
-        "Pad",
-        &[INPUT_MASK, "pad_own_token", "one"],
-        "token_mask",
-        &[],
-    );
-    g.op("Greater", &["token_mask", "half"], "token_present", &[]);
-    g.op(
-        "Unsqueeze",
-        &["token_present", "axes_1_2"],
-        "token_present.4d",
-        &[],
-    );
-    g.op(
-        "Where",
-        &["token_present.4d", "attn.scores", "neg_inf"],
-        "attn.scores.masked",
-        &[],
-    );
-    g.op(
-        "Softmax",
-        &["attn.scores.masked"],
-        "attn.weights",
-        &[Attr::Int("axis", -1)],
-    );
-    // p_h = Σ_j α_hj t_j, then o_h = W_{v,h} p_h + b_{v,h}.
+
+    // 4. The pools, each a mask over the same scores: shared, every present token; per-kind,
+    //    the UAV pool then the obstacle pool (the order of `o`), a row's mask zeroed in the
+    //    pool of the kind it is not. The row masks stay float so that the own token is
+    //    padded in as for the shared pool.
+    let pools = match arch.attention() {
+        Attention::Shared => vec![Pool {
+            prefix: "attn",
+            members: token_members(&mut g, INPUT_MASK, ""),
+        }],
+        Attention::PerKind => {
+            g.op(
+                "Where",
+                &["is_obstacle", "zero", INPUT_MASK],
+                "mask.uav",
+                &[],
+            );
+            let uav = token_members(&mut g, "mask.uav", ".uav");
+            g.op(
+                "Where",
+                &["is_obstacle", INPUT_MASK, "zero"],
+                "mask.obstacle",
+                &[],
+            );
+            let obstacle = token_members(&mut g, "mask.obstacle", ".obstacle");
+            vec![
+                Pool {
+                    prefix: "attn.uav",
+                    members: uav,
+                },
+                Pool {
+                    prefix: "attn.obstacle",
+                    members: obstacle,
+                },
+            ]
+        }
+    };
+    // α_{k,h}: −∞ outside the pool (a zero weight after the softmax), then the softmax.
+    for pool in &pools {
+        let masked = format!("{}.scores.masked", pool.prefix);
+        g.op(
+            "Where",
+            &[&pool.members, "attn.scores", "neg_inf"],
+            &masked,
+            &[],
+        );
+        g.op(
+            "Softmax",
+            &[&masked],
+            &format!("{}.weights", pool.prefix),
+            &[Attr::Int("axis", -1)],
+        );
+    }
+    // p_{k,h} = Σ_j α_{k,hj} t_j, then o_{k,h} = W_{v,h} p_{k,h} + b_{v,h}: one W_v, b_v for
+    // every pool.
     g.op("Unsqueeze", &["tokens", "axes_1"], "tokens.4d", &[]);
-    g.op("MatMul", &["attn.weights", "tokens.4d"], "attn.pooled", &[]);
     let v_w = weight(model, "attn.v.w")?;
     let v_heads_t: Vec<f32> = (0..n_heads)
         .flat_map(|h| transpose(&v_w[h * d_head * d..(h + 1) * d_head * d], d_head, d))
         .collect();
     g.floats("attn.v.w.heads_T", &[hi, di, dhi], &v_heads_t);
     g.floats("attn.v.b", &[hi, 1, dhi], weight(model, "attn.v.b")?);
-    g.op(
-        "MatMul",
-        &["attn.pooled", "attn.v.w.heads_T"],
-        "attn.values.mm",
-        &[],
-    );
-    g.op("Add", &["attn.values.mm", "attn.v.b"], "attn.values", &[]);
-    g.op(
-        "Reshape",
-        &["attn.values", "shape_concat_heads"],
-        "attn.concat",
-        &[],
-    );
+    let mut pool_heads = Vec::with_capacity(pools.len());
+    for pool in &pools {
+        let p = pool.prefix;
+        let (pooled, values_mm, values) = (
+            format!("{p}.pooled"),
+            format!("{p}.values.mm"),
+            format!("{p}.values"),
+        );
+        g.op(
+            "MatMul",
+            &[&format!("{p}.weights"), "tokens.4d"],
+            &pooled,
+            &[],
+        );
+        g.op("MatMul", &[&pooled, "attn.v.w.heads_T"], &values_mm, &[]);
+        g.op("Add", &[&values_mm, "attn.v.b"], &values, &[]);
+        // (B, H, 1, d_h) → (B, d): the heads side by side, head 0 first. A single pool is
+        // already the Gemm's input.
+        let heads = if pools.len() == 1 {
+            "attn.concat".to_string()
+        } else {
+            format!("{p}.heads")
+        };
+        g.op("Reshape", &[&values, "shape_concat_heads"], &heads, &[]);
+        pool_heads.push(heads);
+    }
+    if pool_heads.len() > 1 {
+        // o = [o_uav ; o_obs], (B, 2d): the column order of attn.o.w [d, 2d].
+        let inputs: Vec<&str> = pool_heads.iter().map(String::as_str).collect();
+        g.op("Concat", &inputs, "attn.concat", &[Attr::Int("axis", 1)]);
+    }
     let c = dense(
         &mut g,
         model,
@@ -266,7 +349,7 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
         false,
     )?;
 
-    // 4. z = [e_0 ; c], the MLP, the head.
+    // 5. z = [e_0 ; c], the MLP, the head.
     g.op("Concat", &[&e0, &c], "z", &[Attr::Int("axis", 1)]);
     const MLP: [(&str, &str, &str); 4] = [
         ("mlp.0", "mlp.0.w", "mlp.0.b"),
@@ -319,7 +402,11 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     for t in &g.initializers {
         m = m.msg(5, t); // initializer
     }
-    m = m.string(10, "DSRNet agent network (docs/NETWORK.md)"); // doc_string
+    let doc = match arch.attention() {
+        Attention::Shared => "DSRNet agent network (docs/NETWORK.md)",
+        Attention::PerKind => "DSRNet agent network, per-kind attention (docs/NETWORK.md)",
+    };
+    m = m.string(10, doc); // doc_string
     for i in &inputs {
         m = m.msg(11, i); // input
     }

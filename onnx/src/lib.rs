@@ -14,15 +14,23 @@
 //!
 //! Rows may be present in any order (attention does not depend on it); the runtime's
 //! featurizer fills rows `0..n` and this crate's Python bindings produce exactly that.
+//! Both attention options export, with the same inputs and output: shared (one softmax over
+//! every token) and per-kind (`Attention::PerKind`: one softmax over the own token and the
+//! UAV rows, one over the own token and the obstacle rows, `kind` choosing the pool).
 //! Opset [`OPSET_VERSION`], IR version [`IR_VERSION`]; only standard operators (Gemm, MatMul,
 //! Softmax, Where, …). The protobuf is written by hand (the `proto` module): no `protoc`.
 //!
 //! # Example
 //! ```
-//! use dsrnet_runtime::{random_model_bytes, Architecture};
+//! use dsrnet_runtime::{random_model_bytes, Architecture, Attention};
 //! let dsr = random_model_bytes(&Architecture::student(), 7).unwrap();
 //! let onnx = dsrnet_onnx::export_dsr(&dsr).unwrap();
 //! assert!(onnx.len() > 4 * Architecture::student().param_count());
+//!
+//! let per_kind = Architecture::student().with_attention(Attention::PerKind);
+//! let dsr = random_model_bytes(&per_kind, 7).unwrap();
+//! let onnx = dsrnet_onnx::export_dsr(&dsr).unwrap();
+//! assert!(onnx.len() > 4 * per_kind.param_count());
 //! ```
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -61,15 +69,6 @@ pub enum ExportError {
         /// The tensor's name (`docs/NETWORK.md`).
         name: &'static str,
     },
-    /// The model uses an architecture option this exporter does not write as a graph.
-    Unsupported {
-        /// The option, as in a training config (`attention`).
-        option: &'static str,
-        /// The model's value (`per-kind`).
-        value: &'static str,
-        /// The value the exporter supports (`shared`).
-        supported: &'static str,
-    },
 }
 
 impl core::fmt::Display for ExportError {
@@ -79,14 +78,6 @@ impl core::fmt::Display for ExportError {
             ExportError::MissingTensor { name } => {
                 write!(f, "the model has no tensor `{name}`")
             }
-            ExportError::Unsupported {
-                option,
-                value,
-                supported,
-            } => write!(
-                f,
-                "cannot export to ONNX: {option} = \"{value}\" is not supported (expected {option} = \"{supported}\"; the runtime flies the .dsr file as it is)"
-            ),
         }
     }
 }
@@ -95,7 +86,7 @@ impl std::error::Error for ExportError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             ExportError::Load(e) => Some(e),
-            ExportError::MissingTensor { .. } | ExportError::Unsupported { .. } => None,
+            ExportError::MissingTensor { .. } => None,
         }
     }
 }
@@ -106,33 +97,32 @@ impl From<LoadError> for ExportError {
     }
 }
 
-/// The ONNX model (`ModelProto` bytes) of a loaded policy.
+/// The ONNX model (`ModelProto` bytes) of a loaded policy, with either attention.
 ///
-/// Shared attention only: a per-kind model (`Attention::PerKind`) is refused with
-/// [`ExportError::Unsupported`] rather than written as a graph nobody has checked against
-/// the runtime.
+/// Metadata (`metadata_props`): `feature_spec_version` and `action_set_version`, then, for a
+/// per-kind model only, `attention` = `per-kind`. A model without the `attention` entry has
+/// shared attention: leaving it out keeps shared exports byte-identical to those written
+/// before per-kind export existed, as `.dsr` format version 1 does (`docs/FORMAT.md`).
 pub fn export(model: &Model<'_>) -> Result<Vec<u8>, ExportError> {
-    let attention = model.architecture().attention();
-    if attention != Attention::Shared {
-        return Err(ExportError::Unsupported {
-            option: "attention",
-            value: attention.name(),
-            supported: Attention::Shared.name(),
-        });
-    }
     let graph = graph::graph(model)?;
     let opset = Msg::default().string(1, "").int(2, OPSET_VERSION);
     let meta = |k: &str, v: &str| Msg::default().string(1, k).string(2, v);
     let arch = model.architecture();
+    let attention = arch.attention();
     let mlp: Vec<String> = arch.mlp_hidden.iter().map(u16::to_string).collect();
-    let m = Msg::default()
+    // Shared models keep the description they always had.
+    let attention_note = match attention {
+        Attention::Shared => String::new(),
+        Attention::PerKind => format!("{} attention, ", attention.name()),
+    };
+    let mut m = Msg::default()
         .int(1, IR_VERSION) // ir_version
         .string(2, "dsrnet") // producer_name
         .string(3, env!("CARGO_PKG_VERSION")) // producer_version
         .string(
             6,
             &format!(
-                "DSRNet UAV collision-avoidance policy: d_model {}, {} heads, MLP {}, {} parameters",
+                "DSRNet UAV collision-avoidance policy: d_model {}, {} heads, {attention_note}MLP {}, {} parameters",
                 arch.d_model,
                 arch.n_heads,
                 mlp.join(", "),
@@ -143,6 +133,9 @@ pub fn export(model: &Model<'_>) -> Result<Vec<u8>, ExportError> {
         .msg(8, &opset) // opset_import
         .msg(14, &meta("feature_spec_version", &FEATURE_SPEC_VERSION.to_string()))
         .msg(14, &meta("action_set_version", &ACTION_SET_VERSION.to_string()));
+    if attention != Attention::Shared {
+        m = m.msg(14, &meta("attention", attention.name()));
+    }
     Ok(m.0)
 }
 

@@ -1,4 +1,5 @@
-"""ONNX export: a valid graph whose Q-values match the runtime's within 1e-5 under ONNX Runtime."""
+"""ONNX export: a valid graph whose Q-values match the runtime's within 1e-5 under ONNX Runtime,
+for the shipped models (shared attention) and a per-kind one."""
 
 from __future__ import annotations
 
@@ -78,9 +79,28 @@ def recorded_batch(policy: dsrnet.Policy, n_uavs: int, seed: int) -> dict[str, n
     return dsrnet.stack(seen)
 
 
-@pytest.fixture(scope="module", params=["student", "teacher"])
-def model_path(request: pytest.FixtureRequest, student_path: Path, teacher_path: Path) -> Path:
-    return {"student": student_path, "teacher": teacher_path}[request.param]
+@pytest.fixture(scope="module", params=["student", "teacher", "per-kind student"])
+def model_path(
+    request: pytest.FixtureRequest,
+    student_path: Path,
+    teacher_path: Path,
+    per_kind_student_path: Path,
+) -> Path:
+    return {
+        "student": student_path,
+        "teacher": teacher_path,
+        "per-kind student": per_kind_student_path,
+    }[request.param]
+
+
+def test_the_per_kind_fixture_is_a_per_kind_model(per_kind_student_path: Path) -> None:
+    policy = dsrnet.Policy.load(per_kind_student_path)
+    # The student's 4,057 parameters plus the obstacle pool's d² columns of attn.o.w.
+    assert policy.param_count == 4057 + 16 * 16
+    model = onnx.load_from_string(policy.to_onnx())
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert meta["attention"] == "per-kind"
+    assert sum(n.op_type == "Softmax" for n in model.graph.node) == 2
 
 
 def test_graph_passes_the_onnx_checker(model_path: Path, tmp_path: Path) -> None:
@@ -135,8 +155,8 @@ def test_q_values_match_the_runtime_on_recorded_observations(model_path: Path) -
     assert np.array_equal(np.argmax(q_onnx, axis=1)[clear], policy.decide(batch)[clear])
 
 
-def test_absent_rows_cannot_leak_into_the_output(student_path: Path) -> None:
-    policy = dsrnet.Policy.load(student_path)
+def test_absent_rows_cannot_leak_into_the_output(model_path: Path) -> None:
+    policy = dsrnet.Policy.load(model_path)
     sess = session(policy.to_onnx())
     batch = random_batch(np.random.default_rng(1), 64)
     (clean,) = sess.run(None, batch)
