@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::action::N_ACTIONS;
+use crate::action::ActionSet;
 use crate::featurize::{D_ENT, D_OWN, MAX_ENTITIES};
 use crate::format::LoadError;
 
@@ -143,6 +143,10 @@ impl core::fmt::Display for Attention {
 /// attention is skipped and reads back as [`Attention::Shared`]); the format layer writes and
 /// reads it itself, as version 2 (`docs/FORMAT.md`). Read it with
 /// [`Architecture::attention`], set it with [`Architecture::with_attention`].
+///
+/// The action set is carried the same way: not in the serde form (the spec records it as
+/// `action_set_version`, outside the architecture), read with [`Architecture::action_set`],
+/// set with [`Architecture::with_action_set`], which also sets `n_actions`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Architecture {
     /// Token width `d`.
@@ -155,13 +159,18 @@ pub struct Architecture {
     pub d_own: u16,
     /// Entity feature size; must equal [`D_ENT`].
     pub d_ent: u16,
-    /// Number of Q-values; must equal [`N_ACTIONS`].
+    /// Number of Q-values; must equal the action set's [`ActionSet::len`] (9 or 17).
     pub n_actions: u16,
     /// [`Attention::code`] of the attention. A code rather than the enum, and private so it
     /// only ever holds a valid one: an enum field gives `ModelSpec` a niche, and decoding a
     /// spec then took 1.6 KiB more stack on the Cortex-M7, past its 16 KiB RAM budget.
     #[serde(skip)]
     attention_code: u8,
+    /// [`ActionSet::version`] of the action set minus one: 0 for set 1, so the value serde's
+    /// skip leaves and every architecture made before set 2 existed agree. A code and
+    /// private for the reason `attention_code` is.
+    #[serde(skip)]
+    action_set_code: u8,
 }
 
 /// One tensor an architecture requires: its name and shape.
@@ -191,7 +200,8 @@ fn shape(dims: &[u32]) -> Shape {
 }
 
 impl Architecture {
-    /// An architecture with the runtime's feature and action sizes.
+    /// An architecture with the runtime's feature sizes and [`ActionSet::V1`]'s actions
+    /// (use [`Architecture::with_action_set`] for another set).
     ///
     /// Returns `Err` when more than [`MAX_MLP_LAYERS`] hidden layers are given or a size is
     /// outside the runtime's capacities (see [`Architecture::validate`]).
@@ -209,8 +219,9 @@ impl Architecture {
             mlp_hidden,
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
-            n_actions: N_ACTIONS as u16,
+            n_actions: ActionSet::V1.len() as u16,
             attention_code: 0,
+            action_set_code: 0,
         };
         arch.validate()?;
         Ok(arch)
@@ -233,8 +244,9 @@ impl Architecture {
             mlp_hidden: heapless::Vec::from_slice(&mlp).unwrap_or_default(),
             d_own: D_OWN as u16,
             d_ent: D_ENT as u16,
-            n_actions: N_ACTIONS as u16,
+            n_actions: ActionSet::V1.len() as u16,
             attention_code: 0,
+            action_set_code: 0,
         }
     }
 
@@ -256,14 +268,37 @@ impl Architecture {
         Attention::from_code(u16::from(self.attention_code)).unwrap_or_default()
     }
 
-    /// Checks the architecture against the runtime: feature and action sizes, capacities,
-    /// and that the heads divide the width.
+    /// The same sizes choosing from `set`'s actions: `n_actions` becomes `set.len()`
+    /// (`Architecture::student().with_action_set(ActionSet::V2)`).
+    pub fn with_action_set(mut self, set: ActionSet) -> Self {
+        self.set_action_set(set);
+        self
+    }
+
+    /// Sets the action set and `n_actions` to match it.
+    pub fn set_action_set(&mut self, set: ActionSet) {
+        self.set_action_set_code(set);
+        // 9 or 17.
+        self.n_actions = set.len() as u16;
+    }
+
+    /// Records `set` without touching `n_actions`: the loader's, which then checks the
+    /// file's `n_actions` against it ([`Architecture::validate`]).
+    pub(crate) fn set_action_set_code(&mut self, set: ActionSet) {
+        // Versions are 1 and 2.
+        self.action_set_code = (set.version() - 1) as u8;
+    }
+
+    /// The discrete actions the network's Q-values stand for.
+    pub fn action_set(&self) -> ActionSet {
+        // Only `set_action_set_code` writes the code, always a valid one.
+        ActionSet::from_version(u16::from(self.action_set_code) + 1).unwrap_or_default()
+    }
+
+    /// Checks the architecture against the runtime: feature sizes, the action count of its
+    /// action set, capacities, and that the heads divide the width.
     pub fn validate(&self) -> Result<(), LoadError> {
-        let fixed = [
-            ("d_own", D_OWN, self.d_own),
-            ("d_ent", D_ENT, self.d_ent),
-            ("n_actions", N_ACTIONS, self.n_actions),
-        ];
+        let fixed = [("d_own", D_OWN, self.d_own), ("d_ent", D_ENT, self.d_ent)];
         for (field, expected, found) in fixed {
             if usize::from(found) != expected {
                 return Err(LoadError::ArchitectureMismatch {
@@ -272,6 +307,15 @@ impl Architecture {
                     found: u32::from(found),
                 });
             }
+        }
+        let set = self.action_set();
+        if usize::from(self.n_actions) != set.len() {
+            return Err(LoadError::ActionCountMismatch {
+                action_set_version: set.version(),
+                // 9 or 17.
+                expected: set.len() as u16,
+                found: self.n_actions,
+            });
         }
         let in_range = |field: &'static str, max: usize, found: usize| {
             if (1..=max).contains(&found) {
@@ -421,6 +465,40 @@ mod tests {
         }
         assert_eq!(Attention::from_code(2), None);
         assert!(student.flops_per_forward(8) > Architecture::student().flops_per_forward(8));
+    }
+
+    #[test]
+    fn the_action_set_sizes_the_head_and_is_checked() {
+        let s2 = Architecture::student().with_action_set(ActionSet::V2);
+        assert_eq!((s2.action_set(), s2.n_actions), (ActionSet::V2, 17));
+        let t = s2.expected_tensors();
+        assert_eq!(t[id::MLP + 4].shape.as_slice(), &[17, 32]);
+        assert_eq!(t[id::MLP + 5].shape.as_slice(), &[17]);
+        assert_eq!(s2.validate(), Ok(()));
+        // The serde form (the spec's) has no set: it reads back as set 1, 17 actions and all,
+        // and the count no longer matches.
+        let mut s = s2.clone();
+        s.set_action_set_code(ActionSet::V1);
+        assert_eq!(
+            s.validate(),
+            Err(LoadError::ActionCountMismatch {
+                action_set_version: 1,
+                expected: 9,
+                found: 17
+            })
+        );
+        let mut s = Architecture::student();
+        s.set_action_set_code(ActionSet::V2);
+        assert_eq!(
+            s.validate(),
+            Err(LoadError::ActionCountMismatch {
+                action_set_version: 2,
+                expected: 17,
+                found: 9
+            })
+        );
+        assert_eq!(Architecture::student().action_set(), ActionSet::V1);
+        assert_eq!(Architecture::teacher().action_set(), ActionSet::V1);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! Per-kind attention ([`Attention::PerKind`]) runs the same per-head pooling twice with the
 //! same `r_h`, once over `[e_0, UAV tokens]` and once over `[e_0, obstacle tokens]`.
 
-use crate::action::N_ACTIONS;
+use crate::action::MAX_ACTIONS;
 use crate::arch::{id, Architecture, Attention, MAX_MLP_LAYERS, MAX_TENSORS};
 use crate::featurize::{Features, D_ENT, MAX_ENTITIES};
 use crate::format::validate::TensorRange;
@@ -28,6 +28,9 @@ pub(crate) struct Dims {
     /// [`Attention::n_pools`]: 1 shared, 2 per-kind. A count, not the enum, for the reason
     /// `Architecture` keeps a code: no niche in `Model`, no extra stack at load.
     pub n_pools: usize,
+    /// Q-values the head computes, [`crate::ActionSet::len`] of the model's set (9 or 17);
+    /// the rest of the `MAX_ACTIONS` output stays zero.
+    pub n_actions: usize,
 }
 
 impl Dims {
@@ -48,6 +51,7 @@ impl Dims {
             n_mlp: arch.mlp_hidden.len(),
             inv_sqrt_d_head: 1.0 / libm::sqrtf(d_head as f32),
             n_pools: arch.attention().n_pools(),
+            n_actions: usize::from(arch.n_actions).min(MAX_ACTIONS),
         }
     }
 
@@ -134,23 +138,23 @@ pub(crate) fn forward<K: Kernels, const D: usize, const H: usize>(
     dims: &Dims,
     f: &Features,
     b: &mut Buffers<D, H>,
-) -> [f32; N_ACTIONS] {
+) -> [f32; MAX_ACTIONS] {
     #[cfg(not(target_os = "none"))]
     if dims.n_pools == Attention::Shared.n_pools() {
         let shape = (dims.d_model, dims.n_heads, dims.n_mlp, dims.mlp);
         if shape == (16, 2, 2, [32, 32, 0, 0]) {
-            return forward_fixed::<K, D, H, 16, 2, 32, 32>(w, dims.inv_sqrt_d_head, f, b);
+            return forward_fixed::<K, D, H, 16, 2, 32, 32>(w, dims, f, b);
         }
         if shape == (64, 4, 2, [128, 128, 0, 0]) {
-            return forward_fixed::<K, D, H, 64, 4, 128, 128>(w, dims.inv_sqrt_d_head, f, b);
+            return forward_fixed::<K, D, H, 64, 4, 128, 128>(w, dims, f, b);
         }
     }
     forward_dims::<K, D, H>(w, dims, f, b)
 }
 
 /// [`forward_dims`] for a model of width `DM`, `NH` heads and two MLP layers of `M0` and `M1`
-/// (and its `1 / √d_head`, which is not a constant expression): the sizes are constants, so
-/// the inlined body is specialised to them.
+/// (taking `1 / √d_head`, which is not a constant expression, and the action count from
+/// `dims`): the sizes are constants, so the inlined body is specialised to them.
 #[cfg(not(target_os = "none"))]
 #[inline(never)]
 fn forward_fixed<
@@ -163,18 +167,19 @@ fn forward_fixed<
     const M1: usize,
 >(
     w: &Weights<'_>,
-    inv_sqrt_d_head: f32,
+    dims: &Dims,
     f: &Features,
     b: &mut Buffers<D, H>,
-) -> [f32; N_ACTIONS] {
+) -> [f32; MAX_ACTIONS] {
     let dims = Dims {
         d_model: DM,
         n_heads: NH,
         d_head: DM / NH,
         mlp: [M0, M1, 0, 0],
         n_mlp: 2,
-        inv_sqrt_d_head,
+        inv_sqrt_d_head: dims.inv_sqrt_d_head,
         n_pools: Attention::Shared.n_pools(),
+        n_actions: dims.n_actions,
     };
     forward_dims::<K, D, H>(w, &dims, f, b)
 }
@@ -186,7 +191,7 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     dims: &Dims,
     f: &Features,
     b: &mut Buffers<D, H>,
-) -> [f32; N_ACTIONS] {
+) -> [f32; MAX_ACTIONS] {
     let (d, d_head) = (dims.d_model, dims.d_head);
     let n = f.n_entities.min(MAX_ENTITIES);
     let n_tok = n + 1;
@@ -297,8 +302,15 @@ pub(crate) fn forward_dims<K: Kernels, const D: usize, const H: usize>(
     } else {
         &h1[..]
     };
-    let mut out = [0.0; N_ACTIONS];
-    K::affine(w.head_w, w.head_b, &last[..last_width], &mut out, false);
+    // Only the model's actions: a set-1 head is the 9 rows it always was.
+    let mut out = [0.0; MAX_ACTIONS];
+    K::affine(
+        w.head_w,
+        w.head_b,
+        &last[..last_width],
+        &mut out[..dims.n_actions],
+        false,
+    );
     out
 }
 

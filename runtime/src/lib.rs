@@ -77,7 +77,7 @@ mod scratch;
 mod softmax;
 pub mod splitmix;
 
-pub use action::{Action, ACTION_SET_VERSION, ALL_ACTIONS, N_ACTIONS};
+pub use action::{Action, ActionSet, UnknownActionSet, MAX_ACTIONS};
 pub use arch::{
     Architecture, Attention, ExpectedTensor, Shape, MAX_D_MODEL, MAX_HEADS, MAX_HIDDEN,
     MAX_MLP_LAYERS,

@@ -2,7 +2,7 @@
 
 use core::fmt;
 
-use crate::action::{Action, N_ACTIONS};
+use crate::action::{Action, ActionSet, MAX_ACTIONS};
 use crate::arch::{Architecture, MAX_TENSORS};
 use crate::featurize::{featurize, FallbackReason, Features};
 use crate::format::header;
@@ -44,28 +44,38 @@ pub struct Model<'a> {
 /// What the policy decided for one observation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Decision {
-    /// The action to fly: the argmax of `q` (lowest index on ties), or [`Action::Hover`] on a
-    /// fallback.
+    /// The action to fly: the argmax of the model's Q-values (lowest index on ties), always
+    /// one of [`Decision::action_set`]'s, or [`Action::Hover`] on a fallback.
     pub action: Action,
-    /// The Q-values, indexed like [`crate::ALL_ACTIONS`]. All zero when the input was
-    /// rejected; the (non-finite) network output on [`FallbackReason::NonFiniteOutput`].
-    pub q: [f32; N_ACTIONS],
+    /// The Q-values in the first [`ActionSet::len`] entries ([`Decision::q_values`]),
+    /// indexed like [`ActionSet::actions`]; the entries after them are zero. All zero when
+    /// the input was rejected; the (non-finite) network output on
+    /// [`FallbackReason::NonFiniteOutput`].
+    pub q: [f32; MAX_ACTIONS],
+    /// The model's action set: how many entries of `q` are its.
+    pub action_set: ActionSet,
     /// Why the safe action was returned instead of the policy's, if it was.
     pub fallback: Option<FallbackReason>,
 }
 
 impl Decision {
-    fn fallback(reason: FallbackReason, q: [f32; N_ACTIONS]) -> Self {
+    fn fallback(reason: FallbackReason, action_set: ActionSet, q: [f32; MAX_ACTIONS]) -> Self {
         Decision {
             action: Action::Hover,
             q,
+            action_set,
             fallback: Some(reason),
         }
+    }
+
+    /// The model's Q-values, one per action of [`Decision::action_set`].
+    pub fn q_values(&self) -> &[f32] {
+        self.q.get(..self.action_set.len()).unwrap_or(&self.q)
     }
 }
 
 /// Index of the largest value, the lowest index on ties (the input is finite).
-fn argmax(q: &[f32; N_ACTIONS]) -> usize {
+fn argmax(q: &[f32]) -> usize {
     let mut best = 0;
     for (i, &v) in q.iter().enumerate().skip(1) {
         if v > q[best] {
@@ -141,6 +151,12 @@ impl<'a> Model<'a> {
         &self.spec.architecture
     }
 
+    /// The actions the model chooses from (its Q-values are indexed like
+    /// [`ActionSet::actions`]).
+    pub fn action_set(&self) -> ActionSet {
+        self.spec.architecture.action_set()
+    }
+
     /// Number of parameters.
     pub fn param_count(&self) -> usize {
         self.spec.architecture.param_count()
@@ -211,11 +227,12 @@ impl<'a> Model<'a> {
         obs: &Observation<'_>,
         scratch: &mut Scratch<D, H>,
     ) -> Decision {
+        let set = self.action_set();
         if !self.fits_scratch::<D, H>() {
-            return Decision::fallback(FallbackReason::ScratchTooSmall, [0.0; N_ACTIONS]);
+            return Decision::fallback(FallbackReason::ScratchTooSmall, set, [0.0; MAX_ACTIONS]);
         }
         if let Err(reason) = featurize(obs, &mut scratch.features) {
-            return Decision::fallback(reason, [0.0; N_ACTIONS]);
+            return Decision::fallback(reason, set, [0.0; MAX_ACTIONS]);
         }
         let q = forward::<K, D, H>(
             &self.weights(),
@@ -223,25 +240,29 @@ impl<'a> Model<'a> {
             &scratch.features,
             &mut scratch.buffers,
         );
-        if !q.iter().all(|v| v.is_finite()) {
-            return Decision::fallback(FallbackReason::NonFiniteOutput, q);
+        // The model's actions only: the zeros after them are no Q-values.
+        let q_model = q.get(..set.len()).unwrap_or(&q);
+        if !q_model.iter().all(|v| v.is_finite()) {
+            return Decision::fallback(FallbackReason::NonFiniteOutput, set, q);
         }
         Decision {
-            // `argmax` is below N_ACTIONS, so `from_index` always succeeds.
-            action: Action::from_index(argmax(&q)).unwrap_or(Action::Hover),
+            // `argmax` is below `set.len()`, so `action` always succeeds.
+            action: set.action(argmax(q_model)).unwrap_or(Action::Hover),
             q,
+            action_set: set,
             fallback: None,
         }
     }
 
     /// Q-values for already featurized input ([`Blocked`] kernels); for parity tests and
-    /// trainers. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
+    /// trainers. The first [`Model::action_set`]`.len()` entries are the model's, the rest
+    /// zero. Rows beyond [`crate::MAX_ENTITIES`] are ignored; non-finite features give
     /// non-finite Q-values, and so does a `scratch` the model does not fit (all NaN).
     pub fn q_values<const D: usize, const H: usize>(
         &self,
         features: &Features,
         scratch: &mut Scratch<D, H>,
-    ) -> [f32; N_ACTIONS] {
+    ) -> [f32; MAX_ACTIONS] {
         self.q_values_with::<Blocked, D, H>(features, scratch)
     }
 
@@ -250,9 +271,9 @@ impl<'a> Model<'a> {
         &self,
         features: &Features,
         scratch: &mut Scratch<D, H>,
-    ) -> [f32; N_ACTIONS] {
+    ) -> [f32; MAX_ACTIONS] {
         if !self.fits_scratch::<D, H>() {
-            return [f32::NAN; N_ACTIONS];
+            return [f32::NAN; MAX_ACTIONS];
         }
         forward::<K, D, H>(&self.weights(), &self.dims, features, &mut scratch.buffers)
     }
@@ -299,6 +320,7 @@ impl fmt::Debug for Model<'_> {
             .field("architecture", &self.spec.architecture)
             .field("feature_spec_version", &self.spec.feature_spec_version)
             .field("action_set_version", &self.spec.action_set_version)
+            .field("n_actions", &self.spec.architecture.n_actions)
             .field("param_count", &self.param_count())
             .field("in_place", &self.is_in_place())
             .finish_non_exhaustive()

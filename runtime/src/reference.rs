@@ -5,7 +5,7 @@
 //! the reassociated form from. Agreement therefore also checks the reassociation. Slow, and
 //! about 30 KiB of stack; meant for tests and parity checks, not for flight.
 
-use crate::action::N_ACTIONS;
+use crate::action::MAX_ACTIONS;
 use crate::arch::{MAX_D_MODEL, MAX_TOKENS};
 use crate::featurize::{Features, MAX_ENTITIES};
 use crate::Model;
@@ -31,8 +31,9 @@ fn relu(v: &mut [f32]) {
     }
 }
 
-/// Q-values of `model` for `features`, computed the slow, obvious way.
-pub fn q_values(model: &Model<'_>, features: &Features) -> [f32; N_ACTIONS] {
+/// Q-values of `model` for `features`, computed the slow, obvious way: the first
+/// `model.action_set().len()` entries, the rest zero (as [`Model::q_values`]).
+pub fn q_values(model: &Model<'_>, features: &Features) -> [f32; MAX_ACTIONS] {
     let w = model.weights();
     let dims = model.dims();
     let (d, n_heads, d_head) = (dims.d_model, dims.n_heads, dims.d_head);
@@ -110,7 +111,12 @@ pub fn q_values(model: &Model<'_>, features: &Features) -> [f32; N_ACTIONS] {
         x[..out].copy_from_slice(&y[..out]);
         width = out;
     }
-    let mut out = [0.0f32; N_ACTIONS];
-    affine(w.head_w, Some(w.head_b), &x[..width], &mut out);
+    let mut out = [0.0f32; MAX_ACTIONS];
+    affine(
+        w.head_w,
+        Some(w.head_b),
+        &x[..width],
+        &mut out[..dims.n_actions],
+    );
     out
 }

@@ -5,8 +5,8 @@ mod common;
 
 use common::{assert_close, model_bytes, random_entities, random_own, rng};
 use dsrnet_runtime::{
-    featurize, random_tensors, reference, write_model, Action, Architecture, Attention, Entity,
-    EntityKind, FallbackReason, Features, Model, Observation, Scratch, ALL_ACTIONS,
+    featurize, random_tensors, reference, write_model, Action, ActionSet, Architecture, Attention,
+    Entity, EntityKind, FallbackReason, Features, Model, Observation, Scratch, MAX_ACTIONS,
 };
 use proptest::prelude::*;
 use rand::seq::SliceRandom;
@@ -34,11 +34,17 @@ fn margin(q: &[f32]) -> f32 {
 fn decide_is_featurize_then_forward_then_argmax() {
     let mut scratch = Scratch::new();
     let per_kind = Architecture::student().with_attention(Attention::PerKind);
+    let v2 = |a: Architecture| a.with_action_set(ActionSet::V2);
     for (arch, seed) in [
         (Architecture::student(), 3),
         (Architecture::teacher(), 4),
-        (per_kind, 5),
+        (per_kind.clone(), 5),
+        (v2(Architecture::student()), 6),
+        (v2(Architecture::teacher()), 7),
+        (v2(per_kind), 8),
+        (v2(Architecture::new(24, 3, &[20, 12, 8]).unwrap()), 9),
     ] {
+        let set = arch.action_set();
         let model = Model::from_bytes_owned(&model_bytes(&arch, seed)).unwrap();
         let mut r = rng(seed);
         for n in [0, 1, 3, 8, 16, 17, 40] {
@@ -54,9 +60,14 @@ fn decide_is_featurize_then_forward_then_argmax() {
             assert_eq!(f.n_entities, scratch.features().n_entities);
             let slow = reference::q_values(&model, &f);
             assert_close(&d.q, &slow, 1e-5, &format!("n={n}"));
-            assert_eq!(d.action, ALL_ACTIONS[argmax(&d.q)]);
-            if margin(&slow) > 1e-4 {
-                assert_eq!(d.action.index(), argmax(&slow));
+            assert_eq!(d.action_set, set);
+            assert_eq!(d.q_values().len(), set.len());
+            // Past the model's actions the buffer is zero, not Q-values.
+            assert!(d.q[set.len()..].iter().all(|&q| q == 0.0));
+            assert!(slow[set.len()..].iter().all(|&q| q == 0.0));
+            assert_eq!(d.action, set.actions()[argmax(d.q_values())]);
+            if margin(&slow[..set.len()]) > 1e-4 {
+                assert_eq!(d.action.index(), argmax(&slow[..set.len()]));
             }
         }
     }
@@ -78,7 +89,7 @@ proptest! {
         // Shuffling can only change the summation order (and which of equally distant
         // entities the featurizer keeps, which random positions make impossible).
         assert_close(&a.q, &b.q, 1e-5, "shuffled");
-        if margin(&a.q) > 1e-4 {
+        if margin(a.q_values()) > 1e-4 {
             prop_assert_eq!(a.action, b.action);
         }
     }
@@ -134,7 +145,8 @@ fn unusable_input_hovers_with_a_reason() {
     );
     assert_eq!(d.action, Action::Hover);
     assert_eq!(d.fallback, Some(FallbackReason::NonFiniteOwnState));
-    assert_eq!(d.q, [0.0; 9]);
+    assert_eq!(d.q, [0.0; MAX_ACTIONS]);
+    assert_eq!(d.q_values(), [0.0; 9]);
 
     let own = random_own(&mut r);
     let mut bad = ents.clone();
@@ -168,7 +180,12 @@ fn unusable_input_hovers_with_a_reason() {
 
 /// A student whose tensors are the seeded random ones, edited by `edit`.
 fn edited_student(edit: impl Fn(&str, &mut Vec<f32>)) -> Vec<u8> {
-    let arch = Architecture::student();
+    edited(&Architecture::student(), edit)
+}
+
+/// A model of `arch` whose tensors are the seeded random ones, edited by `edit`.
+fn edited(arch: &Architecture, edit: impl Fn(&str, &mut Vec<f32>)) -> Vec<u8> {
+    let arch = arch.clone();
     let mut tensors = random_tensors(&arch, 2);
     for (name, v) in &mut tensors {
         edit(name, v);
@@ -216,4 +233,71 @@ fn ties_go_to_the_lowest_action_index() {
     );
     assert_eq!(d.fallback, None);
     assert_eq!(d.action, Action::ForwardLeft);
+}
+
+/// Q from the head bias alone (zero head weights), for choosing which action wins.
+fn bias_only(arch: &Architecture, bias: &[f32]) -> Model<'static> {
+    let bias = bias.to_vec();
+    let bytes = edited(arch, |name, v| match name {
+        "head.w" => v.iter_mut().for_each(|w| *w = 0.0),
+        "head.b" => v.copy_from_slice(&bias),
+        _ => {}
+    });
+    Model::from_bytes_owned(&bytes).unwrap()
+}
+
+fn decide_once(model: &Model<'_>) -> dsrnet_runtime::Decision {
+    let mut r = rng(6);
+    let ents = random_entities(&mut r, 3);
+    model.decide(
+        &Observation {
+            own: random_own(&mut r),
+            entities: &ents,
+        },
+        &mut Scratch::new(),
+    )
+}
+
+#[test]
+fn the_argmax_is_over_the_models_actions_only() {
+    // Every Q-value negative: the zeros past a set-1 model's 9 actions must not win.
+    let v1 = bias_only(
+        &Architecture::student(),
+        &[-5.0, -4.0, -3.0, -9.0, -2.5, -7.0, -8.0, -6.0, -2.0],
+    );
+    let d = decide_once(&v1);
+    assert_eq!((d.action, d.fallback), (Action::Backward, None));
+    assert_eq!(d.action_set, ActionSet::V1);
+    assert_eq!(d.q_values().len(), 9);
+    assert_eq!(d.q_values()[8], -2.0);
+
+    // Set 2: a half-speed action can win, and ties still go to the lowest index.
+    let v2 = Architecture::student().with_action_set(ActionSet::V2);
+    let mut bias = [-1.0f32; 17];
+    bias[12] = 4.0; // SlowLeft
+    bias[14] = 4.0; // SlowUp, tied: loses to the lower index
+    bias[4] = 4.0 - 1e-6; // Left, just below
+    let d = decide_once(&bias_only(&v2, &bias));
+    assert_eq!((d.action, d.fallback), (Action::SlowLeft, None));
+    assert_eq!(d.action_set, ActionSet::V2);
+    assert_eq!(d.q_values(), bias);
+    // Hover is still the fallback of a set-2 model: on a non-finite output ...
+    let overflowing = edited(&v2, |_, v| {
+        v.iter_mut().for_each(|w| *w = w.signum() * 1e30)
+    });
+    let d = decide_once(&Model::from_bytes_owned(&overflowing).unwrap());
+    assert_eq!(
+        (d.action, d.fallback),
+        (Action::Hover, Some(FallbackReason::NonFiniteOutput))
+    );
+    assert!(d.q_values().iter().any(|q| !q.is_finite()));
+    let d = decide_once(&bias_only(&v2, &[0.0; 17]));
+    assert_eq!(d.action, Action::Hover, "all tied: index 0");
+    // ... and on unusable input.
+    let mut own = random_own(&mut rng(1));
+    own.vel_mps[0] = f32::NAN;
+    let d = bias_only(&v2, &bias).decide(&Observation { own, entities: &[] }, &mut Scratch::new());
+    assert_eq!(d.action, Action::Hover);
+    assert_eq!(d.fallback, Some(FallbackReason::NonFiniteOwnState));
+    assert_eq!(d.q, [0.0; MAX_ACTIONS]);
 }

@@ -368,8 +368,8 @@ fn architecture_and_version_errors_are_reported() {
         ),
         (
             Box::new(|s| s.architecture.n_actions = 8),
-            LoadError::ArchitectureMismatch {
-                field: "n_actions",
+            LoadError::ActionCountMismatch {
+                action_set_version: 1,
                 expected: 9,
                 found: 8,
             },
@@ -391,9 +391,19 @@ fn architecture_and_version_errors_are_reported() {
         ),
         (
             Box::new(|s| s.action_set_version = 0),
-            LoadError::ActionSetVersion {
-                expected: 1,
-                found: 0,
+            LoadError::ActionSetVersion { found: 0 },
+        ),
+        (
+            Box::new(|s| s.action_set_version = 3),
+            LoadError::ActionSetVersion { found: 3 },
+        ),
+        (
+            // A set-1 architecture labelled set 2: set 2 has 17 actions.
+            Box::new(|s| s.action_set_version = 2),
+            LoadError::ActionCountMismatch {
+                action_set_version: 2,
+                expected: 17,
+                found: 9,
             },
         ),
     ];

@@ -6,7 +6,8 @@ mod common;
 use common::{assert_close, model_bytes, random_features, rng};
 use dsrnet_runtime::kernels::{Blocked, Kernels, Nalgebra};
 use dsrnet_runtime::{
-    reference, Architecture, Features, Model, Scratch, MAX_D_MODEL, MAX_ENTITIES, MAX_HIDDEN,
+    reference, ActionSet, Architecture, Features, Model, Scratch, MAX_ACTIONS, MAX_D_MODEL,
+    MAX_ENTITIES, MAX_HIDDEN,
 };
 use proptest::prelude::*;
 
@@ -15,7 +16,13 @@ const TOL: f32 = 1e-5;
 #[test]
 fn reference_presets_agree_for_every_entity_count() {
     let mut scratch = Scratch::new();
-    for (arch, seed) in [(Architecture::student(), 1), (Architecture::teacher(), 2)] {
+    let v2 = |a: Architecture| a.with_action_set(ActionSet::V2);
+    for (arch, seed) in [
+        (Architecture::student(), 1),
+        (Architecture::teacher(), 2),
+        (v2(Architecture::student()), 3),
+        (v2(Architecture::teacher()), 4),
+    ] {
         let bytes = model_bytes(&arch, seed);
         let model = Model::from_bytes_owned(&bytes).unwrap();
         let mut r = rng(seed);
@@ -28,7 +35,11 @@ fn reference_presets_agree_for_every_entity_count() {
 
 /// Every no_std backend, and the default path, against the reference.
 fn check_backends(model: &Model<'_>, f: &Features, scratch: &mut Scratch, what: &str) {
-    fn one<K: Kernels>(model: &Model<'_>, f: &Features, scratch: &mut Scratch) -> [f32; 9] {
+    fn one<K: Kernels>(
+        model: &Model<'_>,
+        f: &Features,
+        scratch: &mut Scratch,
+    ) -> [f32; MAX_ACTIONS] {
         model.q_values_with::<K, MAX_D_MODEL, MAX_HIDDEN>(f, scratch)
     }
     let slow = reference::q_values(model, f);
@@ -43,11 +54,14 @@ fn arch_strategy() -> impl Strategy<Value = Architecture> {
         1usize..=4,
         1u16..=40,
         proptest::collection::vec(1u16..=48, 1..=4),
+        proptest::sample::select(ActionSet::ALL.to_vec()),
     )
-        .prop_filter_map("heads must fit", |(d_head, heads_log, _, mlp)| {
+        .prop_filter_map("heads must fit", |(d_head, heads_log, _, mlp, set)| {
             let n_heads = [1u16, 2, 4, 8][heads_log - 1];
             let d_model = d_head * n_heads;
-            Architecture::new(d_model, n_heads, &mlp).ok()
+            Architecture::new(d_model, n_heads, &mlp)
+                .ok()
+                .map(|a| a.with_action_set(set))
         })
 }
 

@@ -104,11 +104,19 @@ pub enum LoadError {
         /// The file's version.
         found: u16,
     },
-    /// The file's action set version is not the runtime's.
+    /// The file's action set version is none this runtime knows ([`crate::ActionSet::ALL`]:
+    /// 1 and 2).
     ActionSetVersion {
-        /// The runtime's version.
-        expected: u16,
         /// The file's version.
+        found: u16,
+    },
+    /// The architecture's `n_actions` is not its action set's number of actions.
+    ActionCountMismatch {
+        /// The file's action set version.
+        action_set_version: u16,
+        /// That set's number of actions ([`crate::ActionSet::len`]).
+        expected: u16,
+        /// The file's `n_actions`.
         found: u16,
     },
     /// A tensor the architecture requires is absent from the tensor table.
@@ -255,9 +263,18 @@ impl fmt::Display for LoadError {
                 f,
                 "feature spec version: expected {expected}, found {found}"
             ),
-            ActionSetVersion { expected, found } => {
-                write!(f, "action set version: expected {expected}, found {found}")
-            }
+            ActionSetVersion { found } => write!(
+                f,
+                "action set version: expected 1 (9 actions) or 2 (17 actions), found {found}"
+            ),
+            ActionCountMismatch {
+                action_set_version,
+                expected,
+                found,
+            } => write!(
+                f,
+                "architecture n_actions: expected {expected} (action set {action_set_version}), found {found}"
+            ),
             MissingTensor { name } => {
                 write!(f, "tensor table: expected tensor {name:?}, found none")
             }

@@ -26,7 +26,9 @@ pub struct ModelSpec {
     pub architecture: Architecture,
     /// [`crate::featurize::FEATURE_SPEC_VERSION`] the model was trained with.
     pub feature_spec_version: u16,
-    /// [`crate::action::ACTION_SET_VERSION`] the model was trained with.
+    /// [`crate::ActionSet::version`] of the actions the model chooses from: 1 (9 actions)
+    /// or 2 (17). The loader gives it to the architecture ([`Architecture::action_set`]),
+    /// whose `n_actions` must be that set's length.
     pub action_set_version: u16,
     /// Where each tensor lives in the tensor data section.
     pub tensors: heapless::Vec<TensorEntry, MAX_TENSORS>,

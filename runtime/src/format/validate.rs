@@ -1,6 +1,6 @@
 //! Every check a model file passes before the runtime uses it; the kernels trust the result.
 
-use crate::action::ACTION_SET_VERSION;
+use crate::action::ActionSet;
 use crate::arch::{ExpectedTensor, MAX_TENSORS};
 use crate::featurize::FEATURE_SPEC_VERSION;
 use crate::format::header::{self, HEADER_LEN};
@@ -81,12 +81,13 @@ pub(crate) fn validate(bytes: &[u8]) -> Result<Validated, LoadError> {
             found: spec.feature_spec_version,
         });
     }
-    if spec.action_set_version != ACTION_SET_VERSION {
+    let Some(action_set) = ActionSet::from_version(spec.action_set_version) else {
         return Err(LoadError::ActionSetVersion {
-            expected: ACTION_SET_VERSION,
             found: spec.action_set_version,
         });
-    }
+    };
+    // The architecture carries the set; `validate` then checks `n_actions` against it.
+    spec.architecture.set_action_set_code(action_set);
     spec.architecture.validate()?;
 
     // 5. Tensor table: exactly the architecture's tensors, shapes, bounds, no overlap, and

@@ -4,7 +4,6 @@ use alloc::string::String;
 use alloc::vec::Vec;
 use core::fmt;
 
-use crate::action::ACTION_SET_VERSION;
 use crate::arch::Architecture;
 use crate::featurize::FEATURE_SPEC_VERSION;
 use crate::format::header::{self, HEADER_LEN};
@@ -142,7 +141,8 @@ pub fn write_model(arch: &Architecture, tensors: &[(&str, &[f32])]) -> Result<Ve
     let spec = ModelSpec {
         architecture: arch.clone(),
         feature_spec_version: FEATURE_SPEC_VERSION,
-        action_set_version: ACTION_SET_VERSION,
+        // 1 for every model written before set 2 existed, so those files keep their bytes.
+        action_set_version: arch.action_set().version(),
         tensors: table,
     };
     let bytes = encode_raw(&spec, &data)?;
