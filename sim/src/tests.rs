@@ -1,6 +1,6 @@
 //! Rule tests that need to script world states (crate-internal access).
 
-use dsrnet_runtime::{Action, ALL_ACTIONS};
+use dsrnet_runtime::{Action, ActionSet};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -161,10 +161,66 @@ fn walls_pillars_and_balls_crash_a_uav() {
     assert!(crashed);
 }
 
+/// Random actions of set 1 (the set these tests' seeds were chosen with).
 fn random_actions(rng: &mut ChaCha8Rng, n: usize) -> Vec<Action> {
+    let actions = ActionSet::V1.actions();
     (0..n)
-        .map(|_| ALL_ACTIONS[rng.random_range(0..ALL_ACTIONS.len())])
+        .map(|_| actions[rng.random_range(0..actions.len())])
         .collect()
+}
+
+#[test]
+fn a_half_speed_action_flies_its_velocity_command() {
+    // `step` with set-2 actions is `step_velocities` with the runtime's commands for them,
+    // bit for bit, and a half-speed UAV covers half the distance of a full-speed one.
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut env = Env::new(ScenarioConfig::pathway_v1(), 8).unwrap();
+    env.reset(3);
+    let mut twin = env.clone();
+    let set = ActionSet::V2.actions();
+    for _ in 0..40 {
+        let a: Vec<Action> = (0..8)
+            .map(|_| set[rng.random_range(0..set.len())])
+            .collect();
+        let v_max = env.config().max_speed_mps;
+        let cmds: Vec<[f32; 3]> = (0..8)
+            .map(|i| {
+                if twin.alive()[i] {
+                    a[i].velocity_command(&twin.own_state(i), v_max)
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        env.step(&a);
+        twin.step_velocities(&cmds);
+        assert_eq!(env.positions(), twin.positions());
+        assert_eq!(env.velocities(), twin.velocities());
+    }
+
+    let mut slow = free_env(1);
+    let mut fast = free_env(1);
+    for env in [&mut slow, &mut fast] {
+        script(env, 0, [5.0, 0.0, 3.0], [0.0; 3], [35.0, 0.0, 3.0]);
+    }
+    let start = slow.positions()[0];
+    for _ in 0..60 {
+        slow.step(&[Action::SlowForward]);
+        fast.step(&[Action::Forward]);
+    }
+    let (d_slow, d_fast) = (
+        norm(sub(slow.positions()[0], start)),
+        norm(sub(fast.positions()[0], start)),
+    );
+    assert!(
+        d_slow > 0.0 && (d_slow / d_fast - 0.5).abs() < 0.05,
+        "{d_slow} vs {d_fast}"
+    );
+    let v = slow.velocities()[0];
+    assert!(
+        (norm(v) - 0.5 * slow.config().max_speed_mps).abs() < 1e-3,
+        "{v:?}"
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@
 //! Episodes: ORCA, random discrete actions and straight flight at N = 2 … 1024, evaluation
 //! seeds and training seeds.
 
-use dsrnet_runtime::{Action, EntityKind, ALL_ACTIONS};
+use dsrnet_runtime::{Action, ActionSet, EntityKind};
 use dsrnet_sim::baselines::{Orca, OrcaConfig, Straight};
 use dsrnet_sim::{evaluate, Controller, Env, EpisodeStats, ScenarioConfig, StepOutcome, UavStatus};
 use rand::{Rng, SeedableRng};
@@ -129,8 +129,10 @@ fn episode_hash(pilot: Pilot, n: usize, seed: u64, max_steps: u32) -> u64 {
                 env.step_velocities(&cmds)
             }
             Pilot::Random => {
+                // Set 1: the golden traces were recorded with its nine actions.
+                let set = ActionSet::V1.actions();
                 for a in &mut actions {
-                    *a = ALL_ACTIONS[rng.random_range(0..ALL_ACTIONS.len())];
+                    *a = set[rng.random_range(0..set.len())];
                 }
                 env.step(&actions)
             }
