@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use dsrnet_runtime::{EntityKind, Features, N_ACTIONS};
+use dsrnet_runtime::{EntityKind, Features};
 use dsrnet_trainer::nn::{AgentBatch, DsrCache, DsrNet, DsrNetConfig, DsrScratch, ParametersExt};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -83,7 +83,7 @@ fn main() {
         let mut cache = DsrCache::new();
         let mut target_cache = DsrCache::new();
         let mut scratch = DsrScratch::default();
-        let dq: Vec<f32> = (0..n_agents * N_ACTIONS)
+        let dq: Vec<f32> = (0..n_agents * net.n_actions())
             .map(|i| ((i % 7) as f32 - 3.0) * 1e-3)
             .collect();
         net.forward_into(&batch, &mut cache);

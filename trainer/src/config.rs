@@ -531,6 +531,48 @@ mod tests {
     }
 
     #[test]
+    fn agent_action_set_is_1_unless_2_is_asked_for() {
+        use dsrnet_runtime::ActionSet;
+        let cfg = TrainConfig::default();
+        assert_eq!(cfg.agent.action_set, ActionSet::V1);
+        // Set 1 is left out of the TOML, so older configs and checkpoints keep their bytes.
+        assert!(!cfg.to_toml_string().contains("action_set"));
+        let agent = "[agent]\nd_model = 64\nn_heads = 4\nmlp_hidden = [128, 128]\n";
+        let with = |v: &str| format!("{agent}action_set = {v}\n");
+        let v2 = TrainConfig::from_toml_str(&with("2")).unwrap();
+        assert_eq!(v2.agent.action_set, ActionSet::V2);
+        assert_eq!(v2.agent.attention, dsrnet_runtime::Attention::Shared);
+        let text = v2.to_toml_string();
+        assert!(text.contains("action_set = 2"), "{text}");
+        assert_eq!(TrainConfig::from_toml_str(&text).unwrap(), v2);
+        assert_eq!(TrainConfig::from_toml_str(&with("1")).unwrap(), cfg);
+        assert_eq!(TrainConfig::from_toml_str(agent).unwrap(), cfg);
+        // Both options together.
+        let both = format!("{agent}attention = \"per-kind\"\naction_set = 2\n");
+        let both = TrainConfig::from_toml_str(&both).unwrap();
+        let arch = both.agent.architecture().unwrap();
+        assert_eq!(arch.action_set(), ActionSet::V2);
+        assert_eq!(arch.attention(), dsrnet_runtime::Attention::PerKind);
+        for bad in ["0", "3", "\"2\"", "1.5"] {
+            match TrainConfig::from_toml_str(&with(bad)) {
+                Err(e @ ConfigError::Toml(_)) => {
+                    let m = e.to_string();
+                    assert!(m.contains("action_set"), "{bad}: {m}");
+                }
+                other => panic!("action_set = {bad} accepted: {other:?}"),
+            }
+        }
+        match TrainConfig::from_toml_str(&with("3")) {
+            Err(e) => assert!(
+                e.to_string()
+                    .contains("expected 1 (9 actions) or 2 (17 actions), found 3"),
+                "{e}"
+            ),
+            Ok(c) => panic!("accepted {c:?}"),
+        }
+    }
+
+    #[test]
     fn unknown_fields_and_bad_values_are_errors() {
         assert!(matches!(
             TrainConfig::from_toml_str("n_uav = 2"),

@@ -1,7 +1,7 @@
 //! The controller (acting): featurize every flying UAV with the runtime's featurizer, run
 //! one batched DSRNet forward, pick ε-greedy (or greedy) actions.
 
-use dsrnet_runtime::{featurize, Action, Features, N_ACTIONS};
+use dsrnet_runtime::{featurize, Action, Features};
 use dsrnet_sim::Env;
 use rand::Rng;
 
@@ -71,14 +71,17 @@ impl ActScratch {
             let _ = self.batch.push(&self.features[i]);
         }
         let q = net.q_values(&self.batch);
+        // The network's action set: Q rows, exploration and the actions flown all follow it.
+        let set = net.config().action_set;
+        let n_actions = set.len();
         for (row, &i) in self.flying.iter().enumerate() {
-            let greedy = argmax(&q[row * N_ACTIONS..(row + 1) * N_ACTIONS]);
+            let greedy = argmax(&q[row * n_actions..(row + 1) * n_actions]);
             let a = if epsilon > 0.0 && rng.random::<f32>() < epsilon {
-                rng.random_range(0..N_ACTIONS)
+                rng.random_range(0..n_actions)
             } else {
                 greedy
             };
-            out[i] = Action::from_index(a).unwrap_or(Action::Hover);
+            out[i] = set.action(a).unwrap_or(Action::Hover);
         }
     }
 }

@@ -80,6 +80,13 @@ pub fn describe(bytes: &[u8]) -> anyhow::Result<String> {
                 a.attention().format_version()
             );
         }
+        // Likewise only set 2 is named: set-1 descriptions are unchanged.
+        if a.action_set() != dsrnet_runtime::ActionSet::V1 {
+            s += &format!(
+                "  action set: {} (hover, eight directions at full and at half speed)\n",
+                a.action_set()
+            );
+        }
         s += &format!("  parameters: {}\n", model.param_count());
         s += &format!(
             "  size: {} bytes ({} bytes of weights)\n",
@@ -106,5 +113,17 @@ mod tests {
             "{pk}"
         );
         assert!(pk.contains("parameters: 4313"), "{pk}");
+    }
+
+    #[test]
+    fn set_2_models_say_so_and_set_1_ones_are_described_as_before() {
+        let v1 = describe(&random_model_bytes(&Architecture::student(), 1).unwrap()).unwrap();
+        assert!(!v1.contains("action set"), "{v1}");
+        assert!(v1.contains("actions 9"), "{v1}");
+        let arch = Architecture::student().with_action_set(dsrnet_runtime::ActionSet::V2);
+        let v2 = describe(&random_model_bytes(&arch, 1).unwrap()).unwrap();
+        assert!(v2.contains("actions 17"), "{v2}");
+        assert!(v2.contains("action set: 2 ("), "{v2}");
+        assert!(v2.contains("parameters: 4321"), "{v2}");
     }
 }

@@ -138,7 +138,16 @@ impl TrainState {
             .context("checkpoint anchor weights do not fit the stored config")?;
         let mut replay = ReplayBuffer::new(cfg.replay_capacity_episodes);
         if let Some(r) = &ck.replay {
+            // The learner indexes Q rows with the stored actions: one past the config's set
+            // would read the next agent's row.
+            let n_actions = cfg.agent.action_set.len();
             for ep in &r.episodes {
+                if let Some(&a) = ep.actions.iter().find(|&&a| usize::from(a) >= n_actions) {
+                    anyhow::bail!(
+                        "checkpoint replay holds action {a}, outside action set {} (0..{n_actions})",
+                        cfg.agent.action_set
+                    );
+                }
                 replay.push(ep.clone());
             }
         }

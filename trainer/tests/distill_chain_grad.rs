@@ -1,6 +1,6 @@
 //! A distillation step's gradient through the student DSRNet against finite differences.
 
-use dsrnet_runtime::{EntityKind, Features, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, EntityKind, Features};
 use dsrnet_trainer::distill::{
     DistillLoss, Sample, SampleWeighting, StudentTrainer, TrainSettings,
 };
@@ -28,7 +28,15 @@ fn random_sample(n_entities: usize, rng: &mut ChaCha8Rng) -> Sample {
     }
     Sample {
         features: f,
-        q_teacher: std::array::from_fn(|_| rng.random_range(-2.0..2.0)),
+        // Set 1's nine Q-values, the rest of the buffer zero.
+        q_teacher: std::array::from_fn(|a| {
+            if a < ActionSet::V1.len() {
+                rng.random_range(-2.0..2.0)
+            } else {
+                0.0
+            }
+        }),
+        action_set: ActionSet::V1,
         n_uavs: 2,
     }
 }
@@ -44,6 +52,7 @@ fn distillation_gradient_through_the_student_matches_finite_differences() {
         n_heads: 2,
         mlp_hidden: vec![8],
         attention: dsrnet_runtime::Attention::Shared,
+        action_set: dsrnet_runtime::ActionSet::V1,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let samples: Vec<Sample> = [3, 0, 5, 1, 16]
@@ -104,5 +113,5 @@ fn distillation_gradient_through_the_student_matches_finite_differences() {
             "{loss}: only {checked} tensors carried a gradient"
         );
     }
-    assert_eq!(samples[0].q_teacher.len(), N_ACTIONS);
+    assert_eq!(samples[0].teacher_q().len(), ActionSet::V1.len());
 }

@@ -1,19 +1,26 @@
 //! The distillation losses: gradients against finite differences, and KL at τ → 0 against
-//! NLL on the teacher's argmax.
+//! NLL on the teacher's argmax, on rows of both action sets (9 and 17 actions).
 
-use dsrnet_runtime::N_ACTIONS;
+use dsrnet_runtime::ActionSet;
 use dsrnet_trainer::distill::loss::{kl, mse, nll};
 use dsrnet_trainer::distill::DistillLoss;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn rand_q(rng: &mut ChaCha8Rng, scale: f32) -> [f32; N_ACTIONS] {
+/// Row lengths of action sets 1 and 2.
+const A1: usize = ActionSet::V1.len();
+const A2: usize = ActionSet::V2.len();
+
+fn rand_q<const N_ACTIONS: usize>(rng: &mut ChaCha8Rng, scale: f32) -> [f32; N_ACTIONS] {
     std::array::from_fn(|_| rng.random_range(-scale..scale))
 }
 
 /// Central differences of `loss` at `q_s`, one action at a time, using the step actually
 /// represented in f32 as the denominator.
-fn finite_difference(loss: impl Fn(&[f32]) -> f64, q_s: &[f32; N_ACTIONS]) -> [f64; N_ACTIONS] {
+fn finite_difference<const N_ACTIONS: usize>(
+    loss: impl Fn(&[f32]) -> f64,
+    q_s: &[f32; N_ACTIONS],
+) -> [f64; N_ACTIONS] {
     let eps = 1e-3f32;
     std::array::from_fn(|a| {
         let (mut up, mut down) = (*q_s, *q_s);
@@ -24,10 +31,15 @@ fn finite_difference(loss: impl Fn(&[f32]) -> f64, q_s: &[f32; N_ACTIONS]) -> [f
 }
 
 fn check(loss: DistillLoss, tau: f32, seed: u64, scale: f32) {
+    check_rows::<A1>(loss, tau, seed, scale);
+    check_rows::<A2>(loss, tau, seed, scale);
+}
+
+fn check_rows<const N_ACTIONS: usize>(loss: DistillLoss, tau: f32, seed: u64, scale: f32) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for _ in 0..20 {
-        let q_s = rand_q(&mut rng, scale);
-        let q_t = rand_q(&mut rng, scale);
+        let q_s = rand_q::<N_ACTIONS>(&mut rng, scale);
+        let q_t = rand_q::<N_ACTIONS>(&mut rng, scale);
         let mut g = [0.0f32; N_ACTIONS];
         loss.loss_and_grad(tau, &q_s, &q_t, &mut g);
         let f = |q: &[f32]| {
@@ -74,10 +86,15 @@ fn mse_gradient_matches_finite_differences() {
 // entropy term vanishes and both the loss and its gradient become NLL's.
 #[test]
 fn kl_tends_to_nll_as_tau_shrinks() {
+    kl_tends_to_nll::<A1>();
+    kl_tends_to_nll::<A2>();
+}
+
+fn kl_tends_to_nll<const N_ACTIONS: usize>() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for _ in 0..20 {
-        let q_s = rand_q(&mut rng, 2.0);
-        let mut q_t = rand_q(&mut rng, 2.0);
+        let q_s = rand_q::<N_ACTIONS>(&mut rng, 2.0);
+        let mut q_t = rand_q::<N_ACTIONS>(&mut rng, 2.0);
         // A top-two margin of at least 0.1, so p_T at τ = 0.001 is one-hot to within e^-100.
         let top = dsrnet_trainer::controller::argmax(&q_t);
         q_t[top] += 0.1;
@@ -107,12 +124,12 @@ fn losses_are_finite_on_extreme_inputs() {
     let q_s = [1e4f32, -1e4, 0.0, 3.0, -3.0, 1e4, 5.0, 0.0, -1.0];
     let q_t = [-1e4f32, 1e4, 1.0, 0.0, 0.0, -5.0, 2.0, 0.0, 7.0];
     for loss in DistillLoss::ALL {
-        let mut g = [0.0f32; N_ACTIONS];
+        let mut g = [0.0f32; A1];
         let l = loss.loss_and_grad(0.01, &q_s, &q_t, &mut g);
         assert!(l.is_finite() && l >= 0.0, "{loss}: {l}");
         assert!(g.iter().all(|x| x.is_finite()), "{loss}: {g:?}");
     }
-    let mut g = [0.0f32; N_ACTIONS];
+    let mut g = [0.0f32; A1];
     // A constant shift of the student's Q-values leaves the softmax losses unchanged.
     let shifted: Vec<f32> = q_s.iter().map(|x| x + 100.0).collect();
     let a = kl(&q_s, &q_t, 0.01, &mut g);

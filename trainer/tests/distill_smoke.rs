@@ -43,6 +43,7 @@ fn tiny_cfg() -> DistillConfig {
             n_heads: 2,
             mlp_hidden: vec![16],
             attention: dsrnet_runtime::Attention::Shared,
+            action_set: dsrnet_runtime::ActionSet::V1,
         },
         ..DistillConfig::default()
     }

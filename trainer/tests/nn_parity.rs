@@ -2,8 +2,8 @@
 //! Q-values from the same weights (exported through the runtime's writer) to 1e-5.
 
 use dsrnet_runtime::{
-    featurize, Attention, Entity, EntityKind, Features, Model, Observation, OwnState, Scratch,
-    MAX_ENTITIES, N_ACTIONS,
+    featurize, ActionSet, Attention, Entity, EntityKind, Features, Model, Observation, OwnState,
+    Scratch, MAX_ENTITIES,
 };
 use dsrnet_trainer::nn::{AgentBatch, DsrNet, DsrNetConfig, ParametersExt};
 use rand::{Rng, SeedableRng};
@@ -77,11 +77,16 @@ fn assert_parity(net: &DsrNet, feats: &[Features]) {
     let q_trainer = net.q_values(&AgentBatch::from_features(feats));
     let mut scratch = Scratch::new();
     let mut worst = 0.0f32;
+    let n_actions = net.n_actions();
+    assert_eq!(model.action_set(), net.config().action_set);
+    assert_eq!(q_trainer.len(), feats.len() * n_actions);
     for (b, f) in feats.iter().enumerate() {
         let q_runtime = model.q_values(f, &mut scratch);
-        for (a, (&t, &r)) in q_trainer[b * N_ACTIONS..(b + 1) * N_ACTIONS]
+        // Past the model's actions the runtime's buffer is zero.
+        assert!(q_runtime[n_actions..].iter().all(|&q| q == 0.0));
+        for (a, (&t, &r)) in q_trainer[b * n_actions..(b + 1) * n_actions]
             .iter()
-            .zip(&q_runtime)
+            .zip(&q_runtime[..n_actions])
             .enumerate()
         {
             let err = (t - r).abs() / r.abs().max(1.0);
@@ -116,6 +121,7 @@ fn student_matches_the_runtime_on_featurized_observations() {
         n_heads: 3,
         mlp_hidden: vec![40, 20, 16],
         attention: dsrnet_runtime::Attention::Shared,
+        action_set: dsrnet_runtime::ActionSet::V1,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let feats: Vec<Features> = (0..40)
@@ -154,6 +160,39 @@ fn per_kind_networks_match_the_runtime_and_export_as_version_2() {
 }
 
 #[test]
+fn set_2_networks_match_the_runtime_and_round_trip() {
+    let v2 = |cfg: DsrNetConfig| DsrNetConfig {
+        action_set: ActionSet::V2,
+        ..cfg
+    };
+    for (seed, cfg) in [
+        (21, v2(DsrNetConfig::teacher())),
+        (22, v2(DsrNetConfig::student())),
+        (
+            23,
+            DsrNetConfig {
+                attention: Attention::PerKind,
+                ..v2(DsrNetConfig::student())
+            },
+        ),
+    ] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let net = DsrNet::init(&cfg, &mut rng).unwrap();
+        assert_eq!(net.n_actions(), 17);
+        let mut feats: Vec<Features> = (0..40)
+            .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
+            .collect();
+        feats.extend((0..40).map(|_| random_observation_features(&mut rng)));
+        assert_parity(&net, &feats);
+        let bytes = net.export_dsr().unwrap();
+        let model = Model::from_bytes_owned(&bytes).unwrap();
+        assert_eq!(model.action_set(), ActionSet::V2);
+        assert_eq!(model.spec().action_set_version, 2);
+        assert_eq!(DsrNet::from_model(&model).unwrap(), net);
+    }
+}
+
+#[test]
 fn import_from_a_runtime_model_round_trips_every_weight() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
@@ -171,6 +210,7 @@ fn export_rejects_sizes_beyond_the_runtime() {
         n_heads: 2,
         mlp_hidden: vec![300],
         attention: dsrnet_runtime::Attention::Shared,
+        action_set: dsrnet_runtime::ActionSet::V1,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     assert!(net.export_dsr().is_err());

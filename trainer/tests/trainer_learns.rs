@@ -1,7 +1,7 @@
 //! Learning works: on the easy setting (2 UAVs, open corridor) a short QMIX run's greedy
 //! policy beats the uniformly random policy on the evaluation seeds by a clear margin.
 
-use dsrnet_runtime::{Action, Observation};
+use dsrnet_runtime::Observation;
 use dsrnet_sim::DiscreteController;
 use dsrnet_trainer::config::{LearnerKind, MixerNetConfig, Scenario, TrainConfig};
 use dsrnet_trainer::env::scenario_config;
@@ -26,6 +26,7 @@ fn easy() -> TrainConfig {
             n_heads: 2,
             mlp_hidden: vec![32],
             attention: dsrnet_runtime::Attention::Shared,
+            action_set: dsrnet_runtime::ActionSet::V1,
         },
         mixer: MixerNetConfig {
             d_embed: 8,
@@ -64,7 +65,8 @@ fn qmix_beats_random_on_the_open_corridor() {
 
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut random = DiscreteController::new(|_: &Observation<'_>| {
-        Action::from_index(rng.random_range(0..dsrnet_runtime::N_ACTIONS)).unwrap()
+        let set = dsrnet_runtime::ActionSet::V1;
+        set.action(rng.random_range(0..set.len())).unwrap()
     });
     let scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
     let baseline = dsrnet_sim::evaluate(&mut random, &scenario, cfg.n_uavs, EVAL_EPISODES).unwrap();

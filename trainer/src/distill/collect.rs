@@ -11,7 +11,7 @@
 //! Episodes use training seeds only ([`crate::env::training_episode_seed`], ≥ 1,000,000),
 //! never the evaluation seeds 0..E.
 
-use dsrnet_runtime::{featurize, Action, Features, LoadError, Model, Scratch, N_ACTIONS};
+use dsrnet_runtime::{featurize, Action, Features, LoadError, Model, Scratch, MAX_ACTIONS};
 use dsrnet_sim::{Env, ScenarioConfig, SimError};
 use rand::Rng;
 
@@ -48,8 +48,9 @@ impl Teacher {
         &self.model
     }
 
-    /// The teacher's Q-values on featurized input (the runtime's forward pass).
-    pub fn q_values(&mut self, features: &Features) -> [f32; N_ACTIONS] {
+    /// The teacher's Q-values on featurized input (the runtime's forward pass): the first
+    /// `model().action_set().len()` entries, the rest zero.
+    pub fn q_values(&mut self, features: &Features) -> [f32; MAX_ACTIONS] {
         self.model.q_values(features, &mut self.scratch)
     }
 }
@@ -125,7 +126,10 @@ pub fn collect<R: Rng>(
     // Per step: the flying UAVs with usable features, their features and teacher labels.
     let mut rows: Vec<usize> = Vec::new();
     let mut step_feats: Vec<Features> = Vec::new();
-    let mut step_q: Vec<[f32; N_ACTIONS]> = Vec::new();
+    let mut step_q: Vec<[f32; MAX_ACTIONS]> = Vec::new();
+    // The teacher's actions; the student's are the same set (`DistillConfig::check_teacher`).
+    let set = teacher.model().action_set();
+    let n_actions = set.len();
     let mut batch = AgentBatch::default();
     let n_u16 = u16::try_from(n_uavs).unwrap_or(u16::MAX);
     while stats.env_steps < env_steps {
@@ -149,7 +153,7 @@ pub fn collect<R: Rng>(
                     continue;
                 }
                 let q = teacher.q_values(&features);
-                if !q.iter().all(|v| v.is_finite()) {
+                if !q[..n_actions].iter().all(|v| v.is_finite()) {
                     stats.skipped += 1;
                     continue;
                 }
@@ -173,19 +177,20 @@ pub fn collect<R: Rng>(
                 };
                 let a = if teacher_acts {
                     stats.teacher_actions += 1;
-                    argmax(&step_q[r])
+                    argmax(&step_q[r][..n_actions])
                 } else {
                     stats.student_actions += 1;
                     let qs = q_student.as_deref().unwrap_or(&[]);
-                    argmax(&qs[r * N_ACTIONS..(r + 1) * N_ACTIONS])
+                    argmax(&qs[r * n_actions..(r + 1) * n_actions])
                 };
-                actions[i] = Action::from_index(a).unwrap_or(Action::Hover);
+                actions[i] = set.action(a).unwrap_or(Action::Hover);
             }
             stats.samples += rows.len() as u64;
             for (f, q) in step_feats.drain(..).zip(step_q.drain(..)) {
                 episode.push(Sample {
                     features: f,
                     q_teacher: q,
+                    action_set: set,
                     n_uavs: n_u16,
                 });
             }

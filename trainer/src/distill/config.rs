@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use dsrnet_runtime::ActionSet;
 use serde::{Deserialize, Serialize};
 
 use super::loss::{DistillLoss, SampleWeighting};
@@ -224,6 +225,14 @@ pub enum DistillConfigError {
     Toml(String),
     /// A field is out of range; the message names it.
     Invalid(String),
+    /// The student's action set is not the teacher's: it learns the teacher's Q-values,
+    /// one per action, so both must score the same actions.
+    ActionSetMismatch {
+        /// The teacher model's set.
+        teacher: ActionSet,
+        /// The `[student]` table's `action_set`.
+        student: ActionSet,
+    },
 }
 
 impl core::fmt::Display for DistillConfigError {
@@ -231,6 +240,14 @@ impl core::fmt::Display for DistillConfigError {
         match self {
             DistillConfigError::Toml(e) => write!(f, "invalid distillation config: {e}"),
             DistillConfigError::Invalid(e) => write!(f, "invalid distillation config: {e}"),
+            DistillConfigError::ActionSetMismatch { teacher, student } => write!(
+                f,
+                "invalid distillation config: student action_set: expected the teacher's, \
+                 {teacher} ({} actions), found {student} ({} actions); set \
+                 `action_set = {teacher}` in [student]",
+                teacher.len(),
+                student.len()
+            ),
         }
     }
 }
@@ -337,6 +354,19 @@ impl DistillConfig {
         self.student
             .validate()
             .map_err(|e| DistillConfigError::Invalid(format!("student: {e}")))
+    }
+
+    /// Checks the student against the teacher model's action set (a student scores the
+    /// teacher's actions, so the two must be one set).
+    pub fn check_teacher(&self, teacher: ActionSet) -> Result<(), DistillConfigError> {
+        if self.student.action_set == teacher {
+            Ok(())
+        } else {
+            Err(DistillConfigError::ActionSetMismatch {
+                teacher,
+                student: self.student.action_set,
+            })
+        }
     }
 }
 
@@ -460,6 +490,45 @@ mod tests {
             DsrNetConfig::student()
         );
         assert!(parse_student_spec("/no/such/file.toml").is_err());
+    }
+
+    #[test]
+    fn the_student_takes_its_teachers_action_set() {
+        let cfg = DistillConfig::from_toml_str(
+            "[student]\nd_model = 16\nn_heads = 2\nmlp_hidden = [32, 32]\naction_set = 2\n",
+        )
+        .unwrap();
+        assert_eq!(cfg.student.action_set, ActionSet::V2);
+        assert!(cfg.to_toml().contains("action_set = 2"));
+        assert_eq!(cfg.check_teacher(ActionSet::V2), Ok(()));
+        let err = cfg.check_teacher(ActionSet::V1).unwrap_err();
+        assert_eq!(
+            err,
+            DistillConfigError::ActionSetMismatch {
+                teacher: ActionSet::V1,
+                student: ActionSet::V2
+            }
+        );
+        let msg = err.to_string();
+        assert!(
+            msg.contains("expected the teacher's, 1 (9 actions), found 2 (17 actions)"),
+            "{msg}"
+        );
+        let default = DistillConfig::default();
+        assert_eq!(default.student.action_set, ActionSet::V1);
+        // Set 1 is left out of the TOML, so older configs keep their bytes.
+        assert!(!default.to_toml().contains("action_set"));
+        assert_eq!(default.check_teacher(ActionSet::V1), Ok(()));
+        assert!(default.check_teacher(ActionSet::V2).is_err());
+        match DistillConfig::from_toml_str("[student]\naction_set = 3\n") {
+            Err(DistillConfigError::Toml(m)) => {
+                assert!(
+                    m.contains("expected 1 (9 actions) or 2 (17 actions), found 3"),
+                    "{m}"
+                )
+            }
+            other => panic!("action_set = 3 accepted: {other:?}"),
+        }
     }
 
     #[test]

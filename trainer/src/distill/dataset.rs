@@ -20,7 +20,7 @@
 //! `⌊(c + 1)·f⌋ > ⌊c·f⌋`, so every N holds out its share `f` as soon as it has `1/f` episodes
 //! (a random per-episode draw left whole swarm sizes without held-out data in short runs).
 
-use dsrnet_runtime::{Features, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, Features, MAX_ACTIONS};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -29,10 +29,20 @@ use rand_chacha::ChaCha8Rng;
 pub struct Sample {
     /// The runtime's features of the UAV's observation.
     pub features: Features,
-    /// The teacher's Q-values on exactly these features.
-    pub q_teacher: [f32; N_ACTIONS],
+    /// The teacher's Q-values on exactly these features, in the first
+    /// `action_set.len()` entries (the rest zero): [`Sample::teacher_q`].
+    pub q_teacher: [f32; MAX_ACTIONS],
+    /// The teacher's action set, which is the student's too.
+    pub action_set: ActionSet,
     /// Swarm size of the episode it came from (for per-N figures).
     pub n_uavs: u16,
+}
+
+impl Sample {
+    /// The teacher's Q-values, one per action of its set.
+    pub fn teacher_q(&self) -> &[f32] {
+        &self.q_teacher[..self.action_set.len()]
+    }
 }
 
 /// A bounded sample of a stream whose items belong to strata: one Algorithm-R reservoir of
@@ -198,7 +208,8 @@ mod tests {
         let episode = |n: u16| {
             vec![Sample {
                 features: Features::default(),
-                q_teacher: [0.0; N_ACTIONS],
+                q_teacher: [0.0; MAX_ACTIONS],
+                action_set: ActionSet::V1,
                 n_uavs: n,
             }]
         };
@@ -216,7 +227,8 @@ mod tests {
     fn per_size_capacity_keeps_small_swarms() {
         let sample = |n: u16| Sample {
             features: Features::default(),
-            q_teacher: [f32::from(n); N_ACTIONS],
+            q_teacher: [f32::from(n); MAX_ACTIONS],
+            action_set: ActionSet::V1,
             n_uavs: n,
         };
         // One episode per size and round: N = 32 offers 16x the samples of N = 2.

@@ -28,8 +28,11 @@
 //! A batch's loss is the mean over its samples ([`batch_loss_and_grad`]), so its gradient is
 //! the per-sample gradient divided by the batch size — or, with a [`SampleWeighting`], the
 //! weighted mean ([`weighted_batch_loss_and_grad`]).
+//!
+//! `A` is the action count of the teacher's and the student's action set (9 or 17; the two
+//! must agree, which the distillation config checks): rows are `A` long.
 
-use dsrnet_runtime::N_ACTIONS;
+use dsrnet_runtime::MAX_ACTIONS;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::argmax;
@@ -64,10 +67,10 @@ impl SampleWeighting {
         }
     }
 
-    /// The weight of every row of `q_t` (rows of `N_ACTIONS`) into `out` (overwritten).
-    pub fn weights(self, q_t: &[f32], out: &mut Vec<f32>) {
+    /// The weight of every row of `q_t` (rows of `n_actions`) into `out` (overwritten).
+    pub fn weights(self, q_t: &[f32], n_actions: usize, out: &mut Vec<f32>) {
         out.clear();
-        let rows = q_t.chunks_exact(N_ACTIONS);
+        let rows = q_t.chunks_exact(n_actions.max(1));
         match self {
             SampleWeighting::Uniform => out.extend(rows.map(|_| 1.0)),
             SampleWeighting::QRange => {
@@ -129,7 +132,8 @@ impl DistillLoss {
     /// `tau` is only read by [`DistillLoss::Kl`].
     ///
     /// # Panics
-    /// When the slices are not all `N_ACTIONS` long (a programming error).
+    /// When the slices differ in length or are longer than `MAX_ACTIONS` (a programming
+    /// error).
     pub fn loss_and_grad(self, tau: f32, q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
         match self {
             DistillLoss::Kl => kl(q_s, q_t, tau, dq),
@@ -145,9 +149,11 @@ impl core::fmt::Display for DistillLoss {
     }
 }
 
-/// `log softmax(scale · x)` into `out`, in f64 (log-sum-exp with the max subtracted).
-fn log_softmax(x: &[f32], scale: f64, out: &mut [f64; N_ACTIONS]) {
-    assert_eq!(x.len(), N_ACTIONS, "Q-value row length");
+/// `log softmax(scale · x)` into `out[..x.len()]`, in f64 (log-sum-exp with the max
+/// subtracted); returns that prefix.
+fn log_softmax<'o>(x: &[f32], scale: f64, out: &'o mut [f64; MAX_ACTIONS]) -> &'o mut [f64] {
+    assert!(x.len() <= MAX_ACTIONS, "Q-value row length {}", x.len());
+    let out = &mut out[..x.len()];
     let mut m = f64::NEG_INFINITY;
     for (o, &v) in out.iter_mut().zip(x) {
         *o = scale * f64::from(v);
@@ -156,17 +162,23 @@ fn log_softmax(x: &[f32], scale: f64, out: &mut [f64; N_ACTIONS]) {
     let sum: f64 = out.iter().map(|&v| (v - m).exp()).sum();
     let lse = m + sum.ln();
     out.iter_mut().for_each(|v| *v -= lse);
+    out
+}
+
+/// Checks that the student row, the teacher row and the gradient row are one length.
+fn check_rows(q_s: &[f32], q_t: &[f32], dq: &[f32]) {
+    assert_eq!(q_s.len(), q_t.len(), "student/teacher Q-value row length");
+    assert_eq!(dq.len(), q_s.len(), "gradient row length");
 }
 
 /// KL(softmax(q_t/τ) ‖ softmax(q_s)); writes `softmax(q_s) − softmax(q_t/τ)` into `dq`.
 pub fn kl(q_s: &[f32], q_t: &[f32], tau: f32, dq: &mut [f32]) -> f64 {
-    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
-    let mut log_pt = [0.0; N_ACTIONS];
-    let mut log_ps = [0.0; N_ACTIONS];
-    log_softmax(q_t, 1.0 / f64::from(tau), &mut log_pt);
-    log_softmax(q_s, 1.0, &mut log_ps);
+    check_rows(q_s, q_t, dq);
+    let (mut buf_t, mut buf_s) = ([0.0; MAX_ACTIONS], [0.0; MAX_ACTIONS]);
+    let log_pt = log_softmax(q_t, 1.0 / f64::from(tau), &mut buf_t);
+    let log_ps = log_softmax(q_s, 1.0, &mut buf_s);
     let mut loss = 0.0;
-    for a in 0..N_ACTIONS {
+    for a in 0..q_s.len() {
         let pt = log_pt[a].exp();
         // 0 · log 0 = 0: an underflowed teacher probability contributes nothing.
         if pt > 0.0 {
@@ -180,24 +192,21 @@ pub fn kl(q_s: &[f32], q_t: &[f32], tau: f32, dq: &mut [f32]) -> f64 {
 
 /// −log softmax(q_s)[argmax q_t]; writes `softmax(q_s) − onehot(argmax q_t)` into `dq`.
 pub fn nll(q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
-    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
-    assert_eq!(q_t.len(), N_ACTIONS, "Q-value row length");
+    check_rows(q_s, q_t, dq);
     let target = argmax(q_t);
-    let mut log_ps = [0.0; N_ACTIONS];
-    log_softmax(q_s, 1.0, &mut log_ps);
-    for a in 0..N_ACTIONS {
-        dq[a] = (log_ps[a].exp() - f64::from(u8::from(a == target))) as f32;
+    let mut buf = [0.0; MAX_ACTIONS];
+    let log_ps = log_softmax(q_s, 1.0, &mut buf);
+    for (a, g) in dq.iter_mut().enumerate() {
+        *g = (log_ps[a].exp() - f64::from(u8::from(a == target))) as f32;
     }
     -log_ps[target]
 }
 
 /// ½‖q_s − q_t‖²; writes `q_s − q_t` into `dq`.
 pub fn mse(q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
-    assert_eq!(q_s.len(), N_ACTIONS, "Q-value row length");
-    assert_eq!(q_t.len(), N_ACTIONS, "Q-value row length");
-    assert_eq!(dq.len(), N_ACTIONS, "gradient row length");
+    check_rows(q_s, q_t, dq);
     let mut loss = 0.0;
-    for a in 0..N_ACTIONS {
+    for a in 0..q_s.len() {
         let e = q_s[a] - q_t[a];
         dq[a] = e;
         loss += 0.5 * f64::from(e) * f64::from(e);
@@ -205,14 +214,16 @@ pub fn mse(q_s: &[f32], q_t: &[f32], dq: &mut [f32]) -> f64 {
     loss
 }
 
-/// Mean loss over a batch of rows (`q_s`, `q_t`: (B, A) row-major); writes the gradient of
-/// that mean, (B, A), into `dq`. An empty batch has loss 0.
+/// Mean loss over a batch of rows (`q_s`, `q_t`: (B, A) row-major, `A = n_actions`);
+/// writes the gradient of that mean, (B, A), into `dq`. An empty batch has loss 0.
 ///
 /// # Panics
-/// When the three slices differ in length or are not a multiple of `N_ACTIONS`.
+/// When the three slices differ in length or are not a multiple of `n_actions`, or
+/// `n_actions` is 0 or above `MAX_ACTIONS`.
 pub fn batch_loss_and_grad(
     loss: DistillLoss,
     tau: f32,
+    n_actions: usize,
     q_s: &[f32],
     q_t: &[f32],
     dq: &mut [f32],
@@ -222,17 +233,16 @@ pub fn batch_loss_and_grad(
         loss,
         tau,
         SampleWeighting::Uniform,
-        q_s,
-        q_t,
+        (n_actions, q_s, q_t),
         dq,
         &mut weights,
     )
 }
 
 /// The weighted mean loss of a batch, `Σ_i w_i L_i / n`, and its gradient (row i is
-/// `w_i / n` times the per-sample gradient) into `dq`; `weights` is scratch space for the
-/// per-row weights of `weighting`. With [`SampleWeighting::Uniform`] this is exactly
-/// [`batch_loss_and_grad`].
+/// `w_i / n` times the per-sample gradient) into `dq`; `rows` is `(n_actions, q_s, q_t)`,
+/// `weights` scratch space for the per-row weights of `weighting`. With
+/// [`SampleWeighting::Uniform`] this is exactly [`batch_loss_and_grad`].
 ///
 /// # Panics
 /// As [`batch_loss_and_grad`].
@@ -240,28 +250,31 @@ pub fn weighted_batch_loss_and_grad(
     loss: DistillLoss,
     tau: f32,
     weighting: SampleWeighting,
-    q_s: &[f32],
-    q_t: &[f32],
+    (n_actions, q_s, q_t): (usize, &[f32], &[f32]),
     dq: &mut [f32],
     weights: &mut Vec<f32>,
 ) -> f64 {
+    assert!(
+        (1..=MAX_ACTIONS).contains(&n_actions),
+        "n_actions {n_actions} outside 1..={MAX_ACTIONS}"
+    );
     assert_eq!(q_s.len(), q_t.len(), "student/teacher batch length");
     assert_eq!(q_s.len(), dq.len(), "gradient batch length");
     assert_eq!(
-        q_s.len() % N_ACTIONS,
+        q_s.len() % n_actions,
         0,
         "batch is not a whole number of rows"
     );
-    let n = q_s.len() / N_ACTIONS;
+    let n = q_s.len() / n_actions;
     if n == 0 {
         return 0.0;
     }
-    weighting.weights(q_t, weights);
+    weighting.weights(q_t, n_actions, weights);
     let mut total = 0.0;
     for (((s, t), g), &w) in q_s
-        .chunks_exact(N_ACTIONS)
-        .zip(q_t.chunks_exact(N_ACTIONS))
-        .zip(dq.chunks_exact_mut(N_ACTIONS))
+        .chunks_exact(n_actions)
+        .zip(q_t.chunks_exact(n_actions))
+        .zip(dq.chunks_exact_mut(n_actions))
         .zip(weights.iter())
     {
         total += f64::from(w) * loss.loss_and_grad(tau, s, t, g);
@@ -274,6 +287,9 @@ pub fn weighted_batch_loss_and_grad(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Set 1's 9 actions, the row length of the hand-computed cases below.
+    const N_ACTIONS: usize = 9;
 
     #[test]
     fn hand_computed_values() {
@@ -303,7 +319,7 @@ mod tests {
         let mut q_t = [0.0f32; 2 * N_ACTIONS];
         q_t[N_ACTIONS] = 2.0;
         let mut g = [0.0f32; 2 * N_ACTIONS];
-        let l = batch_loss_and_grad(DistillLoss::Mse, 0.01, &q_s, &q_t, &mut g);
+        let l = batch_loss_and_grad(DistillLoss::Mse, 0.01, N_ACTIONS, &q_s, &q_t, &mut g);
         let want = (9.0 * 0.125 + 8.0 * 0.125 + 0.5 * 2.25) / 2.0;
         assert!((l - want).abs() < 1e-9, "{l} vs {want}");
         assert!((g[N_ACTIONS] - (-1.5 / 2.0)).abs() < 1e-7);
@@ -315,16 +331,16 @@ mod tests {
         q_t[1] = 2.0; // row 0: spread 2
         q_t[N_ACTIONS] = -1.0; // row 1: spread 1 (row 2: spread 0)
         let mut w = Vec::new();
-        SampleWeighting::QRange.weights(&q_t, &mut w);
+        SampleWeighting::QRange.weights(&q_t, N_ACTIONS, &mut w);
         assert_eq!(w, vec![2.0, 1.0, 0.0]);
-        SampleWeighting::Uniform.weights(&q_t, &mut w);
+        SampleWeighting::Uniform.weights(&q_t, N_ACTIONS, &mut w);
         assert_eq!(w, vec![1.0; 3]);
         // No spread anywhere (or a non-finite one): uniform.
-        SampleWeighting::QRange.weights(&[0.5; 2 * N_ACTIONS], &mut w);
+        SampleWeighting::QRange.weights(&[0.5; 2 * N_ACTIONS], N_ACTIONS, &mut w);
         assert_eq!(w, vec![1.0; 2]);
         let mut bad = vec![0.0f32; N_ACTIONS];
         bad[0] = f32::INFINITY;
-        SampleWeighting::QRange.weights(&bad, &mut w);
+        SampleWeighting::QRange.weights(&bad, N_ACTIONS, &mut w);
         assert_eq!(w, vec![1.0]);
     }
 
@@ -345,8 +361,7 @@ mod tests {
                     loss,
                     0.5,
                     SampleWeighting::QRange,
-                    q,
-                    &q_t,
+                    (N_ACTIONS, q, &q_t),
                     &mut g,
                     &mut w,
                 )
@@ -356,8 +371,7 @@ mod tests {
                 loss,
                 0.5,
                 SampleWeighting::QRange,
-                &q_s,
-                &q_t,
+                (N_ACTIONS, &q_s, &q_t),
                 &mut g,
                 &mut w,
             );
@@ -375,9 +389,42 @@ mod tests {
             }
             // The row with the larger teacher spread pulls harder than uniform weighting.
             let mut u = vec![0.0; q_s.len()];
-            batch_loss_and_grad(loss, 0.5, &q_s, &q_t, &mut u);
+            batch_loss_and_grad(loss, 0.5, N_ACTIONS, &q_s, &q_t, &mut u);
             let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
             assert!(norm(&g[..N_ACTIONS]) > norm(&u[..N_ACTIONS]), "{loss}");
         }
+    }
+
+    #[test]
+    fn set_2_rows_are_17_long() {
+        // A uniform student over 17 actions, a one-hot teacher: KL = NLL = log 17, and the
+        // teacher's action gets 1/17 − 1.
+        let a = 17;
+        let q_s = vec![0.0f32; 2 * a];
+        let mut q_t = vec![0.0f32; 2 * a];
+        q_t[12] = 1.0;
+        q_t[a + 16] = 1.0;
+        for loss in [DistillLoss::Kl, DistillLoss::Nll] {
+            let mut g = vec![0.0f32; 2 * a];
+            let l = batch_loss_and_grad(loss, 0.01, a, &q_s, &q_t, &mut g);
+            assert!((l - (a as f64).ln()).abs() < 1e-9, "{loss}: {l}");
+            // The batch mean halves each row's gradient.
+            assert!((g[12] - (1.0 / 17.0 - 1.0) / 2.0).abs() < 1e-6, "{loss}");
+            assert!(
+                (g[a + 16] - (1.0 / 17.0 - 1.0) / 2.0).abs() < 1e-6,
+                "{loss}"
+            );
+            assert!((g[0] - 1.0 / 34.0).abs() < 1e-6, "{loss}");
+        }
+        // Read as rows of 9 the same numbers are another batch (4 rows of 9 would not
+        // divide 34): a wrong row length is caught, not silently mis-sliced.
+        let r = std::panic::catch_unwind(|| {
+            let mut g = vec![0.0f32; 2 * a];
+            batch_loss_and_grad(DistillLoss::Mse, 0.01, 9, &q_s, &q_t, &mut g)
+        });
+        assert!(r.is_err());
+        let mut w = Vec::new();
+        SampleWeighting::QRange.weights(&q_t, a, &mut w);
+        assert_eq!(w, vec![1.0, 1.0]);
     }
 }

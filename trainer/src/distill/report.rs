@@ -276,7 +276,7 @@ pub fn write_report(r: &ReportInput<'_>) -> String {
         r.held_out.samples,
         100.0 * r.train.agreement,
         r.train.samples,
-        100.0 / dsrnet_runtime::N_ACTIONS as f64
+        100.0 / r.cfg.student.action_set.len() as f64
     );
     if !r.held_out.per_n.is_empty() {
         let _ = writeln!(s, "| N | agreement | samples |\n|---|---|---|");

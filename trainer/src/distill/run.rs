@@ -122,6 +122,8 @@ pub fn distill(
     cfg.validate()?;
     let mut teacher = Teacher::from_bytes(teacher_bytes)
         .map_err(|e| anyhow::anyhow!("loading the teacher model: {e}"))?;
+    // Before anything is written: the student must score the teacher's actions.
+    cfg.check_teacher(teacher.model().action_set())?;
     let out = &opts.out_dir;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join(CONFIG_FILE), cfg.to_toml())?;

@@ -2,7 +2,6 @@
 //! seeded shuffling and global-norm gradient clipping, and the held-out figures (loss,
 //! action agreement with the teacher).
 
-use dsrnet_runtime::N_ACTIONS;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
@@ -136,7 +135,7 @@ impl StudentTrainer {
         for s in samples {
             // k_pad is the batch's maximum, so push cannot fail.
             let _ = self.batch.push(&s.features);
-            self.q_t.extend_from_slice(&s.q_teacher);
+            self.q_t.extend_from_slice(s.teacher_q());
         }
         let q_s = self.net.forward_into(&self.batch, &mut self.cache);
         // 2. The loss and ∂L/∂q_S, then back through the network.
@@ -145,8 +144,7 @@ impl StudentTrainer {
             self.settings.loss,
             self.settings.tau,
             self.settings.weighting,
-            q_s,
-            &self.q_t,
+            (self.net.n_actions(), q_s, &self.q_t),
             &mut self.dq,
             &mut self.weights,
         );
@@ -224,11 +222,12 @@ pub fn held_out_stats(net: &DsrNet, loss: DistillLoss, tau: f32, data: &[Sample]
         q_t.clear();
         chunk
             .iter()
-            .for_each(|s| q_t.extend_from_slice(&s.q_teacher));
+            .for_each(|s| q_t.extend_from_slice(s.teacher_q()));
         dq.resize(q_s.len(), 0.0);
-        total += batch_loss_and_grad(loss, tau, q_s, &q_t, &mut dq) * chunk.len() as f64;
-        for (s, row) in chunk.iter().zip(q_s.chunks_exact(N_ACTIONS)) {
-            let hit = argmax(row) == argmax(&s.q_teacher);
+        let n_actions = net.n_actions();
+        total += batch_loss_and_grad(loss, tau, n_actions, q_s, &q_t, &mut dq) * chunk.len() as f64;
+        for (s, row) in chunk.iter().zip(q_s.chunks_exact(n_actions)) {
+            let hit = argmax(row) == argmax(s.teacher_q());
             agree += usize::from(hit);
             let e = per_n.entry(usize::from(s.n_uavs)).or_default();
             e.0 += usize::from(hit);

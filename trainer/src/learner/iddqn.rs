@@ -11,8 +11,6 @@
 //! (a UAV that arrived or crashed at step t has no next value; one still flying at the step
 //! limit is bootstrapped), `L = mean (Q_online_i(t, a_t) − y)²`.
 
-use dsrnet_runtime::N_ACTIONS;
-
 use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
 use super::qmix::TdLoss;
@@ -41,7 +39,8 @@ pub(super) fn loss_and_grads(
     let q_target = target_agent.q_values_into(&batch.inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
-    let (errors, q_sum, y_sum) = per_agent_td_errors(batch, q, q_target, (gamma, n_step));
+    let (errors, q_sum, y_sum) =
+        per_agent_td_errors(batch, agent.n_actions(), q, q_target, (gamma, n_step));
     let n = errors.len().max(1) as f32;
     // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
     //    whose argmax is not differentiated).
@@ -63,15 +62,18 @@ pub(super) fn loss_and_grads(
 }
 
 /// Each alive (episode, step, agent)'s Double-DQN error on its own reward, in batch order:
-/// `(index into q of the taken action, δ = q − y)`, plus the sums of the taken q and of y.
+/// `(index into q of the taken action, δ = q − y)`, plus the sums of the taken q and of y;
+/// `q` and `q_target` are (rows, `n_actions`).
 /// Each agent's steps while alive form one n-step sequence (an agent never comes back once
 /// it has left). IDDQN's loss, and QMIX's optional per-agent term.
 pub(super) fn per_agent_td_errors(
     batch: &EpisodeBatch<'_>,
+    n_actions: usize,
     q: &[f32],
     q_target: &[f32],
     (gamma, n_step): (f32, usize),
 ) -> (Vec<(usize, f32)>, f64, f64) {
+    let a = n_actions;
     let mut errors: Vec<(usize, f32)> = Vec::new();
     let (mut q_sum, mut y_sum) = (0.0f64, 0.0f64);
     let (mut taken, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
@@ -89,11 +91,11 @@ pub(super) fn per_agent_td_errors(
                 let next = batch.row(b, t + 1, i);
                 // Double Q: the online network picks, the target network evaluates.
                 boot.push(next.map_or(0.0, |rn| {
-                    q_target[rn * N_ACTIONS + argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS])]
+                    q_target[rn * a + argmax(&q[rn * a..(rn + 1) * a])]
                 }));
                 cut.push(next.is_none());
                 rewards.push(ep.agent_reward(t, i));
-                taken.push(r * N_ACTIONS + ep.action(t, i));
+                taken.push(r * a + ep.action(t, i));
             }
             let ys = n_step_targets(&rewards, &boot, &cut, gamma, n_step);
             for (&at, y) in taken.iter().zip(ys) {

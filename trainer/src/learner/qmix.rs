@@ -21,8 +21,6 @@
 //! It anchors each agent's Q-values to its own return, a signal that does not pass through
 //! the mixer — at a new swarm size the mixer is what is miscalibrated.
 
-use dsrnet_runtime::N_ACTIONS;
-
 use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
 use super::AgentBuffers;
@@ -73,6 +71,8 @@ pub(super) fn loss_and_grads(
     bufs: &mut AgentBuffers,
 ) -> TdLoss {
     let n = batch.n_agents;
+    // Q rows are the agent's action set long (9 or 17); replay stores indices into them.
+    let a = agent.n_actions();
     let d_u = batch.episodes.first().map_or(0, |e| e.d_global);
     let n_groups = batch.n_transitions();
     let AgentBuffers {
@@ -101,7 +101,7 @@ pub(super) fn loss_and_grads(
             for i in 0..n {
                 match batch.row(b, t, i) {
                     Some(r) => {
-                        let at = r * N_ACTIONS + ep.action(t, i);
+                        let at = r * a + ep.action(t, i);
                         now.q.push(q[at]);
                         now.u.extend_from_slice(ep.global_state(t, i));
                         now.alive.push(true);
@@ -117,9 +117,9 @@ pub(super) fn loss_and_grads(
                 match batch.row(b, t + 1, i) {
                     Some(rn) => {
                         // Double Q: the online network picks the action…
-                        let a_star = argmax(&q[rn * N_ACTIONS..(rn + 1) * N_ACTIONS]);
+                        let a_star = argmax(&q[rn * a..(rn + 1) * a]);
                         // …the target network evaluates it.
-                        next.q.push(q_target[rn * N_ACTIONS + a_star]);
+                        next.q.push(q_target[rn * a + a_star]);
                         next.u.extend_from_slice(ep.global_state(t + 1, i));
                         next.alive.push(true);
                     }
@@ -197,7 +197,8 @@ pub(super) fn loss_and_grads(
     // 8. The per-agent TD term (β > 0 only): its gradient joins the team term's on the
     //    taken actions before the one backward pass through the agent network.
     let loss_agent_td = if agent_td_weight > 0.0 {
-        let (errors, _, _) = super::iddqn::per_agent_td_errors(batch, q, q_target, (gamma, n_step));
+        let (errors, _, _) =
+            super::iddqn::per_agent_td_errors(batch, a, q, q_target, (gamma, n_step));
         let inv = 1.0 / errors.len().max(1) as f32;
         let mut sum = 0.0f64;
         for &(at, delta) in &errors {
@@ -297,6 +298,7 @@ mod tests {
             n_heads: 2,
             mlp_hidden: vec![8],
             attention: dsrnet_runtime::Attention::Shared,
+            action_set: dsrnet_runtime::ActionSet::V1,
         };
         let mcfg = MixerConfig {
             d_state: 10,

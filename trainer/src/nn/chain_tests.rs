@@ -1,6 +1,6 @@
 //! End-to-end gradient check of the QMIX chain `Q_tot(mixer(q_i = Q_agent(features_i)[a_i]))`.
 
-use dsrnet_runtime::N_ACTIONS;
+use dsrnet_runtime::ActionSet;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -11,6 +11,8 @@ const D_STATE: usize = 4;
 
 struct Chain {
     batch: AgentBatch,
+    /// Q-values per agent row: the network's action set's length.
+    n_actions: usize,
     actions: Vec<usize>,
     states: Vec<f32>,
     alive: Vec<bool>,
@@ -24,7 +26,7 @@ impl Chain {
         self.actions
             .iter()
             .enumerate()
-            .map(|(b, &a)| q_all[b * N_ACTIONS + a])
+            .map(|(b, &a)| q_all[b * self.n_actions + a])
             .collect()
     }
 
@@ -48,15 +50,23 @@ impl Chain {
 }
 
 // Checks dL/dθ_agent and dL/dθ_mixer of L = Σ_g c_g Q_tot_g(q), q_gi = Q_agent(f_gi)[a_gi],
-// through mixer backward (dQ_tot → dq) and agent backward (dq scattered to the chosen action).
+// through mixer backward (dQ_tot → dq) and agent backward (dq scattered to the chosen action),
+// for both action sets (set 2's actions reach the half-speed rows 9..17 of the head).
 #[test]
 fn qmix_chain_gradients_match_finite_differences() {
+    for action_set in ActionSet::ALL {
+        qmix_chain_gradients_match_finite_differences_for(action_set);
+    }
+}
+
+fn qmix_chain_gradients_match_finite_differences_for(action_set: ActionSet) {
     let mut rng = ChaCha8Rng::seed_from_u64(20);
     let cfg = DsrNetConfig {
         d_model: 8,
         n_heads: 2,
         mlp_hidden: vec![10],
         attention: dsrnet_runtime::Attention::Shared,
+        action_set,
     };
     let net = DsrNet::init(&cfg, &mut rng).unwrap();
     let mixer = Mixer::init(
@@ -77,8 +87,9 @@ fn qmix_chain_gradients_match_finite_differences() {
     alive[4] = false;
     let chain = Chain {
         batch: AgentBatch::from_features(&feats),
+        n_actions: action_set.len(),
         actions: (0..feats.len())
-            .map(|_| rng.random_range(0..N_ACTIONS))
+            .map(|_| rng.random_range(0..action_set.len()))
             .collect(),
         states: rand_vec(feats.len() * D_STATE, 1.0, &mut rng),
         alive,
@@ -102,7 +113,7 @@ fn qmix_chain_gradients_match_finite_differences() {
     let dq = mixer.backward(&mixer_cache, &chain.c, &mut g_mixer);
     let mut dq_all = vec![0.0; q_all.len()];
     for (b, &a) in chain.actions.iter().enumerate() {
-        dq_all[b * N_ACTIONS + a] = dq[b];
+        dq_all[b * chain.n_actions + a] = dq[b];
     }
     let mut g_net = net.zeros_like();
     net.backward(&agent_cache, &dq_all, &mut g_net);

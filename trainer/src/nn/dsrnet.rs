@@ -16,7 +16,7 @@
 //! Forward keeps z, the MLP activations, α and a copy of the input; backward rebuilds each
 //! chunk's tokens and attention cache from those, then differentiates it while it is hot.
 
-use dsrnet_runtime::{Architecture, Attention, EntityKind, D_ENT, D_OWN, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, Architecture, Attention, EntityKind, D_ENT, D_OWN};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -47,10 +47,20 @@ pub struct DsrNetConfig {
     /// bytes they had before the option existed.
     #[serde(default, skip_serializing_if = "is_shared")]
     pub attention: Attention,
+    /// The actions the head scores, written as the set's version: `1` (default: hover and
+    /// the eight directions at full speed, 9 Q-values) or `2` (those, then the same eight
+    /// directions at half speed, 17; `docs/FORMAT.md`). Left out of the TOML when 1, like
+    /// `attention`.
+    #[serde(default, skip_serializing_if = "is_v1")]
+    pub action_set: ActionSet,
 }
 
 fn is_shared(a: &Attention) -> bool {
     *a == Attention::Shared
+}
+
+fn is_v1(set: &ActionSet) -> bool {
+    *set == ActionSet::V1
 }
 
 /// A [`DsrNetConfig`] that cannot be built.
@@ -253,7 +263,7 @@ impl DsrNet {
         let d = cfg.d_model;
         let mut sizes = vec![2 * d];
         sizes.extend_from_slice(&cfg.mlp_hidden);
-        sizes.push(N_ACTIONS);
+        sizes.push(cfg.action_set.len());
         check_layer("own", (D_OWN, d), (own.d_in(), own.d_out()))?;
         check_layer("entity", (D_ENT, d), (ent.d_in(), ent.d_out()))?;
         check_layer("attention", (d, cfg.n_heads), (attn.d(), attn.n_heads()))?;
@@ -287,7 +297,7 @@ impl DsrNet {
         let own = Linear::init(D_OWN, d, rng);
         let ent = KindEmbedding::init(D_ENT, d, rng);
         let attn = AttentionPool::init_with(d, cfg.n_heads, cfg.attention, rng);
-        let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, N_ACTIONS, rng);
+        let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, cfg.action_set.len(), rng);
         Ok(DsrNet {
             cfg: cfg.clone(),
             own,
@@ -300,6 +310,11 @@ impl DsrNet {
     /// The sizes.
     pub fn config(&self) -> &DsrNetConfig {
         &self.cfg
+    }
+
+    /// Q-values per agent, `A`: the length of the configuration's action set (9 or 17).
+    pub fn n_actions(&self) -> usize {
+        self.cfg.action_set.len()
     }
 
     /// Attention weights per agent for `n_tok` tokens: pools × heads × tokens.
@@ -353,7 +368,8 @@ impl DsrNet {
         } else {
             cache.input.clear(0);
         }
-        cache.q.resize(n * N_ACTIONS, 0.0);
+        let n_actions = self.n_actions();
+        cache.q.resize(n * n_actions, 0.0);
         cache.alpha.resize(n * per_agent_alpha, 0.0);
         cache.ranges = plan.shards(n);
         cache
@@ -363,7 +379,7 @@ impl DsrNet {
         let mut items = Vec::with_capacity(cache.ranges.len());
         let (mut q_rest, mut a_rest) = (&mut cache.q[..], &mut cache.alpha[..]);
         for (range, shard) in cache.ranges.iter().zip(cache.shards.iter_mut()) {
-            let (q, qr) = std::mem::take(&mut q_rest).split_at_mut(range.len() * N_ACTIONS);
+            let (q, qr) = std::mem::take(&mut q_rest).split_at_mut(range.len() * n_actions);
             let (a, ar) = std::mem::take(&mut a_rest).split_at_mut(range.len() * per_agent_alpha);
             (q_rest, a_rest) = (qr, ar);
             items.push((range.clone(), shard, q, a));
@@ -485,7 +501,8 @@ impl DsrNet {
         scratch: &mut DsrScratch,
     ) {
         let n = cache.batch;
-        assert_eq!(dq.len(), n * N_ACTIONS, "dq shape");
+        let n_actions = self.n_actions();
+        assert_eq!(dq.len(), n * n_actions, "dq shape");
         assert_eq!(
             cache.input.n_agents(),
             n,
@@ -509,7 +526,7 @@ impl DsrNet {
                 g.fill(0.0);
                 g
             };
-            let dq_s = &dq[range.start * N_ACTIONS..range.end * N_ACTIONS];
+            let dq_s = &dq[range.start * n_actions..range.end * n_actions];
             items.push((range.clone(), shard, &mut bufs.bufs, dq_s, g));
         }
         run_shards(items, |(range, shard, bufs, dq_s, g)| {
@@ -783,6 +800,7 @@ mod tests {
             n_heads: 3,
             mlp_hidden: vec![4],
             attention: Attention::Shared,
+            action_set: ActionSet::V1,
         };
         assert!(matches!(
             DsrNet::init(&bad, &mut rng),
@@ -798,7 +816,7 @@ mod tests {
         let own = Linear::init(D_OWN, d, &mut rng);
         let ent = KindEmbedding::init(D_ENT, d, &mut rng);
         let attn = AttentionPool::init(d, cfg.n_heads, &mut rng);
-        let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, N_ACTIONS, &mut rng);
+        let mlp = Mlp::init(2 * d, &cfg.mlp_hidden, cfg.action_set.len(), &mut rng);
         let wide_own = Linear::init(D_OWN, d + 1, &mut rng);
         let err = DsrNet::new(cfg.clone(), wide_own, ent.clone(), attn.clone(), mlp).unwrap_err();
         assert_eq!(
@@ -810,12 +828,26 @@ mod tests {
             }
         );
         assert!(err.to_string().contains("`own`"), "{err}");
-        let shallow = Mlp::init(2 * d, &[32], N_ACTIONS, &mut rng);
+        let shallow = Mlp::init(2 * d, &[32], cfg.action_set.len(), &mut rng);
         assert_eq!(
-            DsrNet::new(cfg, own, ent, attn, shallow).unwrap_err(),
+            DsrNet::new(cfg.clone(), own.clone(), ent.clone(), attn.clone(), shallow).unwrap_err(),
             ConfigError::MlpDepth {
                 expected: 3,
                 found: 2
+            }
+        );
+        // A set-1 head (9 outputs) in a set-2 network is a named size error.
+        let v1_mlp = Mlp::init(2 * d, &cfg.mlp_hidden, 9, &mut rng);
+        let v2 = DsrNetConfig {
+            action_set: ActionSet::V2,
+            ..cfg
+        };
+        assert_eq!(
+            DsrNet::new(v2, own, ent, attn, v1_mlp).unwrap_err(),
+            ConfigError::LayerShape {
+                layer: "mlp.2".into(),
+                expected: (32, 17),
+                found: (32, 9),
             }
         );
     }
@@ -831,7 +863,8 @@ mod tests {
         let (q_all, _) = net.forward(&AgentBatch::from_features(&feats));
         for (b, f) in feats.iter().enumerate() {
             let (q_one, _) = net.forward(&AgentBatch::from_features(std::slice::from_ref(f)));
-            for (a, o) in q_all[b * N_ACTIONS..(b + 1) * N_ACTIONS].iter().zip(&q_one) {
+            let a = net.n_actions();
+            for (a, o) in q_all[b * a..(b + 1) * a].iter().zip(&q_one) {
                 assert!((a - o).abs() < 1e-5, "agent {b}: {a} vs {o}");
             }
         }
@@ -846,9 +879,9 @@ mod tests {
         net.backward(&cache, &[], &mut net.zeros_like());
         let feats = [random_features(0, &mut rng), random_features(0, &mut rng)];
         let (q, cache) = net.forward(&AgentBatch::from_features(&feats));
-        assert!(q.len() == 2 * N_ACTIONS && q.iter().all(|v| v.is_finite()));
+        assert!(q.len() == 2 * net.n_actions() && q.iter().all(|v| v.is_finite()));
         let mut g = net.zeros_like();
-        net.backward(&cache, &[1.0; 2 * N_ACTIONS], &mut g);
+        net.backward(&cache, &vec![1.0; 2 * net.n_actions()], &mut g);
         // Without entities the kind tables get no gradient, everything else does.
         let mut ent_norm = 0.0;
         g.visit(&mut |name, v| {
@@ -895,7 +928,7 @@ mod tests {
         let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
         let feats: Vec<_> = (0..23).map(|i| random_features(i % 6, &mut rng)).collect();
         let batch = AgentBatch::from_features(&feats);
-        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let c = rand_vec(feats.len() * net.n_actions(), 1.0, &mut rng);
         let whole = Plan {
             chunk_agents: usize::MAX,
             n_shards: 1,
@@ -972,7 +1005,8 @@ mod tests {
             g.kinds[..f.n_entities].reverse();
             for h in [f, &g] {
                 let q_one = net.q_values(&AgentBatch::from_features(std::slice::from_ref(h)));
-                for (a, o) in q_all[b * N_ACTIONS..(b + 1) * N_ACTIONS].iter().zip(&q_one) {
+                let a = net.n_actions();
+                for (a, o) in q_all[b * a..(b + 1) * a].iter().zip(&q_one) {
                     assert!((a - o).abs() < 1e-5, "agent {b}: {a} vs {o}");
                 }
             }
@@ -1016,7 +1050,7 @@ mod tests {
         let net = DsrNet::init(&per_kind(DsrNetConfig::student()), &mut rng).unwrap();
         let feats: Vec<_> = (0..23).map(|i| random_features(i % 6, &mut rng)).collect();
         let batch = AgentBatch::from_features(&feats);
-        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let c = rand_vec(feats.len() * net.n_actions(), 1.0, &mut rng);
         let whole = Plan {
             chunk_agents: usize::MAX,
             n_shards: 1,
@@ -1051,6 +1085,7 @@ mod tests {
             n_heads: 2,
             mlp_hidden: vec![12, 10],
             attention: Attention::Shared,
+            action_set: ActionSet::V1,
         });
         let net = DsrNet::init(&cfg, &mut rng).unwrap();
         let mut feats: Vec<_> = [4, 0, 3, 5]
@@ -1061,7 +1096,7 @@ mod tests {
         feats[2].kinds[..3].copy_from_slice(&[Uav; 3]);
         feats[3].kinds[..5].copy_from_slice(&[Obstacle; 5]);
         let batch = AgentBatch::from_features(&feats);
-        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
+        let c = rand_vec(feats.len() * net.n_actions(), 1.0, &mut rng);
         let loss = |m: &DsrNet| -> f64 {
             m.q_values(&batch)
                 .iter()
@@ -1077,33 +1112,72 @@ mod tests {
     }
 
     // Checks dL/dθ for every DSRNet tensor (own, both kind tables, attention, MLP, head) of
-    // L = Σ c ⊙ Q(features) on a batch with absent entities and an agent with n = 0.
+    // L = Σ c ⊙ Q(features) on a batch with absent entities and an agent with n = 0, for the
+    // 9-row head of action set 1 and the 17-row head of set 2. Each seed keeps every ReLU
+    // input farther than the step from its kink: on these d 8 networks about a third of the
+    // seeds do not, for either set alike, and the one-sided slope then fails the check.
     #[test]
     fn dsrnet_gradients_match_finite_differences() {
-        let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let cfg = DsrNetConfig {
-            d_model: 8,
-            n_heads: 2,
-            mlp_hidden: vec![12, 10],
-            attention: Attention::Shared,
-        };
-        let net = DsrNet::init(&cfg, &mut rng).unwrap();
-        let feats: Vec<_> = [4, 0, 2, 5]
-            .iter()
-            .map(|&n| random_features(n, &mut rng))
-            .collect();
-        let batch = AgentBatch::from_features(&feats);
-        let c = rand_vec(feats.len() * N_ACTIONS, 1.0, &mut rng);
-        let loss = |m: &DsrNet| -> f64 {
-            m.q_values(&batch)
+        for (action_set, seed) in [(ActionSet::V1, 9), (ActionSet::V2, 10)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let cfg = DsrNetConfig {
+                d_model: 8,
+                n_heads: 2,
+                mlp_hidden: vec![12, 10],
+                attention: Attention::Shared,
+                action_set,
+            };
+            let net = DsrNet::init(&cfg, &mut rng).unwrap();
+            assert_eq!(net.n_actions(), action_set.len());
+            let feats: Vec<_> = [4, 0, 2, 5]
                 .iter()
-                .zip(&c)
-                .map(|(&a, &b)| f64::from(a * b))
-                .sum()
-        };
-        let (_, cache) = net.forward(&batch);
-        let mut g = net.zeros_like();
-        net.backward(&cache, &c, &mut g);
-        check_param_grads(&net, &g, loss, 1e-3, 0.02);
+                .map(|&n| random_features(n, &mut rng))
+                .collect();
+            let batch = AgentBatch::from_features(&feats);
+            let c = rand_vec(feats.len() * net.n_actions(), 1.0, &mut rng);
+            let loss = |m: &DsrNet| -> f64 {
+                m.q_values(&batch)
+                    .iter()
+                    .zip(&c)
+                    .map(|(&a, &b)| f64::from(a * b))
+                    .sum()
+            };
+            let (q, cache) = net.forward(&batch);
+            assert_eq!(q.len(), 4 * action_set.len());
+            let mut g = net.zeros_like();
+            net.backward(&cache, &c, &mut g);
+            check_param_grads(&net, &g, loss, 1e-3, 0.02);
+        }
+    }
+
+    #[test]
+    fn set_2_widens_only_the_head() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for (cfg, n_params) in [
+            (DsrNetConfig::student(), 4_057),
+            (DsrNetConfig::teacher(), 53_065),
+        ] {
+            let hidden = *cfg.mlp_hidden.last().unwrap();
+            let v2 = DsrNetConfig {
+                action_set: ActionSet::V2,
+                ..cfg.clone()
+            };
+            let net = DsrNet::init(&v2, &mut rng).unwrap();
+            assert_eq!(net.n_actions(), 17);
+            assert_eq!(net.n_params(), n_params + 8 * (hidden + 1));
+            let shapes = net.tensor_shapes();
+            let head = shapes.iter().find(|(n, _)| n == "head.w").unwrap();
+            assert_eq!(head.1, 17 * hidden);
+            // The runtime's architecture of the config is set 2, and back.
+            let arch = v2.architecture().unwrap();
+            assert_eq!((arch.action_set(), arch.n_actions), (ActionSet::V2, 17));
+            assert_eq!(arch.param_count(), net.n_params());
+            assert_eq!(DsrNetConfig::from_architecture(&arch), v2);
+            let feats: Vec<_> = (0..5).map(|i| random_features(i, &mut rng)).collect();
+            assert_eq!(
+                net.q_values(&AgentBatch::from_features(&feats)).len(),
+                5 * 17
+            );
+        }
     }
 }

@@ -57,8 +57,10 @@ impl DsrNetConfig {
     /// The runtime architecture of this configuration (fails beyond the runtime's capacities).
     pub fn architecture(&self) -> Result<Architecture, LoadError> {
         let hidden: Vec<u16> = self.mlp_hidden.iter().map(|&h| to_u16(h)).collect();
-        Architecture::new(to_u16(self.d_model), to_u16(self.n_heads), &hidden)
-            .map(|a| a.with_attention(self.attention))
+        Architecture::new(to_u16(self.d_model), to_u16(self.n_heads), &hidden).map(|a| {
+            a.with_attention(self.attention)
+                .with_action_set(self.action_set)
+        })
     }
 
     /// The configuration of a runtime architecture.
@@ -68,6 +70,7 @@ impl DsrNetConfig {
             n_heads: arch.n_heads.into(),
             mlp_hidden: arch.mlp_hidden.iter().map(|&h| h.into()).collect(),
             attention: arch.attention(),
+            action_set: arch.action_set(),
         }
     }
 }

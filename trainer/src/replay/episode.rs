@@ -9,6 +9,9 @@
 
 use dsrnet_runtime::{EntityKind, Features, D_ENT, D_OWN};
 
+// Actions are stored as `u8`: every action set's indices must fit.
+const _: () = assert!(dsrnet_runtime::MAX_ACTIONS <= u8::MAX as usize + 1);
+
 /// A complete or in-progress episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Episode {
@@ -28,7 +31,8 @@ pub struct Episode {
     pub global: Vec<f32>,
     /// Alive mask, `(frames, n_agents)`.
     pub alive: Vec<bool>,
-    /// Chosen action index, `(steps, n_agents)` (0 for agents dead at that step).
+    /// Chosen action index, `(steps, n_agents)` (0 for agents dead at that step), into the
+    /// run's action set (below 9 or 17; a `u8` holds every set's, checked below).
     pub actions: Vec<u8>,
     /// Team reward per step.
     pub rewards: Vec<f32>,
@@ -221,7 +225,7 @@ impl Episode {
             && self
                 .actions
                 .iter()
-                .all(|&a| usize::from(a) < dsrnet_runtime::N_ACTIONS)
+                .all(|&a| usize::from(a) < dsrnet_runtime::MAX_ACTIONS)
     }
 
     /// Bytes held (for logging the buffer's footprint).

@@ -18,6 +18,7 @@ pub fn tiny(learner: LearnerKind, total_env_steps: u64) -> TrainConfig {
             n_heads: 2,
             mlp_hidden: vec![8],
             attention: dsrnet_runtime::Attention::Shared,
+            action_set: dsrnet_runtime::ActionSet::V1,
         },
         mixer: MixerNetConfig {
             d_embed: 4,
