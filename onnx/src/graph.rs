@@ -32,9 +32,7 @@
 //! shared-attention model's graph is node for node and byte for byte the one written before
 //! per-kind export existed.
 
-use dsrnet_runtime::{
-    Architecture, Attention, EntityKind, Model, D_ENT, D_OWN, MAX_ENTITIES, N_ACTIONS,
-};
+use dsrnet_runtime::{Architecture, Attention, EntityKind, Model, D_ENT, D_OWN, MAX_ENTITIES};
 
 use crate::proto::{float_tensor, float_value_info, int64_tensor, node, Attr, Dim, Msg};
 use crate::{ExportError, INPUT_ENTITIES, INPUT_KIND, INPUT_MASK, INPUT_OWN, OUTPUT_Q};
@@ -390,7 +388,7 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     ];
     let output = float_value_info(
         OUTPUT_Q,
-        &[batch, Dim::Fixed(N_ACTIONS as i64)],
+        &[batch, Dim::Fixed(i64::from(arch.n_actions))],
         "Q-value per action, indexed like dsrnet_runtime::ALL_ACTIONS",
     );
 

@@ -10,7 +10,7 @@
 //! | [`INPUT_ENTITIES`] `entities` | `(batch, 16, 10)` float | entity feature rows |
 //! | [`INPUT_KIND`] `kind` | `(batch, 16)` float | 0 = UAV, 1 = obstacle, per row |
 //! | [`INPUT_MASK`] `mask` | `(batch, 16)` float | 1 = row present, 0 = absent |
-//! | [`OUTPUT_Q`] `q_values` | `(batch, 9)` float | Q-value per action (`ALL_ACTIONS` order) |
+//! | [`OUTPUT_Q`] `q_values` | `(batch, A)` float | Q-value per action, `A` = 9 (action set 1) or 17 (set 2), in `ActionSet::actions` order |
 //!
 //! Rows may be present in any order (attention does not depend on it); the runtime's
 //! featurizer fills rows `0..n` and this crate's Python bindings produce exactly that.
@@ -38,7 +38,7 @@
 mod graph;
 mod proto;
 
-use dsrnet_runtime::{Attention, LoadError, Model, ACTION_SET_VERSION, FEATURE_SPEC_VERSION};
+use dsrnet_runtime::{Attention, LoadError, Model, FEATURE_SPEC_VERSION};
 
 use crate::proto::Msg;
 
@@ -132,7 +132,7 @@ pub fn export(model: &Model<'_>) -> Result<Vec<u8>, ExportError> {
         .msg(7, &graph) // graph
         .msg(8, &opset) // opset_import
         .msg(14, &meta("feature_spec_version", &FEATURE_SPEC_VERSION.to_string()))
-        .msg(14, &meta("action_set_version", &ACTION_SET_VERSION.to_string()));
+        .msg(14, &meta("action_set_version", &arch.action_set().to_string()));
     if attention != Attention::Shared {
         m = m.msg(14, &meta("attention", attention.name()));
     }

@@ -416,3 +416,50 @@ fn corrupt_model_gives_the_runtime_error() {
         Err(ExportError::Load(_))
     ));
 }
+
+/// The fixed last dimension of the `q_values` output (`ValueInfoProto` → `TypeProto` →
+/// tensor type → shape → last dim's `dim_value`).
+fn q_values_width(onnx: &[u8]) -> u64 {
+    let model = fields(onnx);
+    let graph = fields(bytes_of(&model, 7)[0]);
+    let output = fields(bytes_of(&graph, 12)[0]);
+    let ty = fields(bytes_of(&output, 2)[0]);
+    let tensor = fields(bytes_of(&ty, 1)[0]);
+    let shape = fields(bytes_of(&tensor, 2)[0]);
+    let dims = bytes_of(&shape, 1);
+    assert_eq!(dims.len(), 2, "(batch, A)");
+    int_of(&fields(dims[1]), 1)[0]
+}
+
+#[test]
+fn the_output_has_one_q_value_per_action_of_the_models_set() {
+    use dsrnet_runtime::ActionSet;
+    for (arch, n_actions, version) in [
+        (Architecture::student(), 9, "1"),
+        (
+            Architecture::student().with_action_set(ActionSet::V2),
+            17,
+            "2",
+        ),
+        (
+            per_kind(Architecture::student()).with_action_set(ActionSet::V2),
+            17,
+            "2",
+        ),
+    ] {
+        let onnx = export_dsr(&random_model_bytes(&arch, 6).unwrap()).unwrap();
+        // Every weight once, the 17-row head included.
+        let graph = check_structure(&arch, &onnx);
+        assert!(
+            graph.dims("head.w").contains(&n_actions),
+            "{:?}",
+            graph.dims("head.w")
+        );
+        assert_eq!(q_values_width(&onnx), n_actions);
+        let meta = metadata(&onnx);
+        assert_eq!(
+            meta[1],
+            ("action_set_version".to_string(), version.to_string())
+        );
+    }
+}
