@@ -34,6 +34,9 @@
 // More than `DSR_MAX_INPUT_ENTITIES` entities were passed.
 #define DSR_ERR_TOO_MANY_ENTITIES 6
 
+// The Q-value buffer of `dsr_decide_q` holds fewer floats than `dsr_model_n_actions()`.
+#define DSR_ERR_Q_BUFFER_TOO_SMALL 7
+
 // The model bytes end early, or continue past the declared end.
 #define DSR_ERR_MODEL_TRUNCATED 10
 
@@ -86,8 +89,14 @@
 // Version of the C ABI (see `dsr_abi_version`).
 #define DSR_ABI_VERSION 1
 
-// Number of discrete actions, the length of `DsrDecision::q`.
+// Length of `DsrDecision::q`: the Q-values of actions 0 to 8, which are all of an
+// action-set-1 model's (9 actions, every shipped model) and the hover and full-speed ones
+// of an action-set-2 model's. `dsr_decide_q` gives every Q-value of either set.
 #define DSR_N_ACTIONS 9
+
+// Most actions of any model (action set 2: hover, eight directions at full speed, the same
+// eight at half speed); `dsr_model_n_actions()` is a loaded model's own count.
+#define DSR_MAX_ACTIONS 17
 
 // Most entities one `dsr_decide` call accepts. The runtime keeps the nearest 8 UAVs and 8
 // obstacles of them; pre-filter larger sets (e.g. by distance) before the call.
@@ -144,11 +153,13 @@ typedef struct {
 
 // What the policy decided.
 typedef struct {
-  // Action index (0 = hover, 1 = forward, .., 8 = backward; see the runtime's `Action`).
+  // Action index (0 = hover, 1 = forward, .., 8 = backward; with an action-set-2 model
+  // also 9 to 16, the same eight directions at half speed; see the runtime's `Action`).
   uint32_t action;
   // `DSR_FALLBACK_NONE`, or why the safe hover action was returned instead.
   uint32_t fallback;
-  // Q-value of every action (all zero when the input was rejected).
+  // Q-values of actions 0 to 8 (all zero when the input was rejected): every action of
+  // an action-set-1 model; `dsr_decide_q` gives a set-2 model's other eight.
   float q[DSR_N_ACTIONS];
 } DsrDecision;
 
@@ -232,6 +243,14 @@ int32_t dsr_model_check(const uint8_t *bytes, size_t len, char *msg, size_t msg_
 // `model` must be NULL or a pointer written by a successful `dsr_model_load*`, still valid.
 size_t dsr_model_param_count(const DsrModel *model);
 
+// Number of Q-values of a loaded model, one per action of its action set: 9 (set 1, every
+// shipped model) or 17 (set 2); 0 when `model` is NULL. [`dsr_decide_q`] needs a buffer of
+// at least this many floats (at most `DSR_MAX_ACTIONS`).
+//
+// # Safety
+// `model` must be NULL or a pointer written by a successful `dsr_model_load*`, still valid.
+size_t dsr_model_n_actions(const DsrModel *model);
+
 // Initializes working memory for [`dsr_decide`] in `storage` and writes its address to
 // `*out_scratch`.
 //
@@ -246,6 +265,10 @@ int32_t dsr_scratch_init(void *storage, size_t storage_len, DsrScratch **out_scr
 // Errors (`DSR_ERR_*`: NULL pointer, too many entities, bad entity kind) leave `*out`
 // untouched.
 //
+// `out->q` holds the Q-values of actions 0 to 8: all of an action-set-1 model's. For an
+// action-set-2 model (`dsr_model_n_actions() == 17`) `out->action` may be 9 to 16 and
+// [`dsr_decide_q`] gives all 17 Q-values.
+//
 // # Safety
 // `model` from a successful `dsr_model_load*` and still valid; `scratch` from
 // [`dsr_scratch_init`], not used by another thread during the call; `own` valid for one
@@ -256,6 +279,23 @@ int32_t dsr_decide(const DsrModel *model,
                    const DsrEntity *entities,
                    size_t n_entities,
                    DsrDecision *out);
+
+// [`dsr_decide`], also writing every Q-value of the model to `q[..n]`, `n` =
+// [`dsr_model_n_actions`] (9 or 17), indexed like the actions; `q[n..q_len]` is left as it
+// was. `q_len` below `n` is `DSR_ERR_Q_BUFFER_TOO_SMALL`, a `q` not 4-byte aligned
+// `DSR_ERR_STORAGE_MISALIGNED`; on any error neither `*out` nor `q` is written. A buffer
+// of `DSR_MAX_ACTIONS` floats fits every model.
+//
+// # Safety
+// As [`dsr_decide`], and `q` valid for writes of `q_len` floats.
+int32_t dsr_decide_q(const DsrModel *model,
+                     DsrScratch *scratch,
+                     const DsrOwnState *own,
+                     const DsrEntity *entities,
+                     size_t n_entities,
+                     DsrDecision *out,
+                     float *q,
+                     size_t q_len);
 
 #ifdef __cplusplus
 }  // extern "C"

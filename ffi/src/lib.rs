@@ -44,7 +44,7 @@ use core::ffi::{c_char, c_void, CStr};
 use core::mem::{align_of, size_of};
 use core::ptr;
 
-use dsrnet_runtime::{Entity, EntityKind, Model, Observation, OwnState, Scratch};
+use dsrnet_runtime::{Decision, Entity, EntityKind, Model, Observation, OwnState, Scratch};
 
 pub use status::*;
 pub use types::*;
@@ -313,7 +313,11 @@ pub unsafe extern "C" fn dsr_model_check(
     let mut text = types::CText::new();
     let code = match Model::from_bytes(bytes) {
         Ok(m) => {
-            text.ok_report(m.param_count(), usize::from(m.architecture().d_model));
+            text.ok_report(
+                m.param_count(),
+                usize::from(m.architecture().d_model),
+                m.action_set(),
+            );
             DSR_OK
         }
         Err(e) => {
@@ -338,6 +342,21 @@ pub unsafe extern "C" fn dsr_model_param_count(model: *const DsrModel) -> usize 
     // SAFETY: NULL or a live model by contract.
     match unsafe { model.as_ref() } {
         Some(m) => m.model.param_count(),
+        None => 0,
+    }
+}
+
+/// Number of Q-values of a loaded model, one per action of its action set: 9 (set 1, every
+/// shipped model) or 17 (set 2); 0 when `model` is NULL. [`dsr_decide_q`] needs a buffer of
+/// at least this many floats (at most `DSR_MAX_ACTIONS`).
+///
+/// # Safety
+/// `model` must be NULL or a pointer written by a successful `dsr_model_load*`, still valid.
+#[no_mangle]
+pub unsafe extern "C" fn dsr_model_n_actions(model: *const DsrModel) -> usize {
+    // SAFETY: NULL or a live model by contract.
+    match unsafe { model.as_ref() } {
+        Some(m) => m.model.action_set().len(),
         None => 0,
     }
 }
@@ -377,6 +396,10 @@ pub unsafe extern "C" fn dsr_scratch_init(
 /// Errors (`DSR_ERR_*`: NULL pointer, too many entities, bad entity kind) leave `*out`
 /// untouched.
 ///
+/// `out->q` holds the Q-values of actions 0 to 8: all of an action-set-1 model's. For an
+/// action-set-2 model (`dsr_model_n_actions() == 17`) `out->action` may be 9 to 16 and
+/// [`dsr_decide_q`] gives all 17 Q-values.
+///
 /// # Safety
 /// `model` from a successful `dsr_model_load*` and still valid; `scratch` from
 /// [`dsr_scratch_init`], not used by another thread during the call; `own` valid for one
@@ -390,16 +413,104 @@ pub unsafe extern "C" fn dsr_decide(
     n_entities: usize,
     out: *mut DsrDecision,
 ) -> i32 {
-    if model.is_null() || scratch.is_null() || own.is_null() || out.is_null() {
+    if out.is_null() {
         return DSR_ERR_NULL_POINTER;
     }
+    // SAFETY: the caller's guarantees, passed on.
+    match unsafe { decide_checked(model, scratch, own, entities, n_entities) } {
+        Ok(d) => {
+            // SAFETY: non-null, writable by contract.
+            unsafe { ptr::write(out, c_decision(&d)) };
+            DSR_OK
+        }
+        Err(code) => code,
+    }
+}
+
+/// [`dsr_decide`], also writing every Q-value of the model to `q[..n]`, `n` =
+/// [`dsr_model_n_actions`] (9 or 17), indexed like the actions; `q[n..q_len]` is left as it
+/// was. `q_len` below `n` is `DSR_ERR_Q_BUFFER_TOO_SMALL`, a `q` not 4-byte aligned
+/// `DSR_ERR_STORAGE_MISALIGNED`; on any error neither `*out` nor `q` is written. A buffer
+/// of `DSR_MAX_ACTIONS` floats fits every model.
+///
+/// # Safety
+/// As [`dsr_decide`], and `q` valid for writes of `q_len` floats.
+// A C call takes an output buffer as pointer and length: eight arguments, not a struct.
+#[allow(clippy::too_many_arguments)]
+#[no_mangle]
+pub unsafe extern "C" fn dsr_decide_q(
+    model: *const DsrModel,
+    scratch: *mut DsrScratch,
+    own: *const DsrOwnState,
+    entities: *const DsrEntity,
+    n_entities: usize,
+    out: *mut DsrDecision,
+    q: *mut f32,
+    q_len: usize,
+) -> i32 {
+    if out.is_null() || q.is_null() || model.is_null() {
+        return DSR_ERR_NULL_POINTER;
+    }
+    if (q as usize) % align_of::<f32>() != 0 {
+        return DSR_ERR_STORAGE_MISALIGNED;
+    }
+    // SAFETY: non-null (checked), a live model by contract.
+    let n_actions = unsafe { dsr_model_n_actions(model) };
+    if q_len < n_actions {
+        return DSR_ERR_Q_BUFFER_TOO_SMALL;
+    }
+    // SAFETY: the caller's guarantees, passed on.
+    match unsafe { decide_checked(model, scratch, own, entities, n_entities) } {
+        Ok(d) => {
+            // SAFETY: non-null, aligned, valid for `q_len >= n_actions` writes by contract;
+            // `out` non-null and writable.
+            unsafe {
+                let q_out = core::slice::from_raw_parts_mut(q, n_actions);
+                q_out.copy_from_slice(d.q_values());
+                ptr::write(out, c_decision(&d));
+            }
+            DSR_OK
+        }
+        Err(code) => code,
+    }
+}
+
+/// The C decision of a runtime one: the action index, the fallback code, the Q-values of
+/// actions 0 to 8.
+fn c_decision(d: &Decision) -> DsrDecision {
+    let mut q = [0.0; DSR_N_ACTIONS];
+    for (c, v) in q.iter_mut().zip(&d.q) {
+        *c = *v;
+    }
+    DsrDecision {
+        action: d.action.index() as u32,
+        fallback: fallback_code(d.fallback),
+        q,
+    }
+}
+
+/// The argument checks and the decision of [`dsr_decide`] and [`dsr_decide_q`], writing
+/// nothing the caller sees.
+///
+/// # Safety
+/// As [`dsr_decide`] (without `out`).
+unsafe fn decide_checked(
+    model: *const DsrModel,
+    scratch: *mut DsrScratch,
+    own: *const DsrOwnState,
+    entities: *const DsrEntity,
+    n_entities: usize,
+) -> Result<Decision, i32> {
+    if model.is_null() || scratch.is_null() || own.is_null() {
+        return Err(DSR_ERR_NULL_POINTER);
+    }
     if n_entities > DSR_MAX_INPUT_ENTITIES {
-        return DSR_ERR_TOO_MANY_ENTITIES;
+        return Err(DSR_ERR_TOO_MANY_ENTITIES);
     }
     let c_entities: &[DsrEntity] = if n_entities == 0 {
         &[]
     } else if entities.is_null() {
-        return DSR_ERR_NULL_POINTER;
+        return Err(DSR_ERR_NULL_POINTER);
     } else {
         // SAFETY: non-null, at most DSR_MAX_INPUT_ENTITIES elements (no overflow), valid for
         // reads by contract; `DsrEntity` is plain old data (any bit pattern is valid).
@@ -411,22 +522,14 @@ pub unsafe extern "C" fn dsr_decide(
     for (dst, src) in scratch.entities.iter_mut().zip(c_entities) {
         match src.to_entity() {
             Some(e) => *dst = e,
-            None => return DSR_ERR_BAD_ENTITY_KIND,
+            None => return Err(DSR_ERR_BAD_ENTITY_KIND),
         }
     }
     let obs = Observation {
         own: OwnState::from(own),
         entities: scratch.entities.get(..n_entities).unwrap_or(&[]),
     };
-    let d = model.decide(&obs, &mut scratch.scratch);
-    let decision = DsrDecision {
-        action: d.action.index() as u32,
-        fallback: fallback_code(d.fallback),
-        q: d.q,
-    };
-    // SAFETY: non-null, writable by contract.
-    unsafe { ptr::write(out, decision) };
-    DSR_OK
+    Ok(model.decide(&obs, &mut scratch.scratch))
 }
 
 /// Static text of a status code, for Rust callers and tests.

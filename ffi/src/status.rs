@@ -16,6 +16,8 @@ pub const DSR_ERR_LENGTH_TOO_LARGE: i32 = 4;
 pub const DSR_ERR_BAD_ENTITY_KIND: i32 = 5;
 /// More than `DSR_MAX_INPUT_ENTITIES` entities were passed.
 pub const DSR_ERR_TOO_MANY_ENTITIES: i32 = 6;
+/// The Q-value buffer of `dsr_decide_q` holds fewer floats than `dsr_model_n_actions()`.
+pub const DSR_ERR_Q_BUFFER_TOO_SMALL: i32 = 7;
 /// The model bytes end early, or continue past the declared end.
 pub const DSR_ERR_MODEL_TRUNCATED: i32 = 10;
 /// The bytes are not a `.dsr` file (wrong magic).
@@ -66,6 +68,7 @@ pub(crate) fn load_error_code(e: &LoadError) -> i32 {
         | SpecTrailingBytes { .. }
         | NonZeroPadding { .. }
         | ArchitectureMismatch { .. }
+        | ActionCountMismatch { .. }
         | HeadsDoNotDivide { .. }
         | MissingTensor { .. }
         | UnexpectedTensor { .. }
@@ -109,6 +112,7 @@ pub(crate) fn message(code: i32) -> &'static core::ffi::CStr {
         DSR_ERR_LENGTH_TOO_LARGE => c"length larger than PTRDIFF_MAX bytes",
         DSR_ERR_BAD_ENTITY_KIND => c"entity kind is neither DSR_KIND_UAV nor DSR_KIND_OBSTACLE",
         DSR_ERR_TOO_MANY_ENTITIES => c"more than DSR_MAX_INPUT_ENTITIES entities",
+        DSR_ERR_Q_BUFFER_TOO_SMALL => c"Q-value buffer smaller than dsr_model_n_actions()",
         DSR_ERR_MODEL_TRUNCATED => c"model bytes truncated or followed by extra bytes",
         DSR_ERR_MODEL_BAD_MAGIC => c"not a .dsr model file (bad magic)",
         DSR_ERR_MODEL_UNSUPPORTED => {

@@ -5,7 +5,7 @@ use std::vec::Vec;
 use std::{format, vec};
 
 use dsrnet_deploy_fixtures::{case, N_CASES};
-use dsrnet_runtime::{random_model_bytes, Architecture};
+use dsrnet_runtime::{random_model_bytes, ActionSet, Architecture};
 
 use super::*;
 
@@ -137,7 +137,7 @@ fn c_decisions_equal_the_runtime_s_on_the_whole_fixed_set() {
         assert_eq!(d.action as usize, want.action.index(), "case {i}");
         assert_eq!(d.fallback, status::fallback_code(want.fallback), "case {i}");
         let bits = |q: &[f32]| q.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&d.q), bits(&want.q), "case {i}");
+        assert_eq!(bits(&d.q), bits(want.q_values()), "case {i}");
     }
 }
 
@@ -440,6 +440,7 @@ fn every_code_has_a_message() {
         DSR_ERR_LENGTH_TOO_LARGE,
         DSR_ERR_BAD_ENTITY_KIND,
         DSR_ERR_TOO_MANY_ENTITIES,
+        DSR_ERR_Q_BUFFER_TOO_SMALL,
         DSR_ERR_MODEL_TRUNCATED,
         DSR_ERR_MODEL_BAD_MAGIC,
         DSR_ERR_MODEL_UNSUPPORTED,
@@ -467,4 +468,194 @@ fn every_code_has_a_message() {
     // SAFETY: as above.
     let f = unsafe { CStr::from_ptr(dsr_fallback_message(DSR_FALLBACK_OUT_OF_RANGE)) };
     assert!(f.to_str().unwrap().contains("range"));
+}
+
+fn v2_student_bytes() -> Vec<u8> {
+    random_model_bytes(&Architecture::student().with_action_set(ActionSet::V2), 5).unwrap()
+}
+
+/// `dsr_decide_q` into a buffer of `q_len` floats prefilled with 7.
+fn decide_q(
+    l: &Loaded,
+    own: &DsrOwnState,
+    ents: &[DsrEntity],
+    q_len: usize,
+) -> (i32, DsrDecision, Vec<f32>) {
+    let mut out = DsrDecision {
+        action: 99,
+        fallback: 99,
+        q: [7.0; DSR_N_ACTIONS],
+    };
+    let mut q = vec![7.0f32; q_len];
+    let ptr_ents = if ents.is_empty() {
+        ptr::null()
+    } else {
+        ents.as_ptr()
+    };
+    // SAFETY: live model and scratch, valid inputs, `q` holds `q_len` floats.
+    let code = unsafe {
+        dsr_decide_q(
+            l.model,
+            l.scratch,
+            own,
+            ptr_ents,
+            ents.len(),
+            &mut out,
+            q.as_mut_ptr(),
+            q_len,
+        )
+    };
+    (code, out, q)
+}
+
+#[test]
+fn a_set_2_model_gives_17_q_values_through_decide_q() {
+    let bytes = v2_student_bytes();
+    let l = load_in_place(&bytes);
+    // SAFETY: live model; NULL is allowed.
+    unsafe {
+        assert_eq!(dsr_model_n_actions(l.model), 17);
+        assert_eq!(dsr_model_n_actions(ptr::null()), 0);
+        assert_eq!(dsr_model_param_count(l.model), 4057 + 8 * 33);
+    }
+    let reference = Model::from_bytes_owned(&bytes).unwrap();
+    let mut scratch = Scratch::new();
+    let bits = |q: &[f32]| q.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut half_speed = 0;
+    for i in 0..N_CASES {
+        let (own, ents) = c_entities(i);
+        let want = reference.decide(&case(i).observation(), &mut scratch);
+        let (code, d, q) = decide_q(&l, &own, &ents, DSR_MAX_ACTIONS + 2);
+        assert_eq!(code, DSR_OK, "case {i}");
+        assert_eq!(d.action as usize, want.action.index(), "case {i}");
+        assert_eq!(d.fallback, status::fallback_code(want.fallback), "case {i}");
+        assert_eq!(bits(&q[..17]), bits(want.q_values()), "case {i}");
+        // Past the model's count the buffer is the caller's, untouched.
+        assert_eq!(&q[17..], [7.0, 7.0]);
+        // The fixed-size decision carries actions 0 to 8, and `dsr_decide` agrees with it.
+        assert_eq!(bits(&d.q), bits(&want.q_values()[..9]), "case {i}");
+        let (code, plain) = decide(&l, &own, &ents);
+        assert_eq!((code, plain), (DSR_OK, d), "case {i}");
+        half_speed += usize::from(d.action >= 9);
+    }
+    assert!(half_speed > 0, "no case chose a half-speed action");
+    // 16 floats cannot hold 17: an error, and nothing written.
+    let (own, ents) = c_entities(3);
+    let (code, d, q) = decide_q(&l, &own, &ents, 16);
+    assert_eq!(code, DSR_ERR_Q_BUFFER_TOO_SMALL);
+    assert_eq!((d.action, d.fallback), (99, 99));
+    assert!(q.iter().all(|&x| x == 7.0));
+}
+
+#[test]
+fn decide_q_on_a_set_1_model_is_decide_with_its_nine_q_values() {
+    let bytes = student_bytes();
+    let l = load_in_place(&bytes);
+    // SAFETY: live model.
+    assert_eq!(unsafe { dsr_model_n_actions(l.model) }, 9);
+    for i in 0..N_CASES {
+        let (own, ents) = c_entities(i);
+        let (code, d, q) = decide_q(&l, &own, &ents, 9);
+        assert_eq!(code, DSR_OK, "case {i}");
+        let (_, plain) = decide(&l, &own, &ents);
+        assert_eq!(d, plain, "case {i}");
+        assert_eq!(q, plain.q, "case {i}");
+    }
+    let (own, ents) = c_entities(2);
+    assert_eq!(decide_q(&l, &own, &ents, 8).0, DSR_ERR_Q_BUFFER_TOO_SMALL);
+    let (code, _, q) = decide_q(&l, &own, &ents, DSR_MAX_ACTIONS);
+    assert_eq!(code, DSR_OK);
+    assert!(q[9..].iter().all(|&x| x == 7.0));
+    // Argument errors as `dsr_decide`'s, and a NULL or misaligned buffer.
+    let mut out = DsrDecision {
+        action: 99,
+        fallback: 99,
+        q: [7.0; DSR_N_ACTIONS],
+    };
+    let mut buf = [0u32; DSR_MAX_ACTIONS + 1];
+    let misaligned = buf.as_mut_ptr().cast::<u8>().wrapping_add(1).cast::<f32>();
+    // SAFETY: every pointer valid or NULL, none dereferenced when the call fails.
+    unsafe {
+        let n = ents.len();
+        let e = ents.as_ptr();
+        let q = buf.as_mut_ptr().cast::<f32>();
+        assert_eq!(
+            dsr_decide_q(l.model, l.scratch, &own, e, n, &mut out, ptr::null_mut(), 9),
+            DSR_ERR_NULL_POINTER
+        );
+        assert_eq!(
+            dsr_decide_q(ptr::null(), l.scratch, &own, e, n, &mut out, q, 9),
+            DSR_ERR_NULL_POINTER
+        );
+        assert_eq!(
+            dsr_decide_q(l.model, l.scratch, &own, e, n, ptr::null_mut(), q, 9),
+            DSR_ERR_NULL_POINTER
+        );
+        assert_eq!(
+            dsr_decide_q(l.model, ptr::null_mut(), &own, e, n, &mut out, q, 9),
+            DSR_ERR_NULL_POINTER
+        );
+        assert_eq!(
+            dsr_decide_q(l.model, l.scratch, &own, e, n, &mut out, misaligned, 9),
+            DSR_ERR_STORAGE_MISALIGNED
+        );
+        let many = DSR_MAX_INPUT_ENTITIES + 1;
+        assert_eq!(
+            dsr_decide_q(l.model, l.scratch, &own, e, many, &mut out, q, 9),
+            DSR_ERR_TOO_MANY_ENTITIES
+        );
+    }
+    assert_eq!((out.action, out.fallback), (99, 99));
+}
+
+#[test]
+fn model_check_names_set_2_and_action_set_corruption_has_its_code() {
+    let bytes = v2_student_bytes();
+    let mut msg = [0 as c_char; 128];
+    let (store, off) = placed(&bytes, 0);
+    // SAFETY: valid buffers.
+    let code = unsafe {
+        dsr_model_check(
+            bytes_at(&store, off),
+            bytes.len(),
+            msg.as_mut_ptr(),
+            msg.len(),
+        )
+    };
+    assert_eq!(code, DSR_OK);
+    // SAFETY: NUL-terminated by contract.
+    let text = unsafe { CStr::from_ptr(msg.as_ptr()) }.to_str().unwrap();
+    assert_eq!(
+        text,
+        "ok: 4321 parameters, d_model 16, action set 2 (17 actions)"
+    );
+    // The spec's action set version is file byte 29, n_actions byte 27 (docs/FORMAT.md).
+    let with = |at: usize, v: u8| {
+        let mut b = bytes.clone();
+        b[at] = v;
+        let crc = dsrnet_runtime::format::HEADER_LEN;
+        let sum = crc32fast_free(&b[crc..]);
+        b[16..20].copy_from_slice(&sum.to_le_bytes());
+        b
+    };
+    assert_eq!(load_code(&with(29, 3)), DSR_ERR_MODEL_UNSUPPORTED);
+    assert_eq!(load_code(&with(29, 1)), DSR_ERR_MODEL_CORRUPT);
+    assert_eq!(load_code(&with(27, 9)), DSR_ERR_MODEL_CORRUPT);
+    assert_eq!(load_code(&with(29, 2)), DSR_OK);
+}
+
+/// CRC-32 (IEEE, reflected 0xEDB88320), bit by bit: the dev-dependencies have no crc crate.
+fn crc32fast_free(bytes: &[u8]) -> u32 {
+    let mut crc = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
 }

@@ -2,14 +2,19 @@
 
 use core::fmt::{self, Write};
 
-use dsrnet_runtime::{Entity, EntityKind, LoadError, OwnState, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, Entity, EntityKind, LoadError, OwnState, MAX_ACTIONS};
 
 use crate::{DsrModel, DsrScratch};
 
 /// Version of the C ABI (see `dsr_abi_version`).
 pub const DSR_ABI_VERSION: u32 = 1;
-/// Number of discrete actions, the length of `DsrDecision::q`.
+/// Length of `DsrDecision::q`: the Q-values of actions 0 to 8, which are all of an
+/// action-set-1 model's (9 actions, every shipped model) and the hover and full-speed ones
+/// of an action-set-2 model's. `dsr_decide_q` gives every Q-value of either set.
 pub const DSR_N_ACTIONS: usize = 9;
+/// Most actions of any model (action set 2: hover, eight directions at full speed, the same
+/// eight at half speed); `dsr_model_n_actions()` is a loaded model's own count.
+pub const DSR_MAX_ACTIONS: usize = 17;
 /// Most entities one `dsr_decide` call accepts. The runtime keeps the nearest 8 UAVs and 8
 /// obstacles of them; pre-filter larger sets (e.g. by distance) before the call.
 pub const DSR_MAX_INPUT_ENTITIES: usize = 64;
@@ -25,7 +30,8 @@ pub const DSR_SCRATCH_STORAGE_BYTES: usize = 32768;
 pub const DSR_STORAGE_ALIGN: usize = 16;
 
 // The header's numbers must be the runtime's: a mismatch fails the build, not the flight.
-const _: () = assert!(DSR_N_ACTIONS == N_ACTIONS);
+const _: () = assert!(DSR_N_ACTIONS == ActionSet::V1.len());
+const _: () = assert!(DSR_MAX_ACTIONS == MAX_ACTIONS);
 const _: () = assert!(core::mem::size_of::<DsrModel>() <= DSR_MODEL_STORAGE_BYTES);
 const _: () = assert!(core::mem::size_of::<DsrScratch>() <= DSR_SCRATCH_STORAGE_BYTES);
 const _: () = assert!(core::mem::align_of::<DsrModel>() <= DSR_STORAGE_ALIGN);
@@ -65,11 +71,13 @@ pub struct DsrEntity {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DsrDecision {
-    /// Action index (0 = hover, 1 = forward, .., 8 = backward; see the runtime's `Action`).
+    /// Action index (0 = hover, 1 = forward, .., 8 = backward; with an action-set-2 model
+    /// also 9 to 16, the same eight directions at half speed; see the runtime's `Action`).
     pub action: u32,
     /// `DSR_FALLBACK_NONE`, or why the safe hover action was returned instead.
     pub fallback: u32,
-    /// Q-value of every action (all zero when the input was rejected).
+    /// Q-values of actions 0 to 8 (all zero when the input was rejected): every action of
+    /// an action-set-1 model; `dsr_decide_q` gives a set-2 model's other eight.
     pub q: [f32; DSR_N_ACTIONS],
 }
 
@@ -115,8 +123,17 @@ impl CText {
         }
     }
 
-    pub(crate) fn ok_report(&mut self, params: usize, d_model: usize) {
+    pub(crate) fn ok_report(&mut self, params: usize, d_model: usize, actions: ActionSet) {
         let _ = write!(self, "ok: {params} parameters, d_model {d_model}");
+        // Only set 2 is named, so a set-1 model's report reads as it always did.
+        if actions != ActionSet::V1 {
+            let _ = write!(
+                self,
+                ", action set {} ({} actions)",
+                actions.version(),
+                actions.len()
+            );
+        }
     }
 
     pub(crate) fn error_report(&mut self, e: &LoadError) {

@@ -32,7 +32,7 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dsrnet_deploy_fixtures::{case, fallback_code, input_hash, write_decision_line, Case, N_CASES};
-use dsrnet_runtime::{LoadError, Model, StudentScratch, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, LoadError, Model, StudentScratch};
 
 /// Byte wrapper that gives the embedded `.dsr` file the alignment in-place loading needs
 /// (the format pads the tensor data to a multiple of 16 from the file start).
@@ -46,20 +46,25 @@ static MODEL: &Aligned<[u8]> = &Aligned {
     bytes: *include_bytes!(env!("DSRNET_MODEL")),
 };
 
+/// Q-values kept per case: those of an action-set-1 model, the shipped student's. Sized for
+/// it like the scratch (64 cases of set 2's 17 would take 2 KiB more RAM); a model of
+/// another set is refused at load.
+const Q_KEPT: usize = ActionSet::V1.len();
+
 /// One decision, kept until printing so that printing does not count in the stack figure.
 #[derive(Clone, Copy)]
 struct Outcome {
     input_hash: u32,
     action_index: u8,
     fallback_code: u8,
-    q: [f32; N_ACTIONS],
+    q: [f32; Q_KEPT],
 }
 
 const NO_OUTCOME: Outcome = Outcome {
     input_hash: 0,
     action_index: 0,
     fallback_code: 0,
-    q: [0.0; N_ACTIONS],
+    q: [0.0; Q_KEPT],
 };
 
 #[entry]
@@ -107,6 +112,14 @@ fn run() -> Result<(), ()> {
             "load error: the model does not fit StudentScratch (d_model <= {}, MLP width <= {})",
             StudentScratch::D_MODEL_CAPACITY,
             StudentScratch::HIDDEN_CAPACITY
+        );
+        return Err(());
+    }
+    if model.action_set() != ActionSet::V1 {
+        let _ = writeln!(
+            out,
+            "load error: expected a model of action set 1 ({Q_KEPT} actions, what this firmware keeps), found action set {}",
+            model.action_set()
         );
         return Err(());
     }
@@ -241,10 +254,20 @@ fn decide_all(
             input_hash: input_hash(&obs),
             action_index: d.action.index() as u8,
             fallback_code: fallback_code(d.fallback),
-            q: d.q,
+            // Set 1's nine: the only set `run` lets through.
+            q: first_q(&d.q),
         };
     }
     ticks
+}
+
+/// The first [`Q_KEPT`] Q-values of a decision.
+fn first_q(q: &[f32]) -> [f32; Q_KEPT] {
+    let mut kept = [0.0; Q_KEPT];
+    for (k, v) in kept.iter_mut().zip(q) {
+        *k = *v;
+    }
+    kept
 }
 
 /// A fault ends the run at once with a failure status instead of hanging until the timeout.

@@ -13,7 +13,7 @@
 //! model_len <bytes> model_fnv1a <hex8> cases <n>
 //! in <case> own <13 x hex8: vel_mps[3] goal_rel_m[3] wall_clearance_m[6] radius_m> n <count>
 //! ent <kind: 0 uav, 1 obstacle> <7 x hex8: rel_pos_m[3] rel_vel_mps[3] radius_m>   (count lines)
-//! out <case> <input hash> <action> <fallback> <9 x hex8 q>
+//! out <case> <input hash> <action> <fallback> <A x hex8 q>   (A = the model's actions: 9 or 17)
 //! ```
 //!
 //! Q-values are compared **bit-exactly** by default: the runtime is plain Rust `f32`
@@ -30,7 +30,7 @@ use std::fmt::{self, Write as _};
 use dsrnet_deploy_fixtures::{
     case, fallback_code, input_hash, write_decision_line, Fnv1a, N_CASES,
 };
-use dsrnet_runtime::{Decision, LoadError, Model, Scratch, N_ACTIONS};
+use dsrnet_runtime::{ActionSet, Decision, LoadError, Model, Scratch};
 
 /// Format version on the golden file's first line.
 pub const GOLDEN_VERSION: u32 = 1;
@@ -62,7 +62,8 @@ fn decision_line(i: usize, d: &Decision, hash: u32) -> String {
         hash,
         d.action.index(),
         fallback_code(d.fallback),
-        &d.q,
+        // The model's Q-values only: a set-1 line is the nine values it always was.
+        d.q_values(),
     );
     s
 }
@@ -131,8 +132,8 @@ pub struct DecisionLine {
     pub action: usize,
     /// Fallback code (0 = none).
     pub fallback: u8,
-    /// Q-values.
-    pub q: [f32; N_ACTIONS],
+    /// Q-values, one per action of the model's set (9 or 17).
+    pub q: Vec<f32>,
 }
 
 /// A malformed `out` line.
@@ -169,12 +170,16 @@ fn parse_out(rest: &str) -> Result<(usize, DecisionLine), String> {
         .next()
         .and_then(|t| t.parse().ok())
         .ok_or("bad fallback")?;
-    let mut q = [0.0f32; N_ACTIONS];
-    for (k, slot) in q.iter_mut().enumerate() {
-        *slot = f32::from_bits(hex_u32(it.next(), &format!("q[{k}]"))?);
-    }
-    if let Some(t) = it.next() {
-        return Err(format!("unexpected trailing token {t:?}"));
+    let q = it
+        .enumerate()
+        .map(|(k, t)| hex_u32(Some(t), &format!("q[{k}]")).map(f32::from_bits))
+        .collect::<Result<Vec<f32>, String>>()?;
+    // One Q-value per action of a known set; anything else is a malformed line.
+    if !ActionSet::ALL.iter().any(|s| s.len() == q.len()) {
+        return Err(format!(
+            "expected 9 or 17 Q-values (action set 1 or 2), found {}",
+            q.len()
+        ));
     }
     Ok((
         case,
@@ -262,6 +267,14 @@ pub fn compare(
             c.failures.push(format!(
                 "case {case}: decided on different inputs (hash {:08x}, golden {:08x})",
                 a.input_hash, g.input_hash
+            ));
+            continue;
+        }
+        if a.q.len() != g.q.len() {
+            c.failures.push(format!(
+                "case {case}: {} Q-values (golden: {}), another action set",
+                a.q.len(),
+                g.q.len()
             ));
             continue;
         }
@@ -364,6 +377,28 @@ mod tests {
     }
 
     #[test]
+    fn a_set_2_fixture_has_17_q_values_per_line_and_is_not_a_set_1_one() {
+        let arch = Architecture::student().with_action_set(ActionSet::V2);
+        let bytes = random_model_bytes(&arch, 11).unwrap();
+        let model = load(&bytes).unwrap();
+        let g = parse_decisions(&golden_file(&bytes, &model)).unwrap();
+        assert_eq!(g.len(), N_CASES);
+        assert!(g.values().all(|d| d.q.len() == 17 && d.action < 17));
+        let a = parse_decisions(&decision_lines(&model)).unwrap();
+        assert_eq!(compare(&g, &a, 0.0).bit_exact, N_CASES);
+        // Against set-1 lines every case fails on the count, whatever the tolerance.
+        let (_, v1) = student();
+        let s = parse_decisions(&decision_lines(&v1)).unwrap();
+        assert!(s.values().all(|d| d.q.len() == 9));
+        let c = compare(&g, &s, 1.0);
+        assert_eq!(c.failures.len(), N_CASES);
+        assert!(c.failures[0].contains("another action set"), "{c:?}");
+        // A line with neither count is malformed.
+        let bad = "out 0 deadbeef 0 0 3f800000 3f800000\n";
+        assert!(parse_decisions(bad).unwrap_err().what.contains("found 2"));
+    }
+
+    #[test]
     fn compare_catches_every_kind_of_difference() {
         let (_, model) = student();
         let g = parse_decisions(&decision_lines(&model)).unwrap();
@@ -380,7 +415,7 @@ mod tests {
         // A different action fails whatever the tolerance.
         let mut b = g.clone();
         let d = b.get_mut(&5).unwrap();
-        d.action = (d.action + 1) % N_ACTIONS;
+        d.action = (d.action + 1) % d.q.len();
         assert!(!compare(&g, &b, 1.0).passed());
         // Different inputs and a missing case fail too.
         let mut h = g.clone();

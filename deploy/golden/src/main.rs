@@ -1,7 +1,7 @@
 //! `dsrnet-golden`: the golden-decision fixture's command line.
 //!
 //! ```text
-//! dsrnet-golden model   --seed <u64> [--attention shared|per-kind] --out <student.dsr>
+//! dsrnet-golden model   --seed <u64> [--attention shared|per-kind] [--action-set 1|2] --out <student.dsr>
 //!                                                               seeded random student
 //! dsrnet-golden write   --model <file.dsr> --out <golden.txt>   host decisions + inputs
 //! dsrnet-golden decide  --model <file.dsr>                      decision lines to stdout
@@ -15,9 +15,9 @@ use std::collections::HashMap;
 use std::process::ExitCode;
 
 use dsrnet_deploy_golden::{compare, decision_lines, golden_file, load, parse_decisions};
-use dsrnet_runtime::{random_model_bytes, Architecture, Attention};
+use dsrnet_runtime::{random_model_bytes, ActionSet, Architecture, Attention};
 
-const USAGE: &str = "usage: dsrnet-golden model --seed N [--attention shared|per-kind] --out FILE | write --model FILE --out FILE \
+const USAGE: &str = "usage: dsrnet-golden model --seed N [--attention shared|per-kind] [--action-set 1|2] --out FILE | write --model FILE --out FILE \
                      | decide --model FILE | compare --golden FILE --actual FILE [--label NAME] [--q-rel-tol X]";
 
 /// `--key value` pairs after the command word.
@@ -66,12 +66,28 @@ fn run(args: &[String]) -> Result<bool, String> {
                     ))
                 }
             };
-            let arch = Architecture::student().with_attention(attention);
+            // A set-2 fixture: the same student with the 17-action head.
+            let action_set = match opts.get("action-set") {
+                None => ActionSet::V1,
+                Some(v) => v
+                    .parse::<u16>()
+                    .ok()
+                    .and_then(ActionSet::from_version)
+                    .ok_or_else(|| format!("--action-set: expected 1 or 2, found {v:?}"))?,
+            };
+            let arch = Architecture::student()
+                .with_attention(attention)
+                .with_action_set(action_set);
             let bytes =
                 random_model_bytes(&arch, seed).map_err(|e| format!("writing the model: {e}"))?;
             write(required(&opts, "out")?, &bytes)?;
+            // Set 1 prints what it always printed.
+            let set_note = match action_set {
+                ActionSet::V1 => String::new(),
+                other => format!(", action set {other}"),
+            };
             println!(
-                "student seed {seed}, {attention} attention: {} bytes",
+                "student seed {seed}, {attention} attention{set_note}: {} bytes",
                 bytes.len()
             );
             Ok(true)
