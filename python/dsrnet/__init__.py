@@ -12,6 +12,11 @@
 An observation is a dict of float32 arrays, the ONNX graph's inputs: ``own`` (13,),
 ``entities`` (16, 10), ``kind`` (16,) (0 UAV, 1 obstacle) and ``mask`` (16,) (1 present);
 :func:`stack` batches them.
+
+Actions are indices into :data:`ACTION_NAMES`: action set 1 (:data:`N_ACTIONS` = 9, every
+shipped model and the default) is hover and eight directions at full speed; action set 2
+(:data:`MAX_ACTIONS` = 17) adds the same eight at half speed. ``Policy.n_actions`` and
+``Policy.action_set`` say which a model uses.
 """
 
 from dsrnet._dsrnet import (
@@ -19,6 +24,7 @@ from dsrnet._dsrnet import (
     D_ENT,
     D_OWN,
     GLOBAL_STATE_DIM,
+    MAX_ACTIONS,
     MAX_ENTITIES,
     MAX_UAVS,
     N_ACTIONS,
@@ -36,6 +42,7 @@ __all__ = [
     "D_ENT",
     "D_OWN",
     "GLOBAL_STATE_DIM",
+    "MAX_ACTIONS",
     "MAX_ENTITIES",
     "MAX_UAVS",
     "N_ACTIONS",

@@ -12,6 +12,7 @@ __all__ = [
     "D_OWN",
     "Env",
     "GLOBAL_STATE_DIM",
+    "MAX_ACTIONS",
     "MAX_ENTITIES",
     "MAX_UAVS",
     "N_ACTIONS",
@@ -23,6 +24,7 @@ __all__ = [
 ]
 __version__: str
 N_ACTIONS: int
+MAX_ACTIONS: int
 MAX_ENTITIES: int
 D_OWN: int
 D_ENT: int
@@ -37,7 +39,9 @@ _Path = Union[str, PathLike[str]]
 class Env:
     """The Rust sim's ``Env`` with arrays for every UAV at once."""
 
-    def __new__(cls, n_uavs: int, scenario: str = "pathway-v1", record: bool = False) -> Env: ...
+    def __new__(
+        cls, n_uavs: int, scenario: str = "pathway-v1", record: bool = False, action_set: int = 1
+    ) -> Env: ...
     def reset(self, seed: int) -> None: ...
     def step(self, actions: npt.ArrayLike) -> dict[str, Any]:
         """``rewards``, ``arrived``, ``uav_collision``, ``obstacle_collision`` (N,) arrays and
@@ -59,6 +63,10 @@ class Env:
     @property
     def max_steps(self) -> int: ...
     @property
+    def action_set(self) -> int: ...
+    @property
+    def n_actions(self) -> int: ...
+    @property
     def done(self) -> bool: ...
     @property
     def scenario(self) -> str: ...
@@ -72,7 +80,7 @@ class Policy:
     @staticmethod
     def from_bytes(data: bytes) -> Policy: ...
     def q_values(self, obs: _ObsBatch) -> npt.NDArray[np.float32]:
-        """``(B, 9)`` Q-values of a batch (``own``, ``entities``, ``kind``, ``mask``)."""
+        """``(B, n_actions)`` Q-values of a batch (``own``, ``entities``, ``kind``, ``mask``)."""
     def decide(self, obs: _ObsBatch) -> npt.NDArray[np.int64]:
         """``(B,)`` action indices, as the runtime decides them."""
     def to_onnx(self, path: Optional[_Path] = None) -> bytes: ...
@@ -86,6 +94,10 @@ class Policy:
     @property
     def mlp_hidden(self) -> list[int]: ...
     @property
+    def n_actions(self) -> int: ...
+    @property
+    def action_set(self) -> int: ...
+    @property
     def fallbacks(self) -> int: ...
 
 def evaluate(
@@ -95,6 +107,7 @@ def evaluate(
     scenario: str = "pathway-v1",
     first_seed: int = 0,
     name: Optional[str] = None,
+    action_set: Optional[int] = None,
 ) -> dict[str, Any]: ...
 def export_onnx(model_path: _Path, out_path: Optional[_Path] = None) -> bytes: ...
 def featurize(own: _ObsBatch, entities: _ObsBatch) -> dict[str, npt.NDArray[np.float32]]:

@@ -52,6 +52,11 @@ class PathwayEnv(ParallelEnv):
             the same world Rust's ``Env::reset(s)`` builds.
         render_mode: ``"svg"`` or ``"json"``: ``render()`` returns the episode so far as the
             sim's SVG picture or trajectory JSON (the format ``dsrnet eval --render`` writes).
+        action_set: the discrete actions ``step`` takes, by version: ``1`` (default, 9
+            actions: hover and eight directions at full speed, every shipped model) or ``2``
+            (17: those, then the same eight directions at half speed). Pass a policy's,
+            ``PathwayEnv(n, action_set=policy.action_set)``, to fly it; ``action_space`` is
+            ``Discrete`` of that set's size, indexed like :data:`dsrnet.ACTION_NAMES`.
 
     Observations: see :mod:`dsrnet` (``own``, ``entities``, ``kind``, ``mask``). ``infos``
     holds per agent the raw ``own`` state and ``entities`` arrays the features were computed
@@ -71,19 +76,21 @@ class PathwayEnv(ParallelEnv):
         scenario: str = "pathway-v1",
         seed: int = FIRST_TRAINING_SEED,
         render_mode: Optional[str] = None,
+        action_set: int = 1,
     ) -> None:
         if render_mode not in (None, "svg", "json"):
             raise ValueError(f"render_mode must be None, 'svg' or 'json', not {render_mode!r}")
         if seed < 0:
             raise ValueError(f"seed must be non-negative, not {seed}")
         self.render_mode = render_mode
-        self._env = _dsrnet.Env(n_uavs, scenario, render_mode is not None)
+        self._env = _dsrnet.Env(n_uavs, scenario, render_mode is not None, action_set)
         self.scenario = scenario
         self.possible_agents = [f"uav_{i}" for i in range(self._env.n_uavs)]
         self.agents: list[str] = []
         self._next_seed = seed
         self._space = _observation_space()
-        self._action_space = spaces.Discrete(_dsrnet.N_ACTIONS)
+        # The set's actions only: the sim refuses an index past them.
+        self._action_space = spaces.Discrete(self._env.n_actions)
         self._flying = np.zeros(self._env.n_uavs, dtype=bool)
 
     @functools.lru_cache(maxsize=None)
@@ -93,6 +100,11 @@ class PathwayEnv(ParallelEnv):
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> spaces.Space:
         return self._action_space
+
+    @property
+    def action_set(self) -> int:
+        """The version of the action set ``step`` takes (1 or 2)."""
+        return self._env.action_set
 
     @property
     def max_steps(self) -> int:

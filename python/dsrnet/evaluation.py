@@ -80,6 +80,7 @@ def evaluate(
     scenario: str = "pathway-v1",
     first_seed: int = 0,
     name: Optional[str] = None,
+    action_set: Optional[int] = None,
 ) -> Metrics:
     """Flies ``controller`` for ``episodes`` episodes of ``n_uavs`` UAVs.
 
@@ -87,8 +88,12 @@ def evaluate(
     name of a baseline (``"orca"``, ``"straight"``), or a callable that gets the batch of the
     flying UAVs' observations (UAV order) each step and returns one action index per UAV,
     e.g. ``policy.decide`` or an ONNX Runtime session wrapped in a function.
+
+    ``action_set`` is the set a callable's indices belong to (default 1; 2 for a set-2
+    policy's ``decide``: ``action_set=policy.action_set``). A policy flies its own set; if
+    ``action_set`` is given it must be that one.
     """
-    d = _dsrnet.evaluate(controller, n_uavs, episodes, scenario, first_seed, name)
+    d = _dsrnet.evaluate(controller, n_uavs, episodes, scenario, first_seed, name, action_set)
     fields = dict(d)
     for k in _PROPORTIONS:
         fields[k] = Proportion(**d[k])

@@ -5,7 +5,7 @@
 //! `Action::velocity_command`, as on the UAV), observations through the runtime's
 //! `featurize`, and the sim's per-UAV events, global state and renders back.
 
-use dsrnet_runtime::{featurize, Action, EntityKind, Features, N_ACTIONS};
+use dsrnet_runtime::{featurize, Action, ActionSet, EntityKind, Features};
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{
     Env, EpisodeStats, Preset, ScenarioConfig, UavEvent, UavOutcome, UavStatus, GLOBAL_STATE_DIM,
@@ -56,8 +56,13 @@ pub fn feature_batch<'py>(
     batch.into_dict(py)
 }
 
-/// `actions` (any integer sequence) as one [`Action`] per UAV, checked.
-pub fn read_actions(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Action>> {
+/// The action set a Python caller names by its version (`1` or `2`), or a `ValueError`.
+pub fn action_set(version: u16) -> PyResult<ActionSet> {
+    ActionSet::try_from(version).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// `actions` (any integer sequence) as one [`Action`] of `set` per UAV, checked.
+pub fn read_actions(actions: &Bound<'_, PyAny>, n: usize, set: ActionSet) -> PyResult<Vec<Action>> {
     let py = actions.py();
     let arr = py
         .import("numpy")?
@@ -81,10 +86,11 @@ pub fn read_actions(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Action
         .map(|(i, &a)| {
             usize::try_from(a)
                 .ok()
-                .and_then(Action::from_index)
+                .and_then(|a| set.action(a))
                 .ok_or_else(|| {
                     PyValueError::new_err(format!(
-                        "action {a} of UAV {i} is outside 0..{N_ACTIONS}"
+                        "action {a} of UAV {i} is outside 0..{} (action set {set})",
+                        set.len()
                     ))
                 })
         })
@@ -100,14 +106,18 @@ pub struct PyEnv {
     /// The episode so far, when recording (for `render`).
     trajectory: Option<Trajectory>,
     record: bool,
+    /// The actions `step` accepts.
+    action_set: ActionSet,
 }
 
 #[pymethods]
 impl PyEnv {
-    /// Builds the world (seed 0); `record` keeps every frame for `render_svg` / `render_json`.
+    /// Builds the world (seed 0); `record` keeps every frame for `render_svg` / `render_json`;
+    /// `step` takes actions of `action_set` (1: 9 actions, 2: 17 with the half-speed ones).
     #[new]
-    #[pyo3(signature = (n_uavs, scenario = "pathway-v1", record = false))]
-    fn new(n_uavs: usize, scenario: &str, record: bool) -> PyResult<Self> {
+    #[pyo3(signature = (n_uavs, scenario = "pathway-v1", record = false, action_set = 1))]
+    fn new(n_uavs: usize, scenario: &str, record: bool, action_set: u16) -> PyResult<Self> {
+        let action_set = self::action_set(action_set)?;
         let env = build_env(scenario, n_uavs)?;
         let trajectory = record.then(|| {
             let mut t = Trajectory::new(&env);
@@ -119,6 +129,7 @@ impl PyEnv {
             scenario: scenario.to_string(),
             trajectory,
             record,
+            action_set,
         })
     }
 
@@ -140,7 +151,7 @@ impl PyEnv {
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let actions = read_actions(actions, self.env.n_uavs())?;
+        let actions = read_actions(actions, self.env.n_uavs(), self.action_set)?;
         let out = self.env.step(&actions);
         if let Some(t) = &mut self.trajectory {
             t.record(&self.env);
@@ -308,6 +319,18 @@ impl PyEnv {
     }
 
     /// Number of UAVs.
+    /// The version of the action set `step` takes (1 or 2).
+    #[getter]
+    fn action_set(&self) -> u16 {
+        self.action_set.version()
+    }
+
+    /// Number of actions `step` takes: 9 (set 1) or 17 (set 2).
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.action_set.len()
+    }
+
     #[getter]
     fn n_uavs(&self) -> usize {
         self.env.n_uavs()

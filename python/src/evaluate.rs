@@ -7,7 +7,7 @@
 //! - a Python callable `f(obs_batch) -> actions`: called once per step with the batch of
 //!   the flying UAVs (UAV order), its actions flown through `Env::step`.
 
-use dsrnet_runtime::Action;
+use dsrnet_runtime::{Action, ActionSet};
 use dsrnet_sim::baselines::Baseline;
 use dsrnet_sim::{
     evaluate_seeds, DiscreteController, Env, EpisodeStats, Metrics, MetricsAccumulator, Proportion,
@@ -16,7 +16,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::env::{build_env, feature_batch, read_actions, scenario_config};
+use crate::env::{action_set, build_env, feature_batch, read_actions, scenario_config};
 use crate::policy::PyPolicy;
 
 fn proportion<'py>(py: Python<'py>, p: &Proportion) -> PyResult<Bound<'py, PyDict>> {
@@ -64,6 +64,7 @@ fn evaluate_callable(
     f: &Bound<'_, PyAny>,
     env: &mut Env,
     seeds: std::ops::Range<u64>,
+    set: ActionSet,
 ) -> PyResult<Metrics> {
     let py = f.py();
     let n = env.n_uavs();
@@ -74,7 +75,7 @@ fn evaluate_callable(
         while !env.is_done() {
             let flying: Vec<usize> = (0..n).filter(|&i| env.alive()[i]).collect();
             let batch = feature_batch(py, env, flying.iter().copied())?;
-            let chosen = read_actions(&f.call1((batch,))?, flying.len()).map_err(|e| {
+            let chosen = read_actions(&f.call1((batch,))?, flying.len(), set).map_err(|e| {
                 PyValueError::new_err(format!(
                     "the controller's answer for {} flying UAVs at step {} of seed {seed}: {e}",
                     flying.len(),
@@ -93,9 +94,12 @@ fn evaluate_callable(
 }
 
 /// Evaluates `controller` (a `Policy`, `"orca"`, `"straight"` or a callable) at `n_uavs`
-/// UAVs over `episodes` seeds from `first_seed`; returns the metrics dict.
+/// UAVs over `episodes` seeds from `first_seed`; returns the metrics dict. A callable's
+/// answers are actions of `action_set` (default 1; a policy flies its own set, which
+/// `action_set` must then be if given).
 #[pyfunction]
-#[pyo3(signature = (controller, n_uavs, episodes, scenario = "pathway-v1", first_seed = 0, name = None))]
+#[pyo3(signature = (controller, n_uavs, episodes, scenario = "pathway-v1", first_seed = 0, name = None, action_set = None))]
+#[allow(clippy::too_many_arguments)] // Python keyword arguments, not a Rust API
 pub fn evaluate<'py>(
     py: Python<'py>,
     controller: &Bound<'py, PyAny>,
@@ -104,7 +108,9 @@ pub fn evaluate<'py>(
     scenario: &str,
     first_seed: u64,
     name: Option<String>,
+    action_set: Option<u16>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let set = action_set.map(self::action_set).transpose()?;
     if episodes == 0 {
         return Err(PyValueError::new_err("episodes must be at least 1"));
     }
@@ -118,6 +124,13 @@ pub fn evaluate<'py>(
     let (metrics, default_name) =
         if let Ok(mut policy) = controller.extract::<PyRefMut<'_, PyPolicy>>() {
             let p = &mut *policy;
+            let own = p.model.action_set();
+            if set.is_some_and(|s| s != own) {
+                return Err(PyValueError::new_err(format!(
+                    "action_set: expected the policy's, {own}, found {}",
+                    set.map_or(0, |s| s.version())
+                )));
+            }
             let (model, scratch) = (&p.model, &mut p.scratch);
             let mut ctl = DiscreteController::new(|obs: &dsrnet_runtime::Observation<'_>| {
                 model.decide(obs, scratch).action
@@ -138,7 +151,7 @@ pub fn evaluate<'py>(
             (m, label)
         } else if controller.is_callable() {
             (
-                evaluate_callable(controller, &mut env, seeds)?,
+                evaluate_callable(controller, &mut env, seeds, set.unwrap_or_default())?,
                 "callable".to_string(),
             )
         } else {

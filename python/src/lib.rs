@@ -54,13 +54,19 @@ fn _dsrnet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export_onnx, m)?)?;
     m.add_function(wrap_pyfunction!(raw::featurize, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("N_ACTIONS", dsrnet_runtime::N_ACTIONS)?;
+    // Action set 1's count, the default of every env and every shipped model; a policy's
+    // own is `Policy.n_actions`.
+    m.add("N_ACTIONS", dsrnet_runtime::ActionSet::V1.len())?;
+    m.add("MAX_ACTIONS", dsrnet_runtime::MAX_ACTIONS)?;
     m.add("MAX_ENTITIES", dsrnet_runtime::MAX_ENTITIES)?;
     m.add("D_OWN", dsrnet_runtime::D_OWN)?;
     m.add("D_ENT", dsrnet_runtime::D_ENT)?;
     m.add("GLOBAL_STATE_DIM", dsrnet_sim::GLOBAL_STATE_DIM)?;
     m.add("MAX_UAVS", dsrnet_sim::MAX_UAVS)?;
-    let actions: Vec<String> = dsrnet_runtime::ALL_ACTIONS
+    // Every action of the largest set; set 1's are the first nine (an index names the same
+    // action in both sets).
+    let actions: Vec<String> = dsrnet_runtime::ActionSet::V2
+        .actions()
         .iter()
         .map(|a| format!("{a:?}"))
         .collect();

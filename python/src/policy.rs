@@ -8,7 +8,7 @@
 
 use std::path::PathBuf;
 
-use dsrnet_runtime::{Action, Model, Scratch, N_ACTIONS};
+use dsrnet_runtime::{Action, ActionSet, Model, Scratch};
 use numpy::prelude::*;
 use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyValueError};
@@ -38,8 +38,9 @@ impl std::fmt::Debug for PyPolicy {
     }
 }
 
-/// The runtime's choice for `q`: the argmax, lowest index on ties; hover when any is not finite.
-pub fn choose(q: &[f32; N_ACTIONS]) -> (Action, bool) {
+/// The runtime's choice for `q`, one Q-value per action of `set`: the argmax, lowest index
+/// on ties; hover when any is not finite.
+pub fn choose(q: &[f32], set: ActionSet) -> (Action, bool) {
     if !q.iter().all(|v| v.is_finite()) {
         return (Action::Hover, true);
     }
@@ -49,7 +50,7 @@ pub fn choose(q: &[f32; N_ACTIONS]) -> (Action, bool) {
             best = i;
         }
     }
-    (Action::from_index(best).unwrap_or(Action::Hover), false)
+    (set.action(best).unwrap_or(Action::Hover), false)
 }
 
 impl PyPolicy {
@@ -65,12 +66,14 @@ impl PyPolicy {
         })
     }
 
-    /// Q-values of every observation in `obs`, flat `(B * 9)`.
+    /// Q-values of every observation in `obs`, flat `(B * A)`, `A` = the model's actions.
     fn q_flat(&mut self, obs: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
         let batch = read_batch(obs)?;
-        let mut q = Vec::with_capacity(batch.len() * N_ACTIONS);
+        let n_actions = self.model.action_set().len();
+        let mut q = Vec::with_capacity(batch.len() * n_actions);
         for f in &batch {
-            q.extend_from_slice(&self.model.q_values(f, &mut self.scratch));
+            // The model's Q-values only, not the runtime buffer's zeros after them.
+            q.extend_from_slice(&self.model.q_values(f, &mut self.scratch)[..n_actions]);
         }
         Ok(q)
     }
@@ -93,17 +96,18 @@ impl PyPolicy {
         Self::from_dsr(data.to_vec(), "<bytes>".to_string())
     }
 
-    /// Q-values `(B, 9)` float32 of a batch of observations (`own`, `entities`, `kind`,
-    /// `mask`).
+    /// Q-values `(B, n_actions)` float32 of a batch of observations (`own`, `entities`,
+    /// `kind`, `mask`).
     fn q_values<'py>(
         &mut self,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let q = self.q_flat(obs)?;
-        let b = q.len() / N_ACTIONS;
+        let n_actions = self.model.action_set().len();
+        let b = q.len() / n_actions;
         Ok(PyArray1::from_vec(py, q)
-            .reshape([b, N_ACTIONS])?
+            .reshape([b, n_actions])?
             .into_any())
     }
 
@@ -115,11 +119,10 @@ impl PyPolicy {
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
         let q = self.q_flat(obs)?;
-        let mut actions = Vec::with_capacity(q.len() / N_ACTIONS);
-        for row in q.chunks_exact(N_ACTIONS) {
-            let mut arr = [0.0; N_ACTIONS];
-            arr.copy_from_slice(row);
-            let (a, fell_back) = choose(&arr);
+        let set = self.model.action_set();
+        let mut actions = Vec::with_capacity(q.len() / set.len());
+        for row in q.chunks_exact(set.len()) {
+            let (a, fell_back) = choose(row, set);
             self.fallbacks += u64::from(fell_back);
             actions.push(a.index() as i64);
         }
@@ -169,6 +172,19 @@ impl PyPolicy {
     #[getter]
     fn mlp_hidden(&self) -> Vec<u16> {
         self.model.architecture().mlp_hidden.to_vec()
+    }
+
+    /// Number of actions the model chooses from (the width of `q_values`): 9 (action set 1,
+    /// every shipped model) or 17 (set 2).
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.model.action_set().len()
+    }
+
+    /// The version of the model's action set: 1 or 2 (`PathwayEnv(..., action_set=...)`).
+    #[getter]
+    fn action_set(&self) -> u16 {
+        self.model.action_set().version()
     }
 
     /// Decisions so far that fell back to hover (a non-finite Q-value).

@@ -1,5 +1,5 @@
 """ONNX export: a valid graph whose Q-values match the runtime's within 1e-5 under ONNX Runtime,
-for the shipped models (shared attention) and a per-kind one."""
+for the shipped models (shared attention, action set 1), a per-kind one and a set-2 one."""
 
 from __future__ import annotations
 
@@ -67,8 +67,8 @@ def random_batch(rng: np.random.Generator, b: int) -> dict[str, np.ndarray]:
 
 
 def recorded_batch(policy: dsrnet.Policy, n_uavs: int, seed: int) -> dict[str, np.ndarray]:
-    """Every observation of one episode flown by `policy`."""
-    env = dsrnet.PathwayEnv(n_uavs, seed=seed)
+    """Every observation of one episode flown by `policy` (in an env of its action set)."""
+    env = dsrnet.PathwayEnv(n_uavs, seed=seed, action_set=policy.action_set)
     obs, _ = env.reset()
     seen: list[dict[str, np.ndarray]] = []
     while env.agents:
@@ -79,17 +79,21 @@ def recorded_batch(policy: dsrnet.Policy, n_uavs: int, seed: int) -> dict[str, n
     return dsrnet.stack(seen)
 
 
-@pytest.fixture(scope="module", params=["student", "teacher", "per-kind student"])
+@pytest.fixture(
+    scope="module", params=["student", "teacher", "per-kind student", "set-2 student"]
+)
 def model_path(
     request: pytest.FixtureRequest,
     student_path: Path,
     teacher_path: Path,
     per_kind_student_path: Path,
+    set_2_student_path: Path,
 ) -> Path:
     return {
         "student": student_path,
         "teacher": teacher_path,
         "per-kind student": per_kind_student_path,
+        "set-2 student": set_2_student_path,
     }[request.param]
 
 
@@ -126,7 +130,7 @@ def test_q_values_match_the_runtime_on_random_observations(model_path: Path) -> 
         batch = random_batch(rng, b)
         (q_onnx,) = sess.run(["q_values"], batch)
         q_rust = policy.q_values(batch)
-        assert q_onnx.shape == (b, dsrnet.N_ACTIONS)
+        assert q_onnx.shape == (b, policy.n_actions)
         diff = np.abs(q_onnx - q_rust)
         worst_abs = max(worst_abs, float(diff.max()))
         # Crowded random scenes reach |Q| ~ 15 (flown episodes stay below ~6), where 1e-5 is
