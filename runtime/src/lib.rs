@@ -9,6 +9,12 @@
 //! allocating or panicking. The network is defined in `docs/NETWORK.md`; [`reference`](mod@reference) holds
 //! the textbook version of it that the fast path is tested against.
 //!
+//! A model chooses from one [`ActionSet`], recorded in its file: [`ActionSet::V1`] (9
+//! actions: [`Action::Hover`] and eight directions at full speed, every shipped model) or
+//! [`ActionSet::V2`] (17: those, then the same eight at half speed). Both load and decide
+//! alike; [`Decision::q_values`] is the model's Q-values, in [`ActionSet::actions`] order, and
+//! [`Action::velocity_command`] the one mapping from an action to what is flown.
+//!
 //! # Example
 //!
 //! ```
