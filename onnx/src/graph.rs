@@ -389,6 +389,8 @@ pub(crate) fn graph(model: &Model<'_>) -> Result<Msg, ExportError> {
     let output = float_value_info(
         OUTPUT_Q,
         &[batch, Dim::Fixed(i64::from(arch.n_actions))],
+        // Names the set-1 constant the output was once sized by: kept so set-1 exports keep
+        // their bytes (the width is now the model's action count, `ActionSet::actions` order).
         "Q-value per action, indexed like dsrnet_runtime::ALL_ACTIONS",
     );
 

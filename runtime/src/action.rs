@@ -96,6 +96,10 @@ const ACTIONS: [Action; MAX_ACTIONS] = [
 /// Number of actions of [`ActionSet::V1`]: hover and the eight full-speed directions.
 const N_V1: usize = 9;
 
+/// [`ActionSet::V1`]'s actions, the first [`N_V1`] of [`ACTIONS`]; cut at compile time, so
+/// [`ActionSet::actions`] has no slicing (and no panic path) at run time.
+const V1_ACTIONS: &[Action] = ACTIONS.split_at(N_V1).0;
+
 /// Which discrete actions a model chooses from; recorded in every model file as
 /// `action_set_version` ([`ActionSet::version`]) with `architecture.n_actions`
 /// ([`ActionSet::len`]).
@@ -149,7 +153,10 @@ impl ActionSet {
 
     /// The set's actions, indexed by Q-value position.
     pub const fn actions(self) -> &'static [Action] {
-        ACTIONS.split_at(self.len()).0
+        match self {
+            ActionSet::V1 => V1_ACTIONS,
+            ActionSet::V2 => &ACTIONS,
+        }
     }
 
     /// The action at Q-value index `i` of this set, or `None` when `i >= self.len()`.

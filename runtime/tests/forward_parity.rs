@@ -82,7 +82,12 @@ proptest! {
 fn faer_backend_agrees_with_reference_and_nalgebra() {
     use dsrnet_runtime::kernels::Faer;
     let mut scratch = Scratch::new();
-    for (arch, seed) in [(Architecture::student(), 5), (Architecture::teacher(), 6)] {
+    let v2 = |a: Architecture| a.with_action_set(ActionSet::V2);
+    for (arch, seed) in [
+        (Architecture::student(), 5),
+        (Architecture::teacher(), 6),
+        (v2(Architecture::student()), 7),
+    ] {
         let model = Model::from_bytes_owned(&model_bytes(&arch, seed)).unwrap();
         let mut r = rng(seed);
         for n in 0..=MAX_ENTITIES {
