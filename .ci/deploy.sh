@@ -10,10 +10,11 @@
 #   4. C ABI: the committed header is cbindgen's output; the C test program (golden decisions
 #      and bad input) against the static library, also under valgrind; the library also
 #      builds without std for thumbv7em, referencing no allocator
-#   5. per-kind attention (.dsr format version 2): a seeded random per-kind student and its
-#      host golden decisions, checked on aarch64, through the C ABI (x86_64 and aarch64) and
-#      in a second Cortex-M7 firmware image (flash/RAM reported, never enforced: the budget
-#      check above is the shipped model's)
+#   5. fixtures of the other model shapes, each a seeded random student with its own host
+#      golden decisions, checked on aarch64, through the C ABI (x86_64 and aarch64) and in a
+#      Cortex-M7 firmware image of its own (flash/RAM reported, never enforced: the budget
+#      check above is the shipped model's): per-kind attention (.dsr format version 2) and
+#      action set 2 (17 actions, so 17 Q-values per decision line)
 #
 # Runs as root on a fresh Debian 12 machine (CI=true, no stdin) and installs what it needs;
 # idempotent; stops at the first failure with a message saying what failed.
@@ -156,17 +157,27 @@ FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7
 (cd deploy/cortex-m7 && DSRNET_MODEL="$MODEL" CARGO_TARGET_DIR="$FW_TARGET_DIR" cargo build -q --release) \
   || fail "build the Cortex-M7 firmware"
 ELF=$FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
-set +e
-# -icount shift=0: QEMU's virtual clock advances 1 ns per guest instruction, so the firmware's
-# SysTick readings count instructions (calibrated below); without it they follow the host.
-timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -icount shift=0 -semihosting-config enable=on,target=native \
-  -nographic -monitor none -serial none -kernel "$ELF" > "$OUT/cortex-m7.txt" 2> "$OUT/cortex-m7.err"
-fw_status=$?
-set -e
+# run_firmware <elf> <name>: boots the image, output in $OUT/<name>.txt (and .err); fails
+# unless it exited with status 0 after printing `done`.
+run_firmware() {
+  local status
+  set +e
+  # -icount shift=0: QEMU's virtual clock advances 1 ns per guest instruction, so the
+  # firmware's SysTick readings count instructions (calibrated below); without it they follow
+  # the host.
+  timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -icount shift=0 -semihosting-config enable=on,target=native \
+    -nographic -monitor none -serial none -kernel "$1" > "$OUT/$2.txt" 2> "$OUT/$2.err"
+  status=$?
+  set -e
+  cat "$OUT/$2.err" >&2
+  if [ "$status" != 0 ]; then
+    grep -v '^out ' "$OUT/$2.txt" || true
+    fail "$2 firmware exited with status $status (124 = timeout)"
+  fi
+  grep -qx done "$OUT/$2.txt" || fail "$2 firmware did not finish"
+}
+run_firmware "$ELF" cortex-m7
 grep -v '^out ' "$OUT/cortex-m7.txt" || true
-cat "$OUT/cortex-m7.err" >&2
-[ "$fw_status" = 0 ] || fail "firmware exited with status $fw_status (124 = timeout)"
-grep -qx done "$OUT/cortex-m7.txt" || fail "firmware did not finish"
 fw_syms=$(arm-none-eabi-readelf -sW "$ELF") || fail "readelf $ELF"
 if echo "$fw_syms" | awk '{ print $8 }' | grep -E "$ALLOC_SYMBOLS"; then
   fail "the firmware contains an allocator"
@@ -191,7 +202,7 @@ if read -r m_addr m_size m_type _ < <(arm-none-eabi-nm -S -C "$ELF" | grep 'MODE
   weights_sym="address 0x$m_addr, $(( 16#$m_size )) bytes, symbol type $m_type (read-only data)"
 fi
 echo "flash: $flash bytes ($(kib $flash)) = vector table + code $(( $(num .text) )) + read-only data $(num .rodata) (model file $model_bytes, used in place) + .data $(num .data)"
-echo "RAM:   $ram bytes ($(kib $ram)) = static $static_ram (.data + .bss: Scratch, results) + stack high-water $stack (load $load_stack, decide $decide_stack)"
+echo "RAM:   $ram bytes ($(kib $ram)) = static $static_ram (.data + .bss: Scratch, Model) + stack high-water $stack (load $load_stack, decide $decide_stack)"
 echo "model in flash: $weights_sym"
 budget_ok=1
 if [ "$flash" -le "$FLASH_TARGET_BYTES" ]; then echo "flash target $(kib $FLASH_TARGET_BYTES): met";
@@ -209,46 +220,55 @@ awk -v mn="$tick_min" -v mx="$tick_max" -v tot="$tick_total" -v n="$n_dec" -v ci
 if [ "$budget_ok" = 0 ] && [ "$BUDGETS" = enforce ]; then fail "Cortex-M7 memory targets missed (DSRNET_DEPLOY_BUDGETS=enforce)"; fi
 
 # ---------------------------------------------------------------------------------------------
-step "per-kind attention fixture (format version 2): host golden decisions"
-PK_MODEL=$OUT/student-per-kind-seed${DSRNET_DEPLOY_SEED:-7}.dsr
-"$GOLDEN_TOOL" model --seed "${DSRNET_DEPLOY_SEED:-7}" --attention per-kind --out "$PK_MODEL" \
-  || fail "write the per-kind fixture"
-PK_GOLDEN=$OUT/golden-per-kind.txt
-"$GOLDEN_TOOL" write --model "$PK_MODEL" --out "$PK_GOLDEN" || fail "per-kind golden decisions"
-pk_compare() { "$GOLDEN_TOOL" compare --golden "$PK_GOLDEN" --actual "$1" --label "$2" || fail "$2 per-kind decisions differ from the host's"; }
+# fixture_checks <name> <what> <dsrnet-golden model options..>: a seeded random student of
+# another shape than the shipped one and its host golden decisions, checked on aarch64
+# (qemu-user), through the C ABI (x86_64, aarch64) and in a Cortex-M7 firmware image of its
+# own. Artifacts are named after <name> (student-<name>-seed7.dsr, golden-<name>.txt,
+# cortex-m7-<name>.txt, ..); the image has its own target dir, so the shipped model's ELF
+# above stays the one on record. Its flash and RAM are printed, never enforced.
+compare_with() { "$GOLDEN_TOOL" compare --golden "$1" --actual "$2" --label "$3" || fail "$3 decisions differ from the host's"; }
+fixture_checks() {
+  local name=$1 what=$2
+  shift 2
+  local model=$OUT/student-$name-seed${DSRNET_DEPLOY_SEED:-7}.dsr golden=$OUT/golden-$name.txt
 
-step "per-kind fixture: aarch64 Linux (qemu-user) and the C ABI (x86_64, aarch64)"
-qemu-aarch64 -L /usr/aarch64-linux-gnu "$AARCH64_TOOL" decide --model "$PK_MODEL" > "$OUT/aarch64-per-kind.txt" \
-  || fail "dsrnet-golden decide (per-kind) under qemu-aarch64"
-pk_compare "$OUT/aarch64-per-kind.txt" aarch64-linux-per-kind
-"$OUT/test_decide" "$PK_MODEL" "$PK_GOLDEN" > "$OUT/c-x86_64-per-kind.txt" \
-  || { grep -v '^out ' "$OUT/c-x86_64-per-kind.txt"; fail "C test program (x86_64, per-kind)"; }
-pk_compare "$OUT/c-x86_64-per-kind.txt" c-abi-x86_64-per-kind
-qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$PK_MODEL" "$PK_GOLDEN" > "$OUT/c-aarch64-per-kind.txt" \
-  || { grep -v '^out ' "$OUT/c-aarch64-per-kind.txt"; fail "C test program (aarch64, per-kind)"; }
-pk_compare "$OUT/c-aarch64-per-kind.txt" c-abi-aarch64-per-kind
+  step "$what fixture: host golden decisions"
+  "$GOLDEN_TOOL" model --seed "${DSRNET_DEPLOY_SEED:-7}" "$@" --out "$model" || fail "write the $what fixture"
+  "$GOLDEN_TOOL" write --model "$model" --out "$golden" || fail "$what golden decisions"
 
-step "per-kind fixture: Cortex-M7 (qemu-system-arm mps2-an500), a second firmware image"
-# Its own target dir, so the shipped model's ELF above stays the one on record.
-PK_FW_TARGET_DIR=$HOST_TARGET_DIR/cortex-m7-per-kind
-(cd deploy/cortex-m7 && DSRNET_MODEL="$PK_MODEL" CARGO_TARGET_DIR="$PK_FW_TARGET_DIR" cargo build -q --release) \
-  || fail "build the per-kind Cortex-M7 firmware"
-ELF=$PK_FW_TARGET_DIR/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
-set +e
-timeout 120 qemu-system-arm -machine mps2-an500 -cpu cortex-m7 -icount shift=0 -semihosting-config enable=on,target=native \
-  -nographic -monitor none -serial none -kernel "$ELF" > "$OUT/cortex-m7-per-kind.txt" 2> "$OUT/cortex-m7-per-kind.err"
-fw_status=$?
-set -e
-grep -v '^out ' "$OUT/cortex-m7-per-kind.txt" | grep -E '^(model|stack_high_water_bytes|done)' || true
-cat "$OUT/cortex-m7-per-kind.err" >&2
-[ "$fw_status" = 0 ] || fail "per-kind firmware exited with status $fw_status (124 = timeout)"
-grep -qx done "$OUT/cortex-m7-per-kind.txt" || fail "per-kind firmware did not finish"
-pk_compare "$OUT/cortex-m7-per-kind.txt" cortex-m7-per-kind
-pk_flash=$(( $(num .vector_table) + $(num .text) + $(num .rodata) + $(num .data) ))
-pk_static_ram=$(( $(num .data) + $(num .bss) + $(num .uninit) ))
-read -r _ _ pk_load_stack _ pk_decide_stack _ _ < <(grep '^stack_high_water_bytes' "$OUT/cortex-m7-per-kind.txt") \
-  || fail "no stack figure in the per-kind firmware output"
-pk_stack=$(( pk_load_stack > pk_decide_stack ? pk_load_stack : pk_decide_stack ))
-echo "per-kind firmware (report only): flash $pk_flash bytes ($(kib $pk_flash)), RAM $(( pk_static_ram + pk_stack )) bytes ($(kib $(( pk_static_ram + pk_stack )))), model file $(stat -c %s "$PK_MODEL") bytes"
+  step "$what fixture: aarch64 Linux (qemu-user) and the C ABI (x86_64, aarch64)"
+  qemu-aarch64 -L /usr/aarch64-linux-gnu "$AARCH64_TOOL" decide --model "$model" > "$OUT/aarch64-$name.txt" \
+    || fail "dsrnet-golden decide ($what) under qemu-aarch64"
+  compare_with "$golden" "$OUT/aarch64-$name.txt" "aarch64-linux-$name"
+  "$OUT/test_decide" "$model" "$golden" > "$OUT/c-x86_64-$name.txt" \
+    || { grep -v '^out ' "$OUT/c-x86_64-$name.txt"; fail "C test program (x86_64, $what)"; }
+  grep -E '^c_abi( model| golden|:)' "$OUT/c-x86_64-$name.txt" || true
+  compare_with "$golden" "$OUT/c-x86_64-$name.txt" "c-abi-x86_64-$name"
+  qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$model" "$golden" > "$OUT/c-aarch64-$name.txt" \
+    || { grep -v '^out ' "$OUT/c-aarch64-$name.txt"; fail "C test program (aarch64, $what)"; }
+  grep -v '^out ' "$OUT/c-aarch64-$name.txt" | tail -n 1
+  compare_with "$golden" "$OUT/c-aarch64-$name.txt" "c-abi-aarch64-$name"
 
-step "done: aarch64 Linux, Cortex-M7 and the C ABI decide exactly like the host (shipped model and per-kind fixture)"
+  step "$what fixture: Cortex-M7 (qemu-system-arm mps2-an500), a firmware image of its own"
+  local fw_dir=$HOST_TARGET_DIR/cortex-m7-$name
+  (cd deploy/cortex-m7 && DSRNET_MODEL="$model" CARGO_TARGET_DIR="$fw_dir" cargo build -q --release) \
+    || fail "build the $what Cortex-M7 firmware"
+  # Local: `num` reads the sections of $ELF, and the global one stays the shipped model's.
+  local ELF=$fw_dir/thumbv7em-none-eabihf/release/dsrnet-deploy-cortex-m7
+  run_firmware "$ELF" "cortex-m7-$name"
+  grep -E '^(model|stack_high_water_bytes|done)' "$OUT/cortex-m7-$name.txt" || true
+  compare_with "$golden" "$OUT/cortex-m7-$name.txt" "cortex-m7-$name"
+  local fx_flash fx_static_ram fx_load_stack fx_decide_stack fx_stack fx_ram
+  fx_flash=$(( $(num .vector_table) + $(num .text) + $(num .rodata) + $(num .data) ))
+  fx_static_ram=$(( $(num .data) + $(num .bss) + $(num .uninit) ))
+  read -r _ _ fx_load_stack _ fx_decide_stack _ _ < <(grep '^stack_high_water_bytes' "$OUT/cortex-m7-$name.txt") \
+    || fail "no stack figure in the $what firmware output"
+  fx_stack=$(( fx_load_stack > fx_decide_stack ? fx_load_stack : fx_decide_stack ))
+  fx_ram=$(( fx_static_ram + fx_stack ))
+  echo "$what firmware (report only): flash $fx_flash bytes ($(kib $fx_flash)), RAM $fx_ram bytes ($(kib $fx_ram)) = static $fx_static_ram + stack high-water $fx_stack (load $fx_load_stack, decide $fx_decide_stack), model file $(stat -c %s "$model") bytes"
+}
+
+fixture_checks per-kind "per-kind attention (format version 2)" --attention per-kind
+fixture_checks action-set-2 "action set 2 (17 actions)" --action-set 2
+
+step "done: aarch64 Linux, Cortex-M7 and the C ABI decide exactly like the host (shipped model, per-kind and action-set-2 fixtures)"

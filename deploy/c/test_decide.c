@@ -5,11 +5,14 @@
  *
  * 1. Loads the model in place from a 16-aligned buffer, rebuilds every observation of the
  *    golden file (deploy/golden: raw inputs as IEEE-754 bit patterns), decides through the
- *    C ABI and checks input hash, action, fallback and Q-value bits against the golden
- *    decision. Prints its own decision lines ("out ...") so the host tool can compare too.
+ *    C ABI and checks input hash, action, fallback and every Q-value's bits against the
+ *    golden decision: dsr_model_n_actions() of them (9 for action set 1, 17 for set 2), from
+ *    dsr_decide_q, whose DsrDecision must also equal dsr_decide's. Prints its own decision
+ *    lines ("out ...", the model's count of Q-values) so the host tool can compare too.
  * 2. Bad input: corrupt, truncated and foreign bytes; NULL pointers in every position;
- *    small or misaligned storage; unaligned model bytes (in place refused, copy load works
- *    and decides identically); bad entity kinds; too many entities.
+ *    small or misaligned storage; a Q-value buffer one float short; unaligned model bytes
+ *    (in place refused, copy load works and decides identically); bad entity kinds; too many
+ *    entities.
  *
  * Exits 0 only when every check passed; the last line is "c_abi: N passed, M failed".
  */
@@ -55,7 +58,8 @@ typedef struct {
     size_t n;
     uint32_t hash;
     uint32_t action, fallback;
-    uint32_t q_bits[DSR_N_ACTIONS];
+    uint32_t q_bits[DSR_MAX_ACTIONS];
+    size_t n_q; /* Q-values on the golden line: the model's action count */
     int has_out;
 } Case;
 
@@ -115,6 +119,36 @@ static unsigned char *read_file(const char *path, size_t *len) {
     return buf;
 }
 
+/* The fields of an "out" line after the word: "<case> <hash> <action> <fallback> <q bits>..",
+ * at most DSR_MAX_ACTIONS Q-values, however many the model has. Returns 0 on success. */
+static int parse_out(const char *s, unsigned *idx, Case *c) {
+    static const int base[4] = {10, 16, 10, 10};
+    unsigned long field[4];
+    char *end;
+    for (int i = 0; i < 4; i++) {
+        field[i] = strtoul(s, &end, base[i]);
+        if (end == s || field[i] > 0xFFFFFFFFul) return -1;
+        s = end;
+    }
+    size_t n = 0;
+    for (;;) {
+        while (*s == ' ' || *s == '\t') s++;
+        if (*s == '\0' || *s == '\n' || *s == '\r') break;
+        if (n == DSR_MAX_ACTIONS) return -1;
+        unsigned long b = strtoul(s, &end, 16);
+        if (end == s || b > 0xFFFFFFFFul) return -1;
+        c->q_bits[n++] = (uint32_t)b;
+        s = end;
+    }
+    if (n == 0) return -1;
+    *idx = (unsigned)field[0];
+    c->hash = (uint32_t)field[1];
+    c->action = (uint32_t)field[2];
+    c->fallback = (uint32_t)field[3];
+    c->n_q = n;
+    return 0;
+}
+
 /* Parses the golden file's "in", "ent" and "out" lines; returns 0 on success. */
 static int parse_golden(const char *path) {
     FILE *fp = fopen(path, "r");
@@ -123,7 +157,7 @@ static int parse_golden(const char *path) {
     Case *cur = NULL;
     size_t ent = 0;
     while (fgets(line, sizeof line, fp)) {
-        unsigned idx, b[13], n, kind, act, fb;
+        unsigned idx, b[13], n, kind;
         if (sscanf(line, "in %u own %x %x %x %x %x %x %x %x %x %x %x %x %x n %u", &idx, &b[0],
                    &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7], &b[8], &b[9], &b[10], &b[11],
                    &b[12], &n) == 15) {
@@ -143,14 +177,9 @@ static int parse_golden(const char *path) {
             for (int i = 0; i < 3; i++) e->rel_pos_m[i] = from_bits(b[i]);
             for (int i = 0; i < 3; i++) e->rel_vel_mps[i] = from_bits(b[3 + i]);
             e->radius_m = from_bits(b[6]);
-        } else if (sscanf(line, "out %u %x %u %u %x %x %x %x %x %x %x %x %x", &idx, &b[0], &act,
-                          &fb, &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7], &b[8],
-                          &b[9]) == 4 + DSR_N_ACTIONS) {
-            if (!cur || idx + 1 != n_cases || ent != cur->n) goto bad;
-            cur->hash = b[0];
-            cur->action = act;
-            cur->fallback = fb;
-            for (int i = 0; i < DSR_N_ACTIONS; i++) cur->q_bits[i] = b[1 + i];
+        } else if (strncmp(line, "out ", 4) == 0) {
+            if (!cur || ent != cur->n || parse_out(line + 4, &idx, cur) != 0 || idx + 1 != n_cases)
+                goto bad;
             cur->has_out = 1;
         }
     }
@@ -169,27 +198,50 @@ static int same_decision(const DsrDecision *a, const DsrDecision *b) {
     return 1;
 }
 
+static int same_q(const float *a, const float *b, size_t n) {
+    for (size_t i = 0; i < n; i++)
+        if (to_bits(a[i]) != to_bits(b[i])) return 0;
+    return 1;
+}
+
+/* The fixed nine of DsrDecision.q: the model's first nine Q-values (all of a set-1 model's). */
+static size_t fixed_q_len(size_t n_actions) {
+    return n_actions < DSR_N_ACTIONS ? n_actions : DSR_N_ACTIONS;
+}
+
 static void golden_checks(const DsrModel *model, DsrScratch *scratch) {
     int matched = 0;
+    size_t n_actions = dsr_model_n_actions(model);
+    check(n_actions > 0 && n_actions <= DSR_MAX_ACTIONS,
+          "model's action count within DSR_MAX_ACTIONS");
+    if (n_actions == 0 || n_actions > DSR_MAX_ACTIONS) return;
     for (size_t i = 0; i < n_cases; i++) {
         const Case *c = &cases[i];
-        DsrDecision d;
-        int32_t code = dsr_decide(model, scratch, &c->own, c->n ? c->entities : NULL, c->n, &d);
+        const DsrEntity *ents = c->n ? c->entities : NULL;
+        DsrDecision d, plain;
+        float q[DSR_MAX_ACTIONS];
+        int32_t code = dsr_decide_q(model, scratch, &c->own, ents, c->n, &d, q, DSR_MAX_ACTIONS);
         char what[96];
-        snprintf(what, sizeof what, "case %zu: dsr_decide status", i);
+        snprintf(what, sizeof what, "case %zu: dsr_decide_q status", i);
         check_code(code, DSR_OK, what);
         if (code != DSR_OK) continue;
+        snprintf(what, sizeof what, "case %zu: dsr_decide status", i);
+        check_code(dsr_decide(model, scratch, &c->own, ents, c->n, &plain), DSR_OK, what);
+        snprintf(what, sizeof what, "case %zu: dsr_decide_q's decision is dsr_decide's", i);
+        check(same_decision(&d, &plain) && same_q(d.q, q, fixed_q_len(n_actions)), what);
         uint32_t h = input_hash(c);
         printf("out %zu %08x %u %u", i, h, d.action, d.fallback);
-        for (int k = 0; k < DSR_N_ACTIONS; k++) printf(" %08x", to_bits(d.q[k]));
+        for (size_t k = 0; k < n_actions; k++) printf(" %08x", to_bits(q[k]));
         printf("\n");
-        int ok = c->has_out && h == c->hash && d.action == c->action && d.fallback == c->fallback;
-        for (int k = 0; ok && k < DSR_N_ACTIONS; k++) ok = to_bits(d.q[k]) == c->q_bits[k];
+        int ok = c->has_out && c->n_q == n_actions && h == c->hash && d.action == c->action &&
+                 d.fallback == c->fallback;
+        for (size_t k = 0; ok && k < n_actions; k++) ok = to_bits(q[k]) == c->q_bits[k];
         snprintf(what, sizeof what, "case %zu: decision equals the golden one bit for bit", i);
         check(ok, what);
         matched += ok;
     }
-    printf("c_abi golden: %d of %zu cases bit-exact\n", matched, n_cases);
+    printf("c_abi golden: %d of %zu cases bit-exact, %zu Q-values each\n", matched, n_cases,
+           n_actions);
 }
 
 static void bad_input_checks(const unsigned char *bytes, size_t len, const DsrModel *model,
@@ -272,6 +324,33 @@ static void bad_input_checks(const unsigned char *bytes, size_t len, const DsrMo
     check(d.action == 0 && d.fallback == DSR_FALLBACK_NON_FINITE_OWN_STATE, "NaN input hovers");
     printf("fallback: %s\n", dsr_fallback_message(d.fallback));
 
+    /* Q-value buffers: one float short is refused with nothing written; a larger one is
+       written up to the model's count only; NULL is reported. */
+    size_t n_actions = dsr_model_n_actions(model);
+    float q[DSR_MAX_ACTIONS + 1], ref_q[DSR_MAX_ACTIONS];
+    const float sentinel = 7.0f;
+    for (size_t k = 0; k < DSR_MAX_ACTIONS + 1; k++) q[k] = sentinel;
+    DsrDecision untouched = {.action = 99, .fallback = 99}, dq = untouched;
+    check_code(dsr_decide_q(model, scratch, &c->own, c->entities, c->n, &dq, q,
+                            n_actions ? n_actions - 1 : 0),
+               DSR_ERR_Q_BUFFER_TOO_SMALL, "Q-value buffer one float short");
+    int written = dq.action != untouched.action || dq.fallback != untouched.fallback;
+    for (size_t k = 0; k < DSR_MAX_ACTIONS + 1; k++)
+        written |= to_bits(q[k]) != to_bits(sentinel);
+    check(!written, "short Q-value buffer: neither the decision nor the buffer written");
+    check_code(dsr_decide_q(model, scratch, &c->own, c->entities, c->n, &dq, NULL, DSR_MAX_ACTIONS),
+               DSR_ERR_NULL_POINTER, "decide_q: NULL Q-value buffer");
+    check_code(dsr_decide_q(model, scratch, &c->own, c->entities, c->n, &dq, q,
+                            DSR_MAX_ACTIONS + 1),
+               DSR_OK, "Q-value buffer larger than the model's count");
+    int tail_kept = 1;
+    for (size_t k = n_actions; k < DSR_MAX_ACTIONS + 1; k++)
+        tail_kept &= to_bits(q[k]) == to_bits(sentinel);
+    check(tail_kept, "Q-values past the model's count left as they were");
+    check(same_decision(&dq, &ref) && same_q(dq.q, q, fixed_q_len(n_actions)),
+          "decide_q agrees with the reference decision");
+    memcpy(ref_q, q, sizeof ref_q);
+
     /* Unaligned bytes: in place refused, copy load accepted and identical. */
     memcpy(copy + 1, bytes, len);
     check_code(dsr_model_load(copy + 1, len, model_mem, sizeof model_mem, &m),
@@ -288,9 +367,11 @@ static void bad_input_checks(const unsigned char *bytes, size_t len, const DsrMo
     free(copy); /* the copy-loaded model no longer needs the file bytes */
     if (m) {
         check(dsr_model_param_count(m) == dsr_model_param_count(model), "same parameter count");
-        check_code(dsr_decide(m, scratch, &c->own, c->entities, c->n, &d), DSR_OK,
-                   "decide with the copied model");
-        check(same_decision(&d, &ref), "copied model decides like the in-place one");
+        check(dsr_model_n_actions(m) == n_actions, "same action count");
+        check_code(dsr_decide_q(m, scratch, &c->own, c->entities, c->n, &d, q, DSR_MAX_ACTIONS),
+                   DSR_OK, "decide with the copied model");
+        check(same_decision(&d, &ref) && same_q(q, ref_q, n_actions),
+              "copied model decides like the in-place one, every Q-value");
     }
     free(weights);
 
@@ -319,7 +400,8 @@ int main(int argc, char **argv) {
     check_code(code, DSR_OK, "in-place load of the golden model");
     check_code(dsr_scratch_init(scratch_mem, sizeof scratch_mem, &scratch), DSR_OK, "scratch init");
     if (code == DSR_OK && scratch) {
-        printf("c_abi model: %zu parameters\n", dsr_model_param_count(model));
+        printf("c_abi model: %zu parameters, %zu actions\n", dsr_model_param_count(model),
+               dsr_model_n_actions(model));
         golden_checks(model, scratch);
         bad_input_checks(bytes, len, model, scratch);
     }

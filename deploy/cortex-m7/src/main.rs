@@ -5,17 +5,18 @@
 //! set of `dsrnet-deploy-fixtures`, and prints over semihosting:
 //!
 //! ```text
-//! model <file bytes> params <n> in_place <true|false>
-//! out <case> <input hash> <action> <fallback> <q bits> ..   (one line per case)
+//! model <file bytes> params <n> in_place <true|false> actions <9|17>
+//! out <case> <input hash> <action> <fallback> <q bits> ..   (per case; a Q-value per action)
 //! stack_high_water_bytes load <n> decide <n> room <n>
-//! sizes_bytes model <n> scratch <n> case <n> outcomes <n>
+//! sizes_bytes model <n> scratch <n> case <n> decision <n>
 //! systick_ticks_per_decide min <n> max <n> total <n> cases <n>
 //! systick_calibration instructions <n> ticks <n>
 //! done
 //! ```
 //!
 //! then leaves QEMU through the semihosting exit call (status 0, or 1 on any failure).
-//! `.ci/deploy.sh` compares the `out` lines with the host's golden file.
+//! `.ci/deploy.sh` compares the `out` lines with the host's golden file. Models of action
+//! set 1 (9 actions) and set 2 (17) are both accepted; each line carries the model's own count.
 #![no_std]
 #![no_main]
 #![deny(missing_docs)]
@@ -32,7 +33,7 @@ use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
 use dsrnet_deploy_fixtures::{case, fallback_code, input_hash, write_decision_line, Case, N_CASES};
-use dsrnet_runtime::{ActionSet, LoadError, Model, StudentScratch};
+use dsrnet_runtime::{Decision, LoadError, Model, StudentScratch};
 
 /// Byte wrapper that gives the embedded `.dsr` file the alignment in-place loading needs
 /// (the format pads the tensor data to a multiple of 16 from the file start).
@@ -44,27 +45,6 @@ struct Aligned<Bytes: ?Sized> {
 /// The policy, in flash (`.rodata`). The path is given at build time by `DSRNET_MODEL`.
 static MODEL: &Aligned<[u8]> = &Aligned {
     bytes: *include_bytes!(env!("DSRNET_MODEL")),
-};
-
-/// Q-values kept per case: those of an action-set-1 model, the shipped student's. Sized for
-/// it like the scratch (64 cases of set 2's 17 would take 2 KiB more RAM); a model of
-/// another set is refused at load.
-const Q_KEPT: usize = ActionSet::V1.len();
-
-/// One decision, kept until printing so that printing does not count in the stack figure.
-#[derive(Clone, Copy)]
-struct Outcome {
-    input_hash: u32,
-    action_index: u8,
-    fallback_code: u8,
-    q: [f32; Q_KEPT],
-}
-
-const NO_OUTCOME: Outcome = Outcome {
-    input_hash: 0,
-    action_index: 0,
-    fallback_code: 0,
-    q: [0.0; Q_KEPT],
 };
 
 #[entry]
@@ -83,12 +63,10 @@ fn main() -> ! {
 
 fn run() -> Result<(), ()> {
     let mut out = hio::hstdout()?;
-    // Statics (`.bss`), not stack: the working memory and the results are sized at link time.
-    // Sized for the reference student (d_model 16, MLP 32): ~3.5 KiB instead of ~23 KiB.
+    // A static (`.bss`), not stack: the working memory is sized at link time. Sized for the
+    // reference student (d_model 16, MLP 32): ~3.5 KiB instead of ~23 KiB.
     let scratch: &'static mut StudentScratch =
         cortex_m::singleton!(: StudentScratch = StudentScratch::zeroed()).ok_or(())?;
-    let outcomes: &'static mut [Outcome; N_CASES] =
-        cortex_m::singleton!(: [Outcome; N_CASES] = [NO_OUTCOME; N_CASES]).ok_or(())?;
 
     stack::paint();
     let loaded = load();
@@ -115,41 +93,12 @@ fn run() -> Result<(), ()> {
         );
         return Err(());
     }
-    if model.action_set() != ActionSet::V1 {
-        let _ = writeln!(
-            out,
-            "load error: expected a model of action set 1 ({Q_KEPT} actions, what this firmware keeps), found action set {}",
-            model.action_set()
-        );
-        return Err(());
-    }
-    writeln!(
-        out,
-        "model {} params {} in_place {}",
-        MODEL.bytes.len(),
-        model.param_count(),
-        model.is_in_place()
-    )
-    .map_err(|_| ())?;
+    write_model_line(&mut out, model)?;
 
     let mut core = cortex_m::Peripherals::take().ok_or(())?;
     start_tick_counter(&mut core.SYST);
 
-    stack::paint();
-    let ticks = decide_all(&model, scratch, outcomes);
-    let decide_high_water = stack::high_water_bytes();
-
-    for (i, o) in outcomes.iter().enumerate() {
-        write_decision_line(
-            &mut out,
-            i,
-            o.input_hash,
-            usize::from(o.action_index),
-            o.fallback_code,
-            &o.q,
-        )
-        .map_err(|_| ())?;
-    }
+    let (ticks, decide_high_water) = decide_all(model, scratch, &mut out)?;
     writeln!(
         out,
         "stack_high_water_bytes load {load_high_water} decide {decide_high_water} room {}",
@@ -158,11 +107,11 @@ fn run() -> Result<(), ()> {
     .map_err(|_| ())?;
     writeln!(
         out,
-        "sizes_bytes model {} scratch {} case {} outcomes {}",
+        "sizes_bytes model {} scratch {} case {} decision {}",
         size_of::<Model<'static>>(),
         size_of::<StudentScratch>(),
         size_of::<Case>(),
-        size_of::<[Outcome; N_CASES]>()
+        size_of::<Decision>()
     )
     .map_err(|_| ())?;
     // SysTick runs on the 25 MHz board clock; under `qemu-system-arm -icount shift=0` QEMU's
@@ -228,46 +177,96 @@ fn load() -> Result<Option<&'static Model<'static>>, LoadError> {
     Ok(cortex_m::singleton!(: Model<'static> = model).map(|m| &*m))
 }
 
-/// Decides on every case of the fixed set; the part whose stack use is reported. Returns the
-/// SysTick ticks each `decide` call took (case generation and hashing excluded).
+/// Decides on every case of the fixed set and prints each decision line at once; returns
+/// the SysTick ticks each `decide` call took (case generation and hashing excluded) and the
+/// deepest stack any case took to decide, in bytes below the top of the stack.
+///
+/// No decision is kept for printing later: the RAM is then the same whatever the model's
+/// action count (64 kept cases took 2,816 bytes of `.bss` at set 1's nine Q-values and would
+/// take 4,864 at set 2's 17). Printing must still not count in the stack figure, so the stack
+/// is painted afresh before each case, over what the previous line's printing used, and read
+/// right after its decision. The deciding runs in [`decide_case`], a frame of its own below
+/// this one, so that the margin `paint` leaves unpainted under its caller lies inside that
+/// frame. With the deciding inlined here, the margin reached deeper than the deciding did and
+/// still held what the previous line's printing wrote, and the figure overstated it.
 #[inline(never)]
-fn decide_all(
+fn decide_all<W: Write>(
     model: &Model<'_>,
     scratch: &mut StudentScratch,
-    outcomes: &mut [Outcome; N_CASES],
-) -> Ticks {
+    out: &mut W,
+) -> Result<(Ticks, usize), ()> {
     let mut ticks = Ticks {
         min: u32::MAX,
         max: 0,
         total: 0,
     };
-    for (i, slot) in outcomes.iter_mut().enumerate() {
-        let c = case(i);
-        let obs = c.observation();
-        let t0 = SYST::get_current();
-        let d = model.decide(&obs, scratch);
-        let dt = ticks_between(t0, SYST::get_current());
-        ticks.min = ticks.min.min(dt);
-        ticks.max = ticks.max.max(dt);
-        ticks.total = ticks.total.wrapping_add(dt);
-        *slot = Outcome {
-            input_hash: input_hash(&obs),
-            action_index: d.action.index() as u8,
-            fallback_code: fallback_code(d.fallback),
-            // Set 1's nine: the only set `run` lets through.
-            q: first_q(&d.q),
-        };
+    let mut high_water_bytes = 0;
+    for i in 0..N_CASES {
+        stack::paint();
+        let decided = decide_case(model, scratch, i);
+        high_water_bytes = high_water_bytes.max(stack::high_water_bytes());
+        ticks.min = ticks.min.min(decided.ticks);
+        ticks.max = ticks.max.max(decided.ticks);
+        ticks.total = ticks.total.wrapping_add(decided.ticks);
+        write_case_line(out, i, &decided)?;
     }
-    ticks
+    Ok((ticks, high_water_bytes))
 }
 
-/// The first [`Q_KEPT`] Q-values of a decision.
-fn first_q(q: &[f32]) -> [f32; Q_KEPT] {
-    let mut kept = [0.0; Q_KEPT];
-    for (k, v) in kept.iter_mut().zip(q) {
-        *k = *v;
+/// One case's decision, the hash of the inputs it was made on, and the SysTick ticks the
+/// `decide` call took.
+struct Decided {
+    decision: Decision,
+    input_hash: u32,
+    ticks: u32,
+}
+
+/// Builds case `case_index` and decides on it: the work whose stack use is reported.
+#[inline(never)]
+fn decide_case(model: &Model<'_>, scratch: &mut StudentScratch, case_index: usize) -> Decided {
+    let c = case(case_index);
+    let obs = c.observation();
+    let t0 = SYST::get_current();
+    let decision = model.decide(&obs, scratch);
+    let ticks = ticks_between(t0, SYST::get_current());
+    Decided {
+        decision,
+        input_hash: input_hash(&obs),
+        ticks,
     }
-    kept
+}
+
+/// The `model` line. Not inlined: `param_count` builds the model's tensor table on the stack
+/// (about 400 bytes), which inlined into `run` would sit in its frame under every measured
+/// load and decision.
+#[inline(never)]
+fn write_model_line<W: Write>(out: &mut W, model: &Model<'_>) -> Result<(), ()> {
+    writeln!(
+        out,
+        "model {} params {} in_place {} actions {}",
+        MODEL.bytes.len(),
+        model.param_count(),
+        model.is_in_place(),
+        model.action_set().len()
+    )
+    .map_err(|_| ())
+}
+
+/// One case's `out` line. Not inlined, so the formatting's temporaries stay out of
+/// `decide_all`'s frame, which the decide stack figure includes.
+#[inline(never)]
+fn write_case_line<W: Write>(out: &mut W, case_index: usize, decided: &Decided) -> Result<(), ()> {
+    let d = &decided.decision;
+    write_decision_line(
+        out,
+        case_index,
+        decided.input_hash,
+        d.action.index(),
+        fallback_code(d.fallback),
+        // The model's own Q-values: 9 (set 1) or 17 (set 2), as in the golden file.
+        d.q_values(),
+    )
+    .map_err(|_| ())
 }
 
 /// A fault ends the run at once with a failure status instead of hanging until the timeout.
