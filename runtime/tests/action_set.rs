@@ -4,41 +4,19 @@
 
 mod common;
 
-use common::{assert_close, random_entities, random_features, random_own, rng, PlacedBytes};
+use common::{
+    assert_close, fix_crc, load, parts, random_entities, random_features, random_own, rng, shipped,
+    version, PlacedBytes,
+};
 use dsrnet_runtime::format::{encode_raw, HEADER_LEN};
 use dsrnet_runtime::{
     random_model_bytes, random_tensors, reference, write_model, Action, ActionSet, Architecture,
-    Attention, LoadError, Model, ModelSpec, Observation, Scratch, StudentScratch, WriteError,
-    MAX_ACTIONS, MAX_ENTITIES,
+    Attention, LoadError, Model, Observation, Scratch, StudentScratch, WriteError, MAX_ACTIONS,
+    MAX_ENTITIES,
 };
 
 fn v2(arch: Architecture) -> Architecture {
     arch.with_action_set(ActionSet::V2)
-}
-
-fn load(bytes: &[u8]) -> Result<Model<'static>, LoadError> {
-    Model::from_bytes_owned(bytes)
-}
-
-fn version(bytes: &[u8]) -> u16 {
-    u16::from_le_bytes([bytes[4], bytes[5]])
-}
-
-/// The spec and the tensor data of a valid file.
-fn parts(bytes: &[u8]) -> (ModelSpec, Vec<f32>) {
-    let model = load(bytes).unwrap();
-    let spec_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
-    let data_start = (HEADER_LEN + spec_len).div_ceil(16) * 16;
-    let data = bytes[data_start..]
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
-    (model.spec().clone(), data)
-}
-
-fn fix_crc(bytes: &mut [u8]) {
-    let crc = crc32fast::hash(&bytes[HEADER_LEN..]);
-    bytes[16..20].copy_from_slice(&crc.to_le_bytes());
 }
 
 #[test]
@@ -205,9 +183,7 @@ fn the_first_nine_q_values_of_a_set_2_head_are_a_set_1_head() {
 #[test]
 fn shipped_models_are_set_1() {
     for name in ["student.dsr", "teacher.dsr"] {
-        let path = format!("{}/../models/pathway-v1/{name}", env!("CARGO_MANIFEST_DIR"));
-        let bytes = std::fs::read(&path).unwrap();
-        let model = load(&bytes).unwrap();
+        let model = load(&shipped(name)).unwrap();
         assert_eq!(model.action_set(), ActionSet::V1, "{name}");
         assert_eq!(model.spec().action_set_version, 1, "{name}");
         assert_eq!(model.architecture().n_actions, 9, "{name}");

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{model_bytes, random_entities, random_own, rng, PlacedBytes};
+use common::{fix_crc, load, model_bytes, parts, random_entities, random_own, rng, PlacedBytes};
 use dsrnet_runtime::format::{encode_raw, HEADER_LEN};
 use dsrnet_runtime::{
     random_tensors, write_model, Architecture, LoadError, Model, ModelSpec, Observation, Scratch,
@@ -11,24 +11,8 @@ use dsrnet_runtime::{
 };
 use proptest::prelude::*;
 
-/// The spec and the tensor data of a valid file.
-fn parts(bytes: &[u8]) -> (ModelSpec, Vec<f32>) {
-    let model = Model::from_bytes_owned(bytes).unwrap();
-    let spec_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
-    let data_start = (HEADER_LEN + spec_len).div_ceil(16) * 16;
-    let data = bytes[data_start..]
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
-    (model.spec().clone(), data)
-}
-
 fn student_bytes() -> Vec<u8> {
     model_bytes(&Architecture::student(), 11)
-}
-
-fn load(bytes: &[u8]) -> Result<Model<'static>, LoadError> {
-    Model::from_bytes_owned(bytes)
 }
 
 fn shape(dims: &[u32]) -> Shape {
@@ -477,14 +461,6 @@ fn writer_rejects_bad_tensor_sets() {
             LoadError::HeadsDoNotDivide { .. }
         ))
     ));
-}
-
-/// Recomputes the header's CRC so a mutation reaches the spec decoder and the validator.
-fn fix_crc(bytes: &mut [u8]) {
-    if bytes.len() >= HEADER_LEN {
-        let crc = crc32fast::hash(&bytes[HEADER_LEN..]);
-        bytes[16..20].copy_from_slice(&crc.to_le_bytes());
-    }
 }
 
 proptest! {

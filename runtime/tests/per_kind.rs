@@ -3,44 +3,22 @@
 
 mod common;
 
-use common::{assert_close, random_entities, random_features, random_own, rng, PlacedBytes};
+use common::{
+    assert_close, load, parts, random_entities, random_features, random_own, rng, shipped, version,
+    PlacedBytes,
+};
 use dsrnet_runtime::format::{encode_raw, HEADER_LEN};
 use dsrnet_runtime::kernels::{Blocked, Nalgebra};
 use dsrnet_runtime::{
     random_model_bytes, random_tensors, reference, write_model, Architecture, Attention,
-    EntityKind, Features, LoadError, Model, ModelSpec, Observation, Scratch, StudentScratch,
-    MAX_D_MODEL, MAX_ENTITIES, MAX_HIDDEN,
+    EntityKind, Features, LoadError, Model, Observation, Scratch, StudentScratch, MAX_D_MODEL,
+    MAX_ENTITIES, MAX_HIDDEN,
 };
 use proptest::prelude::*;
 use rand::seq::SliceRandom;
 
 fn per_kind(arch: Architecture) -> Architecture {
     arch.with_attention(Attention::PerKind)
-}
-
-fn version(bytes: &[u8]) -> u16 {
-    u16::from_le_bytes([bytes[4], bytes[5]])
-}
-
-fn load(bytes: &[u8]) -> Result<Model<'static>, LoadError> {
-    Model::from_bytes_owned(bytes)
-}
-
-/// The spec and the tensor data of a valid file.
-fn parts(bytes: &[u8]) -> (ModelSpec, Vec<f32>) {
-    let model = load(bytes).unwrap();
-    let spec_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
-    let data_start = (HEADER_LEN + spec_len).div_ceil(16) * 16;
-    let data = bytes[data_start..]
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
-    (model.spec().clone(), data)
-}
-
-fn shipped(name: &str) -> Vec<u8> {
-    let path = format!("{}/../models/pathway-v1/{name}", env!("CARGO_MANIFEST_DIR"));
-    std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
 #[test]

@@ -1,9 +1,10 @@
 //! Shared helpers for the runtime's integration tests: seeded observations and models.
 #![allow(dead_code)]
 
+use dsrnet_runtime::format::HEADER_LEN;
 use dsrnet_runtime::{
-    random_model_bytes, Architecture, Entity, EntityKind, Features, OwnState, D_ENT, D_OWN,
-    MAX_ENTITIES,
+    random_model_bytes, Architecture, Entity, EntityKind, Features, LoadError, Model, ModelSpec,
+    OwnState, D_ENT, D_OWN, MAX_ENTITIES,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -30,6 +31,42 @@ impl PlacedBytes {
     pub fn bytes(&self) -> &[u8] {
         &bytemuck::cast_slice::<u32, u8>(&self.words)[self.offset..self.offset + self.len]
     }
+}
+
+/// Loads a model that owns a copy of `bytes`.
+pub fn load(bytes: &[u8]) -> Result<Model<'static>, LoadError> {
+    Model::from_bytes_owned(bytes)
+}
+
+/// The format version a file's header declares (bytes 4..6).
+pub fn version(bytes: &[u8]) -> u16 {
+    u16::from_le_bytes([bytes[4], bytes[5]])
+}
+
+/// The spec and the tensor data of a valid file.
+pub fn parts(bytes: &[u8]) -> (ModelSpec, Vec<f32>) {
+    let model = load(bytes).unwrap();
+    let spec_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let data_start = (HEADER_LEN + spec_len).div_ceil(16) * 16;
+    let data = bytes[data_start..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    (model.spec().clone(), data)
+}
+
+/// Recomputes the header's CRC so a mutation reaches the spec decoder and the validator.
+pub fn fix_crc(bytes: &mut [u8]) {
+    if bytes.len() >= HEADER_LEN {
+        let crc = crc32fast::hash(&bytes[HEADER_LEN..]);
+        bytes[16..20].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
+/// The bytes of a shipped model, `models/pathway-v1/<name>`.
+pub fn shipped(name: &str) -> Vec<u8> {
+    let path = format!("{}/../models/pathway-v1/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
 pub fn model_bytes(arch: &Architecture, seed: u64) -> Vec<u8> {
