@@ -130,65 +130,44 @@ fn student_matches_the_runtime_on_featurized_observations() {
     assert_parity(&net, &feats);
 }
 
+/// Every attention and action set, at the teacher's and the student's shape: the trainer's
+/// forward agrees with the runtime's, the export carries the right format and action-set
+/// versions (per-kind attention is format version 2, shared stays 1), and it imports back
+/// weight for weight.
 #[test]
-fn per_kind_networks_match_the_runtime_and_export_as_version_2() {
-    let per_kind = |cfg: DsrNetConfig| DsrNetConfig {
-        attention: Attention::PerKind,
-        ..cfg
-    };
-    for (seed, cfg) in [
-        (11, per_kind(DsrNetConfig::teacher())),
-        (12, per_kind(DsrNetConfig::student())),
-    ] {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let net = DsrNet::init(&cfg, &mut rng).unwrap();
-        let mut feats: Vec<Features> = (0..40)
-            .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
-            .collect();
-        feats.extend((0..40).map(|_| random_observation_features(&mut rng)));
-        assert_parity(&net, &feats);
-        let bytes = net.export_dsr().unwrap();
-        assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
-        let model = Model::from_bytes_owned(&bytes).unwrap();
-        assert_eq!(model.architecture().attention(), Attention::PerKind);
-        assert_eq!(DsrNet::from_model(&model).unwrap(), net);
-    }
-    // Shared networks still export as version 1.
-    let net = DsrNet::init(&DsrNetConfig::student(), &mut ChaCha8Rng::seed_from_u64(13)).unwrap();
-    let bytes = net.export_dsr().unwrap();
-    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 1);
-}
-
-#[test]
-fn set_2_networks_match_the_runtime_and_round_trip() {
-    let v2 = |cfg: DsrNetConfig| DsrNetConfig {
-        action_set: ActionSet::V2,
-        ..cfg
-    };
-    for (seed, cfg) in [
-        (21, v2(DsrNetConfig::teacher())),
-        (22, v2(DsrNetConfig::student())),
-        (
-            23,
-            DsrNetConfig {
-                attention: Attention::PerKind,
-                ..v2(DsrNetConfig::student())
-            },
-        ),
-    ] {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let net = DsrNet::init(&cfg, &mut rng).unwrap();
-        assert_eq!(net.n_actions(), 17);
-        let mut feats: Vec<Features> = (0..40)
-            .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
-            .collect();
-        feats.extend((0..40).map(|_| random_observation_features(&mut rng)));
-        assert_parity(&net, &feats);
-        let bytes = net.export_dsr().unwrap();
-        let model = Model::from_bytes_owned(&bytes).unwrap();
-        assert_eq!(model.action_set(), ActionSet::V2);
-        assert_eq!(model.spec().action_set_version, 2);
-        assert_eq!(DsrNet::from_model(&model).unwrap(), net);
+fn every_attention_and_action_set_matches_the_runtime_and_round_trips() {
+    let mut seed = 11;
+    for attention in [Attention::Shared, Attention::PerKind] {
+        for action_set in ActionSet::ALL {
+            for preset in [DsrNetConfig::teacher(), DsrNetConfig::student()] {
+                let cfg = DsrNetConfig {
+                    attention,
+                    action_set,
+                    ..preset
+                };
+                seed += 1;
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let net = DsrNet::init(&cfg, &mut rng).unwrap();
+                assert_eq!(net.n_actions(), action_set.len());
+                let mut feats: Vec<Features> = (0..40)
+                    .map(|i| random_features(i % (MAX_ENTITIES + 1), &mut rng))
+                    .collect();
+                feats.extend((0..40).map(|_| random_observation_features(&mut rng)));
+                assert_parity(&net, &feats);
+                let bytes = net.export_dsr().unwrap();
+                let format_version = if attention == Attention::PerKind {
+                    2
+                } else {
+                    1
+                };
+                assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), format_version);
+                let model = Model::from_bytes_owned(&bytes).unwrap();
+                assert_eq!(model.architecture().attention(), attention);
+                assert_eq!(model.action_set(), action_set);
+                assert_eq!(model.spec().action_set_version, action_set.version());
+                assert_eq!(DsrNet::from_model(&model).unwrap(), net);
+            }
+        }
     }
 }
 
