@@ -343,12 +343,11 @@ mod tests {
         // What the report folder keeps is self-contained: the teacher inline.
         let written = full.to_toml_string().unwrap();
         assert_eq!(PipelineConfig::from_toml_str(&written).unwrap(), full);
-        // The N = 32 release's distillation variant is the shipped pipeline with DAgger data
-        // also at 64 UAVs, and nothing else.
+        // The run behind the shipped models is the N = 32 release's distillation variant B
+        // (reports/ship-n32/): this config must be that one, DAgger data at 64 UAVs included.
         let variant = root.join("reports/ship-n32/pipeline-distill64.toml");
-        let mut variant = PipelineConfig::from_toml_file(&variant).unwrap();
+        let variant = PipelineConfig::from_toml_file(&variant).unwrap();
         assert_eq!(variant.distill.uavs, [2, 4, 8, 16, 32, 64]);
-        variant.distill.uavs = full.distill.uavs.clone();
         assert_eq!(variant, full);
     }
 

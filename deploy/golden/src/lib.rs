@@ -336,23 +336,19 @@ mod tests {
         assert!(g.values().filter(|d| d.fallback == 0).count() >= 60);
     }
 
-    /// Regression pin: the shipped student's 64 decision lines (actions, fallbacks, Q-value
-    /// bits, input hashes), byte-wise FNV-1a. The value is that of main's Cortex-M7 firmware
-    /// output before per-kind attention and `.dsr` format version 2 were added (the lines
-    /// were compared byte for byte on 2026-12-17), so a version-1 file must still decide
-    /// exactly as it did. Skipped (with a note) once the shipped file is replaced.
+    /// Regression pin: the 64 decision lines (actions, fallbacks, Q-value bits, input hashes)
+    /// of the student shipped until the N = 32 release, now archived, byte-wise FNV-1a. The
+    /// value is that of main's Cortex-M7 firmware output before per-kind attention and `.dsr`
+    /// format version 2 were added (the lines were compared byte for byte on 2026-12-17), so
+    /// a version-1 file must still decide exactly as it did.
     #[test]
-    fn the_shipped_student_decides_exactly_as_before_format_version_2() {
+    fn a_version_1_student_decides_exactly_as_before_format_version_2() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../models/pathway-v1/student.dsr"
+            "/../../models/archive/pathway-v1-n16/student.dsr"
         );
         let bytes = std::fs::read(path).unwrap();
-        if bytes_fnv1a(&bytes) != 0x419f_44d4 {
-            // A retrained student decides differently by design; the pin is for this file.
-            eprintln!("{path} is not the file this pin was taken with; nothing to compare");
-            return;
-        }
+        assert_eq!(bytes_fnv1a(&bytes), 0x419f_44d4, "{path} is not the pinned file");
         let lines = decision_lines(&load(&bytes).unwrap());
         let fnv = lines.bytes().fold(0x811C_9DC5u32, |h, b| {
             (h ^ u32::from(b)).wrapping_mul(0x0100_0193)
