@@ -18,7 +18,7 @@
 
 use rand::Rng;
 
-use super::kernels::{gemm_ab, View, ViewMut};
+use super::kernels::{dispatch, gemm_ab, View, ViewMut};
 use super::linear::Linear;
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
 
@@ -163,15 +163,13 @@ impl KindEmbedding {
                 ViewMut::new(ek, rows.len(), d),
             );
             // Bias, relu and the scatter in one pass; `ek` keeps relu(·) for backward's mask.
-            let bias = table.bias();
-            for (r, &m) in rows.iter().enumerate() {
-                let o = out_row(m) * d;
-                let dst = &mut out[o..o + d];
-                for ((e, y), &b) in ek[r * d..(r + 1) * d].iter_mut().zip(dst).zip(bias) {
-                    *e = (*e + b).max(0.0);
-                    *y = *e;
-                }
-            }
+            dispatch(BiasReluScatter {
+                rows,
+                e: ek,
+                bias: table.bias(),
+                out: &mut *out,
+                out_row: &out_row,
+            });
         }
     }
 
@@ -227,6 +225,39 @@ impl KindEmbedding {
                     dx.row_mut(m)
                         .copy_from_slice(&dxk[r * d_in..(r + 1) * d_in]);
                 }
+            }
+        }
+    }
+}
+
+/// `e_r ← relu(e_r + b)`, copied into row `out_row(rows[r])` of `out`, for every row r of
+/// `e` (rows.len(), d). Element-wise, so every instruction set gives the same bits; a struct
+/// so [`dispatch`] compiles it for wide SIMD (the baseline build has SSE2 only, and this loop
+/// touches every entity token three times per update).
+struct BiasReluScatter<'a, F> {
+    rows: &'a [usize],
+    e: &'a mut [f32],
+    bias: &'a [f32],
+    out: &'a mut [f32],
+    out_row: &'a F,
+}
+
+impl<F: Fn(usize) -> usize> pulp::WithSimd for BiasReluScatter<'_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let d = self.bias.len();
+        for (r, &m) in self.rows.iter().enumerate() {
+            let o = (self.out_row)(m) * d;
+            let dst = &mut self.out[o..o + d];
+            for ((e, y), &b) in self.e[r * d..(r + 1) * d]
+                .iter_mut()
+                .zip(dst)
+                .zip(self.bias)
+            {
+                *e = (*e + b).max(0.0);
+                *y = *e;
             }
         }
     }

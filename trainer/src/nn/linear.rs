@@ -13,7 +13,7 @@
 
 use rand::Rng;
 
-use super::kernels::{add_col_sums, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
+use super::kernels::{add_col_sums, dispatch, gemm_ab, gemm_abt, gemm_atb, View, ViewMut};
 use super::params::{ParamError, Parameters};
 
 /// A fully connected layer owning its weights.
@@ -124,11 +124,7 @@ impl Linear {
     /// saves two sweeps over large activations.
     pub fn forward_relu_into(&self, x: View<'_>, mut y: ViewMut<'_>) {
         self.forward_unbiased_into(x, y.rb());
-        for i in 0..y.rows() {
-            for (v, &b) in y.row_mut(i).iter_mut().zip(&self.b) {
-                *v = (*v + b).max(0.0);
-            }
-        }
+        dispatch(BiasRelu { y, b: &self.b });
     }
 
     /// `y = x Wᵀ` (the caller adds the bias).
@@ -155,6 +151,27 @@ impl Linear {
     /// `dx (+)= dy W`; `add` accumulates into `dx` instead of overwriting it.
     pub fn backward_input_into(&self, dy: View<'_>, dx: ViewMut<'_>, add: bool) {
         gemm_ab(dx, add, dy, self.weight());
+    }
+}
+
+/// `y ← relu(y + b)` row by row. Element-wise, so every instruction set gives the same bits;
+/// a struct so [`dispatch`] compiles it for wide SIMD (the baseline build has SSE2 only).
+struct BiasRelu<'a> {
+    y: ViewMut<'a>,
+    b: &'a [f32],
+}
+
+impl pulp::WithSimd for BiasRelu<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let BiasRelu { mut y, b } = self;
+        for i in 0..y.rows() {
+            for (v, &b) in y.row_mut(i).iter_mut().zip(b) {
+                *v = (*v + b).max(0.0);
+            }
+        }
     }
 }
 

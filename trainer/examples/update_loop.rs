@@ -1,0 +1,100 @@
+//! A fixed number of QMIX updates on the `qmix_update` bench's workload (teacher network,
+//! 32 episodes × 100 steps × 8 UAVs, 12 entities each), for counting instructions rather
+//! than timing: on a shared machine `valgrind --tool=callgrind` (or
+//! `perf stat -e instructions:u`) over K and 2K updates, difference / K, is the cost of one
+//! update without the setup. Prints the last update's statistics so a change that alters
+//! the results shows up.
+//!
+//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes]`
+//!
+//! One warm-up update (which grows the learner's buffers) runs before the counted ones, in
+//! [`counted_updates`], so `valgrind --tool=callgrind --collect-atstart=no
+//! --toggle-collect='*counted_updates*'` counts only the steady-state updates in one run.
+
+use dsrnet_runtime::{EntityKind, Features, D_ENT};
+use dsrnet_trainer::config::TrainConfig;
+use dsrnet_trainer::learner::{Learner, UpdateStats};
+use dsrnet_trainer::nn::ParametersExt;
+use dsrnet_trainer::replay::Episode;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const STEPS: usize = 100;
+const ENTITIES: usize = 12;
+
+/// The bench's synthetic episode: random features, states, actions and rewards.
+fn episode(rng: &mut ChaCha8Rng, n_uavs: usize) -> Episode {
+    let d_u = dsrnet_sim::GLOBAL_STATE_DIM;
+    let mut ep = Episode::new(n_uavs, d_u);
+    for t in 0..=STEPS {
+        let feats: Vec<Features> = (0..n_uavs)
+            .map(|_| {
+                let mut f = Features::default();
+                f.own
+                    .iter_mut()
+                    .for_each(|x| *x = rng.random_range(-1.0..1.0));
+                f.n_entities = ENTITIES;
+                for j in 0..ENTITIES {
+                    f.entities[j] = [0.0; D_ENT].map(|_| rng.random_range(-1.0..1.0));
+                    f.kinds[j] = if j % 2 == 0 {
+                        EntityKind::Uav
+                    } else {
+                        EntityKind::Obstacle
+                    };
+                }
+                f
+            })
+            .collect();
+        let global: Vec<f32> = (0..n_uavs * d_u)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        ep.push_frame(&feats, &global, &vec![true; n_uavs]);
+        if t < STEPS {
+            let actions: Vec<u8> = (0..n_uavs).map(|_| rng.random_range(0..9u8)).collect();
+            let r: Vec<f32> = (0..n_uavs).map(|_| rng.random_range(-0.1..0.1)).collect();
+            ep.push_step(&actions, r.iter().sum::<f32>() / n_uavs as f32, &r, false);
+        }
+    }
+    ep
+}
+
+/// `updates` learner updates on `episodes`, each printing its statistics. Not inlined, so
+/// callgrind can toggle its collection on this function's name.
+#[inline(never)]
+fn counted_updates(learner: &mut Learner, episodes: &[Episode], updates: usize) {
+    for _ in 0..updates {
+        print_stats(learner.update(episodes.iter().collect()));
+    }
+}
+
+fn print_stats(stats: UpdateStats) {
+    println!(
+        "loss {:.9e} grad_norm {:.9e} q {:.9e}",
+        stats.loss_td, stats.grad_norm, stats.q_taken_mean
+    );
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let updates: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(2);
+    let n_uavs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(8);
+    let n_episodes: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let episodes: Vec<Episode> = (0..n_episodes).map(|_| episode(&mut rng, n_uavs)).collect();
+    let cfg = TrainConfig {
+        n_uavs,
+        ..TrainConfig::default()
+    };
+    let mut learner = Learner::init(&cfg, &mut rng).expect("the default config builds");
+    print_stats(learner.update(episodes.iter().collect()));
+    counted_updates(&mut learner, &episodes, updates);
+    // FNV-1a over the weights' bits: equal only if every weight is bit-identical.
+    let hash = learner
+        .agent
+        .flatten()
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, w| {
+            (h ^ u64::from(w.to_bits())).wrapping_mul(0x0100_0000_01b3)
+        });
+    println!("agent weights fnv1a {hash:016x}");
+}
