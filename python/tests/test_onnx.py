@@ -133,13 +133,15 @@ def test_q_values_match_the_runtime_on_random_observations(model_path: Path) -> 
         assert q_onnx.shape == (b, policy.n_actions)
         diff = np.abs(q_onnx - q_rust)
         worst_abs = max(worst_abs, float(diff.max()))
-        # Crowded random scenes reach |Q| ~ 15 (flown episodes stay below ~6), where 1e-5 is
-        # ten float32 ulps and two summation orders can differ by more: beyond |Q| = 1 the
-        # tolerance scales with |Q|.
-        worst_scaled = max(worst_scaled, float((diff / np.maximum(1.0, np.abs(q_rust))).max()))
+        # Crowded random scenes reach |Q| ~ 70 for the teacher (flown episodes stay below ~6).
+        # Two summation orders differ in proportion to the activations' size, not to the one
+        # Q-value: a Q near 0 can be the difference of large terms. The row's largest |Q|
+        # tracks that size, so beyond 1 the tolerance scales with it.
+        scale = np.maximum(1.0, np.abs(q_rust).max(axis=1, keepdims=True))
+        worst_scaled = max(worst_scaled, float((diff / scale).max()))
     print(
         f"{model_path.name}: random observations: max |q_onnx - q_runtime| = {worst_abs:.2e}, "
-        f"max of it / max(1, |q|) = {worst_scaled:.2e}"
+        f"max of it / max(1, max_a |q_a|) = {worst_scaled:.2e}"
     )
     assert worst_scaled <= TOLERANCE
 
