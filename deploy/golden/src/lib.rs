@@ -348,7 +348,11 @@ mod tests {
             "/../../models/archive/pathway-v1-n16/student.dsr"
         );
         let bytes = std::fs::read(path).unwrap();
-        assert_eq!(bytes_fnv1a(&bytes), 0x419f_44d4, "{path} is not the pinned file");
+        assert_eq!(
+            bytes_fnv1a(&bytes),
+            0x419f_44d4,
+            "{path} is not the pinned file"
+        );
         let lines = decision_lines(&load(&bytes).unwrap());
         let fnv = lines.bytes().fold(0x811C_9DC5u32, |h, b| {
             (h ^ u32::from(b)).wrapping_mul(0x0100_0193)
