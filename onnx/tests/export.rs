@@ -344,9 +344,9 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 #[test]
-fn shipped_models_export_as_before_per_kind_export_existed() {
-    // Graph length and fingerprint of `dsrnet export-onnx` on each shipped model, built from
-    // main before per-kind export (commit f70876c). Everything else in the file is checked
+fn shared_models_export_as_before_per_kind_export_existed() {
+    // Graph length and fingerprint of `dsrnet export-onnx` on each model shipped until the
+    // N = 32 release (now archived), built from main before per-kind export (commit f70876c). Everything else in the file is checked
     // field by field, so a version bump (producer_version) does not break this test.
     for (name, graph_len, graph_fnv, description) in [
         (
@@ -363,7 +363,7 @@ fn shipped_models_export_as_before_per_kind_export_existed() {
         ),
     ] {
         let path = format!(
-            "{}/../models/pathway-v1/{name}.dsr",
+            "{}/../models/archive/pathway-v1-n16/{name}.dsr",
             env!("CARGO_MANIFEST_DIR")
         );
         let dsr = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
