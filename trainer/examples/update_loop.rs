@@ -11,52 +11,16 @@
 //! [`counted_updates`], so `valgrind --tool=callgrind --collect-atstart=no
 //! --toggle-collect='*counted_updates*'` counts only the steady-state updates in one run.
 
-use dsrnet_runtime::{EntityKind, Features, D_ENT};
+use dsrnet_sim::GLOBAL_STATE_DIM;
 use dsrnet_trainer::config::TrainConfig;
 use dsrnet_trainer::learner::{Learner, UpdateStats};
 use dsrnet_trainer::nn::ParametersExt;
 use dsrnet_trainer::replay::Episode;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 const STEPS: usize = 100;
 const ENTITIES: usize = 12;
-
-/// The bench's synthetic episode: random features, states, actions and rewards.
-fn episode(rng: &mut ChaCha8Rng, n_uavs: usize) -> Episode {
-    let d_u = dsrnet_sim::GLOBAL_STATE_DIM;
-    let mut ep = Episode::new(n_uavs, d_u);
-    for t in 0..=STEPS {
-        let feats: Vec<Features> = (0..n_uavs)
-            .map(|_| {
-                let mut f = Features::default();
-                f.own
-                    .iter_mut()
-                    .for_each(|x| *x = rng.random_range(-1.0..1.0));
-                f.n_entities = ENTITIES;
-                for j in 0..ENTITIES {
-                    f.entities[j] = [0.0; D_ENT].map(|_| rng.random_range(-1.0..1.0));
-                    f.kinds[j] = if j % 2 == 0 {
-                        EntityKind::Uav
-                    } else {
-                        EntityKind::Obstacle
-                    };
-                }
-                f
-            })
-            .collect();
-        let global: Vec<f32> = (0..n_uavs * d_u)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect();
-        ep.push_frame(&feats, &global, &vec![true; n_uavs]);
-        if t < STEPS {
-            let actions: Vec<u8> = (0..n_uavs).map(|_| rng.random_range(0..9u8)).collect();
-            let r: Vec<f32> = (0..n_uavs).map(|_| rng.random_range(-0.1..0.1)).collect();
-            ep.push_step(&actions, r.iter().sum::<f32>() / n_uavs as f32, &r, false);
-        }
-    }
-    ep
-}
 
 /// `updates` learner updates on `episodes`, each printing its statistics. Not inlined, so
 /// callgrind can toggle its collection on this function's name.
@@ -80,7 +44,9 @@ fn main() {
     let n_uavs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(8);
     let n_episodes: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let episodes: Vec<Episode> = (0..n_episodes).map(|_| episode(&mut rng, n_uavs)).collect();
+    let episodes: Vec<Episode> = (0..n_episodes)
+        .map(|_| Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, STEPS, ENTITIES))
+        .collect();
     let cfg = TrainConfig {
         n_uavs,
         ..TrainConfig::default()

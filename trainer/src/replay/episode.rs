@@ -44,6 +44,51 @@ pub struct Episode {
 }
 
 impl Episode {
+    /// A random episode of `steps` steps in which every agent stays alive and senses
+    /// `entities` entities (alternately UAVs and obstacles): features, global states and
+    /// rewards uniform in ±1 (rewards ±0.1), actions uniform over action set 1. The workload
+    /// of the `qmix_update` bench and the `update_loop` example, one definition so both
+    /// measure the same update.
+    pub fn synthetic(
+        rng: &mut impl rand::Rng,
+        n_agents: usize,
+        d_global: usize,
+        steps: usize,
+        entities: usize,
+    ) -> Self {
+        let mut ep = Episode::new(n_agents, d_global);
+        for t in 0..=steps {
+            let feats: Vec<Features> = (0..n_agents)
+                .map(|_| {
+                    let mut f = Features::default();
+                    f.own
+                        .iter_mut()
+                        .for_each(|x| *x = rng.random_range(-1.0..1.0));
+                    f.n_entities = entities;
+                    for j in 0..entities {
+                        f.entities[j] = [0.0; D_ENT].map(|_| rng.random_range(-1.0..1.0));
+                        f.kinds[j] = if j % 2 == 0 {
+                            EntityKind::Uav
+                        } else {
+                            EntityKind::Obstacle
+                        };
+                    }
+                    f
+                })
+                .collect();
+            let global: Vec<f32> = (0..n_agents * d_global)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect();
+            ep.push_frame(&feats, &global, &vec![true; n_agents]);
+            if t < steps {
+                let actions: Vec<u8> = (0..n_agents).map(|_| rng.random_range(0..9u8)).collect();
+                let r: Vec<f32> = (0..n_agents).map(|_| rng.random_range(-0.1..0.1)).collect();
+                ep.push_step(&actions, r.iter().sum::<f32>() / n_agents as f32, &r, false);
+            }
+        }
+        ep
+    }
+
     /// An empty episode for `n_agents` agents with `d_global`-wide global states.
     pub fn new(n_agents: usize, d_global: usize) -> Self {
         Episode {
