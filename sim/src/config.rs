@@ -10,9 +10,12 @@ use crate::error::SimError;
 /// Per UAV that is flying at the start of a step:
 /// `r_i = progress_per_m · (d_before − d_after) + arrival_bonus · [arrived]
 ///        − crash_penalty · [crashed] − time_penalty_per_step
-///        − proximity_penalty · max(0, 1 − gap / proximity_range_m)`
-/// where `d` is the centre distance to the goal and `gap` the surface gap to the nearest other
-/// UAV at the end of the step (no proximity term for a UAV that crashed). The team reward is
+///        − proximity_penalty · max(0, 1 − gap / proximity_range_m)
+///        − obstacle_proximity_penalty · max(0, 1 − gap_obs / obstacle_proximity_range_m)`
+/// where `d` is the centre distance to the goal, `gap` the surface gap to the nearest other
+/// UAV at the end of the step (no proximity term for a UAV that crashed), and `gap_obs` the
+/// surface gap of a UAV still flying to the nearest obstacle surface: a wall, the floor, the
+/// ceiling, a pillar or a ball (no term for a UAV that crashed or arrived). The team reward is
 /// `Σ r_i / N` with `N` the swarm size, so its scale does not grow with the swarm.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RewardConfig {
@@ -28,6 +31,14 @@ pub struct RewardConfig {
     pub proximity_penalty: f32,
     /// Surface gap (metres) beyond which the proximity penalty is 0. Default 1.0 m.
     pub proximity_range_m: f32,
+    /// Penalty at contact with an obstacle surface (walls, floor and ceiling included),
+    /// tapering linearly to 0 at `obstacle_proximity_range_m`: shaping for training. Default 0
+    /// (off, as in every shipped policy's training before it was measured).
+    pub obstacle_proximity_penalty: f32,
+    /// Surface gap (metres) beyond which the obstacle proximity penalty is 0. Default 0.5 m,
+    /// the braking distance from `pathway-v1`'s full speed (2²/(2 · 4) m): nearer than that, a
+    /// UAV flying at a surface can no longer stop before it.
+    pub obstacle_proximity_range_m: f32,
 }
 
 impl Default for RewardConfig {
@@ -39,7 +50,32 @@ impl Default for RewardConfig {
             time_penalty_per_step: 0.01,
             proximity_penalty: 0.1,
             proximity_range_m: 1.0,
+            obstacle_proximity_penalty: 0.0,
+            obstacle_proximity_range_m: 0.5,
         }
+    }
+}
+
+impl RewardConfig {
+    /// Checks the shaping terms: penalties finite and ≥ 0, ranges finite and ≥ 0 (a range of
+    /// 0 turns its term off).
+    // Negated comparisons are deliberate: a NaN must fail every check.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn validate(&self) -> Result<(), SimError> {
+        let ok = |v: f32| v.is_finite() && v >= 0.0;
+        if !ok(self.obstacle_proximity_penalty) || !ok(self.obstacle_proximity_range_m) {
+            return Err(SimError::InvalidConfig {
+                field: "obstacle_proximity_penalty / obstacle_proximity_range_m",
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        if !ok(self.proximity_penalty) || !ok(self.proximity_range_m) {
+            return Err(SimError::InvalidConfig {
+                field: "proximity_penalty / proximity_range_m",
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -319,6 +355,7 @@ impl ScenarioConfig {
         if self.placement_attempts == 0 {
             return bad("placement_attempts", "must be positive");
         }
+        self.reward.validate()?;
         self.robustness.validate()
     }
 }

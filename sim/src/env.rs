@@ -13,7 +13,7 @@
 //! assert!(steps < 400);
 //! ```
 
-use dsrnet_runtime::{Action, Entity, Observation, OwnState};
+use dsrnet_runtime::{Action, Entity, EntityKind, Observation, OwnState};
 
 use crate::collide::{self, CollideScratch, Contact, Start};
 use crate::config::ScenarioConfig;
@@ -540,9 +540,36 @@ impl Env {
                     e.reward -= w.proximity_penalty * (1.0 - gap.max(0.0) / w.proximity_range_m);
                 }
             }
+            // A UAV that arrived has no sensed entities left; one that crashed paid already.
+            let range = w.obstacle_proximity_range_m;
+            if self.alive[i] && w.obstacle_proximity_penalty > 0.0 && range > 0.0 {
+                let gap = self.obstacle_gap_m(i);
+                if gap < range {
+                    e.reward -= w.obstacle_proximity_penalty * (1.0 - gap.max(0.0) / range);
+                }
+            }
             total += e.reward;
         }
         total / self.n as f32
+    }
+
+    /// Surface gap of flying UAV `i` to the nearest obstacle surface, metres: the nearest of
+    /// the corridor's six faces and of its sensed pillars and balls (exact sensing, not the
+    /// scenario's faults). Sensing reaches 5 m in `pathway-v1`, far beyond any shaping range,
+    /// so the nearest obstacle within the range is always among those sensed.
+    pub fn obstacle_gap_m(&self, i: usize) -> f32 {
+        let r = self.config.uav_radius_m;
+        let walls = self
+            .own_state(i)
+            .wall_clearance_m
+            .iter()
+            .fold(f32::INFINITY, |m, c| m.min(c - r));
+        self.sensed
+            .of(i)
+            .iter()
+            .filter(|e| e.kind != EntityKind::Uav)
+            .map(|e| norm(e.rel_pos_m) - e.radius_m - r)
+            .fold(walls, f32::min)
     }
 
     /// Refills every flying UAV's sensed entities and lowers the minimum separation by them.

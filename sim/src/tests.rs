@@ -467,3 +467,69 @@ fn steps_match_a_brute_force_recomputation() {
         "{steps} steps, {uav_contacts} contacts"
     );
 }
+
+/// The obstacle proximity term, recomputed by brute force: the nearest of the six faces and of
+/// every pillar and ball (the brute-force sensing reference), for each UAV still flying.
+#[test]
+fn the_obstacle_proximity_term_matches_a_brute_force_recomputation() {
+    let plain = ScenarioConfig::pathway_v1();
+    let mut shaped = plain.clone();
+    shaped.reward.obstacle_proximity_penalty = 0.3;
+    shaped.reward.obstacle_proximity_range_m = 0.8;
+    let n = 16;
+    let (mut a, mut b) = (
+        Env::new(plain, n).unwrap(),
+        Env::new(shaped.clone(), n).unwrap(),
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut near, mut crashes) = (0, 0);
+    for seed in 0..4 {
+        a.reset(seed);
+        b.reset(seed);
+        while !a.is_done() {
+            let acts = random_actions(&mut rng, n);
+            let out_a = a.step(&acts);
+            let out_b = b.step(&acts);
+            for i in 0..n {
+                let (ea, eb) = (out_a.events[i], out_b.events[i]);
+                assert_eq!((ea.crashed(), ea.arrived), (eb.crashed(), eb.arrived));
+                crashes += usize::from(ea.obstacle_collision);
+                let mut want = ea.reward;
+                if b.alive()[i] {
+                    let r = shaped.uav_radius_m;
+                    let own = b.own_state(i);
+                    let gap = b
+                        .sensed_entities_brute_force(i)
+                        .iter()
+                        .filter(|e| e.kind != dsrnet_runtime::EntityKind::Uav)
+                        .map(|e| norm(e.rel_pos_m) - e.radius_m - r)
+                        .chain(own.wall_clearance_m.iter().map(|c| c - r))
+                        .fold(f32::INFINITY, f32::min);
+                    assert_eq!(gap.to_bits(), b.obstacle_gap_m(i).to_bits());
+                    if gap < 0.8 {
+                        near += 1;
+                        want -= 0.3 * (1.0 - gap.max(0.0) / 0.8);
+                    }
+                }
+                assert_eq!(eb.reward.to_bits(), want.to_bits(), "seed {seed} uav {i}");
+            }
+            assert_eq!(a.positions(), b.positions(), "shaping never moves a UAV");
+        }
+    }
+    assert!(
+        near > 100 && crashes > 5,
+        "{near} shaped steps, {crashes} crashes"
+    );
+}
+
+#[test]
+fn a_nan_or_negative_shaping_term_is_rejected() {
+    for bad in [f32::NAN, -0.1, f32::INFINITY] {
+        let mut c = ScenarioConfig::pathway_v1();
+        c.reward.obstacle_proximity_penalty = bad;
+        assert!(Env::new(c, 4).is_err(), "penalty {bad}");
+        let mut c = ScenarioConfig::pathway_v1();
+        c.reward.obstacle_proximity_range_m = bad;
+        assert!(Env::new(c, 4).is_err(), "range {bad}");
+    }
+}

@@ -119,6 +119,18 @@ impl Default for MixerNetConfig {
     }
 }
 
+/// A per-step penalty for flying near an obstacle surface (walls, floor, ceiling, pillars,
+/// balls): `penalty · max(0, 1 − gap / range_m)` for each UAV still flying, the sim's
+/// `obstacle_proximity_*` reward terms (`docs/TRAINING.md`, "Obstacle proximity shaping").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleProximity {
+    /// Penalty at contact, per step (the UAV proximity term's is 0.1; a crash costs 10).
+    pub penalty: f32,
+    /// Surface gap at which the penalty reaches 0, metres.
+    pub range_m: f32,
+}
+
 /// One training run's complete configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -256,6 +268,10 @@ pub struct TrainConfig {
     pub checkpoint_every_steps: u64,
     /// Step limit of an episode (default 400, pathway-v1's limit).
     pub max_episode_steps: u32,
+    /// Shaping against obstacle proximity in the training env's reward (default none: the
+    /// scenario's reward). Evaluations never read rewards, so it changes only what is learned.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacle_proximity: Option<ObstacleProximity>,
     /// Store the replay buffer in checkpoints, so a resumed run is bit-identical to an
     /// uninterrupted one (default true; false makes checkpoints small but resumes refill
     /// replay from scratch).
@@ -303,6 +319,7 @@ impl Default for TrainConfig {
             seed: 0,
             checkpoint_every_steps: 50_000,
             max_episode_steps: 400,
+            obstacle_proximity: None,
             checkpoint_replay: true,
         }
     }
@@ -427,6 +444,16 @@ impl TrainConfig {
                 "anchor_l2 {} must be finite and non-negative",
                 self.anchor_l2
             ));
+        }
+        if let Some(o) = self.obstacle_proximity {
+            let ok = |v: f32| v.is_finite() && v >= 0.0;
+            if !ok(o.penalty) || !ok(o.range_m) || o.range_m == 0.0 {
+                return bad(format!(
+                    "obstacle_proximity: penalty {} must be finite and ≥ 0 and range_m {} \
+                     finite and > 0",
+                    o.penalty, o.range_m
+                ));
+            }
         }
         if !(self.agent_td_weight >= 0.0 && self.agent_td_weight.is_finite()) {
             return bad(format!(
@@ -625,5 +652,44 @@ mod tests {
             ..TrainConfig::default()
         };
         assert_eq!(cfg.run_name(), "pathway-v1__teacher4__0");
+    }
+
+    #[test]
+    fn obstacle_proximity_shaping_reaches_the_training_env_only() {
+        let cfg =
+            TrainConfig::from_toml_str("[obstacle_proximity]\npenalty = 0.1\nrange_m = 0.5\n")
+                .unwrap();
+        let world = crate::env::training_scenario_config(&cfg);
+        assert_eq!(
+            (
+                world.reward.obstacle_proximity_penalty,
+                world.reward.obstacle_proximity_range_m
+            ),
+            (0.1, 0.5)
+        );
+        // Evaluations run the scenario as it is.
+        let eval = crate::env::scenario_config(cfg.scenario, cfg.max_episode_steps);
+        assert_eq!(eval.reward.obstacle_proximity_penalty, 0.0);
+        // The stored config round-trips, and a run without shaping stores nothing new.
+        let back = TrainConfig::from_toml_str(&cfg.to_toml_string()).unwrap();
+        assert_eq!(back, cfg);
+        assert!(!TrainConfig::default()
+            .to_toml_string()
+            .contains("obstacle_proximity"));
+        for bad in [
+            "penalty = -1.0\nrange_m = 0.5",
+            "penalty = 0.1\nrange_m = 0.0",
+            "penalty = nan\nrange_m = 0.5",
+            "penalty = 0.1",
+            "penalty = 0.1\nrange_m = 0.5\nrange = 1.0",
+        ] {
+            let t = format!("[obstacle_proximity]\n{bad}\n");
+            assert!(
+                TrainConfig::from_toml_str(&t)
+                    .and_then(|c| c.validate())
+                    .is_err(),
+                "{bad}"
+            );
+        }
     }
 }

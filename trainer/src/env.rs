@@ -19,7 +19,17 @@ pub fn make_env(cfg: &TrainConfig) -> Result<Env, SimError> {
 /// A fresh env for `cfg`'s scenario and step limit at `n_uavs` UAVs (one of a run's
 /// `n_uavs_choices`).
 pub fn make_env_at(cfg: &TrainConfig, n_uavs: usize) -> Result<Env, SimError> {
-    Env::new(scenario_config(cfg.scenario, cfg.max_episode_steps), n_uavs)
+    Env::new(training_scenario_config(cfg), n_uavs)
+}
+
+/// The world a run trains in: its scenario and step limit, with the run's reward shaping.
+pub fn training_scenario_config(cfg: &TrainConfig) -> ScenarioConfig {
+    let mut world = scenario_config(cfg.scenario, cfg.max_episode_steps);
+    if let Some(o) = cfg.obstacle_proximity {
+        world.reward.obstacle_proximity_penalty = o.penalty;
+        world.reward.obstacle_proximity_range_m = o.range_m;
+    }
+    world
 }
 
 /// First seed of the validation worlds that in-training greedy evaluation uses: below every
