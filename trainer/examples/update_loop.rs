@@ -5,7 +5,10 @@
 //! update without the setup. Prints the last update's statistics so a change that alters
 //! the results shows up.
 //!
-//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes]`
+//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes] [steps]`
+//!
+//! `steps` (default 100, the bench's whole episodes) set to 8 gives a training run's batch:
+//! 32 chunks of `chunk_steps = 8`.
 //!
 //! One warm-up update (which grows the learner's buffers) runs before the counted ones, in
 //! [`counted_updates`], so `valgrind --tool=callgrind --collect-atstart=no
@@ -19,6 +22,7 @@ use dsrnet_trainer::replay::Episode;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+/// Steps per episode unless given.
 const STEPS: usize = 100;
 const ENTITIES: usize = 12;
 
@@ -43,9 +47,10 @@ fn main() {
     let updates: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(2);
     let n_uavs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(8);
     let n_episodes: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
+    let steps: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(STEPS);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let episodes: Vec<Episode> = (0..n_episodes)
-        .map(|_| Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, STEPS, ENTITIES))
+        .map(|_| Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, steps, ENTITIES))
         .collect();
     let cfg = TrainConfig {
         n_uavs,

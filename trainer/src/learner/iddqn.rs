@@ -36,7 +36,7 @@ pub(super) fn loss_and_grads(
     //    action, and at t+1 for the double-Q argmax.
     let q = agent.forward_into(&batch.inputs, online);
     // 3. Target forward on the same rows (targets are constants: no backward through it).
-    let q_target = target_agent.q_values_into(&batch.inputs, target);
+    let q_target = target_agent.q_values_into(&batch.next_inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
     let (errors, q_sum, y_sum) =
@@ -63,7 +63,8 @@ pub(super) fn loss_and_grads(
 
 /// Each alive (episode, step, agent)'s Double-DQN error on its own reward, in batch order:
 /// `(index into q of the taken action, δ = q − y)`, plus the sums of the taken q and of y;
-/// `q` and `q_target` are (rows, `n_actions`).
+/// `q` is (rows, `n_actions`) over `batch.inputs`, `q_target` the same over
+/// `batch.next_inputs`.
 /// Each agent's steps while alive form one n-step sequence (an agent never comes back once
 /// it has left). IDDQN's loss, and QMIX's optional per-agent term.
 pub(super) fn per_agent_td_errors(
@@ -91,7 +92,8 @@ pub(super) fn per_agent_td_errors(
                 let next = batch.row(b, t + 1, i);
                 // Double Q: the online network picks, the target network evaluates.
                 boot.push(next.map_or(0.0, |rn| {
-                    q_target[rn * a + argmax(&q[rn * a..(rn + 1) * a])]
+                    let tn = rn - batch.frame0_rows_through(b);
+                    q_target[tn * a + argmax(&q[rn * a..(rn + 1) * a])]
                 }));
                 cut.push(next.is_none());
                 rewards.push(ep.agent_reward(t, i));

@@ -82,8 +82,9 @@ pub(super) fn loss_and_grads(
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent) row.
     let q = agent.forward_into(&batch.inputs, online);
-    // 3. Target forward on the same rows; its outputs are constants.
-    let q_target = target_agent.q_values_into(&batch.inputs, target);
+    // 3. Target forward on the rows of frames ≥ 1 (it is only read at t + 1); its outputs
+    //    are constants.
+    let q_target = target_agent.q_values_into(&batch.next_inputs, target);
 
     // 4. Gather per transition: chosen-action q and state at t; double-Q values and state at
     //    t+1. Dead agents get q = 0 and alive = false, so the mixer ignores them.
@@ -119,7 +120,8 @@ pub(super) fn loss_and_grads(
                         // Double Q: the online network picks the action…
                         let a_star = argmax(&q[rn * a..(rn + 1) * a]);
                         // …the target network evaluates it.
-                        next.q.push(q_target[rn * a + a_star]);
+                        let tn = rn - batch.frame0_rows_through(b);
+                        next.q.push(q_target[tn * a + a_star]);
                         next.u.extend_from_slice(ep.global_state(t + 1, i));
                         next.alive.push(true);
                     }

@@ -127,6 +127,25 @@ impl AgentBatch {
         self.mask.extend_from_slice(&other.mask);
     }
 
+    /// Appends rows `rows` of `other`, which must have this batch's padding (the rows keep
+    /// their padded layout, so a network computes on them exactly what it computes on them
+    /// in `other`).
+    ///
+    /// # Panics
+    /// When the paddings differ or `rows` is out of `other`'s range.
+    pub fn extend_rows(&mut self, other: &AgentBatch, rows: core::ops::Range<usize>) {
+        assert_eq!(self.k_pad, other.k_pad, "rows keep their padding");
+        assert!(rows.end <= other.n_agents, "rows within the batch");
+        let k = self.k_pad;
+        let (a, b) = (rows.start, rows.end);
+        self.own.extend_from_slice(&other.own[a * D_OWN..b * D_OWN]);
+        self.entities
+            .extend_from_slice(&other.entities[a * k * D_ENT..b * k * D_ENT]);
+        self.kinds.extend_from_slice(&other.kinds[a * k..b * k]);
+        self.mask.extend_from_slice(&other.mask[a * k..b * k]);
+        self.n_agents += b - a;
+    }
+
     /// Number of agents B.
     pub fn n_agents(&self) -> usize {
         self.n_agents
