@@ -55,6 +55,27 @@ fn train_export_inspect_through_the_binary() {
         "--quiet",
     ]);
     assert!(said.starts_with("trained "), "{said}");
+    // A resume continues the stored run to its stored budget (here already reached), not to
+    // the default config's 500k env steps.
+    let resumed = dsrnet(&["train", "--resume", "--out", path(&run), "--quiet"]);
+    let steps = |s: &str| s.split(' ').nth(1).unwrap().to_owned();
+    assert_eq!(steps(&resumed), steps(&said), "{resumed}");
+    let refused = Command::new(env!("CARGO_BIN_EXE_dsrnet"))
+        .args([
+            "train",
+            "--resume",
+            "--out",
+            path(&run),
+            "--config",
+            path(&cfg),
+        ])
+        .output()
+        .unwrap();
+    let why = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && why.contains("--config would not apply"),
+        "{why}"
+    );
     let again = dir.path().join("again.dsr");
     dsrnet(&[
         "export",

@@ -6,7 +6,7 @@ use anyhow::Context;
 
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::{LearnerKind, TrainConfig};
-use dsrnet_trainer::train::{train, transfer, TrainOptions, TrainSummary};
+use dsrnet_trainer::train::{resume, train, transfer, TrainOptions, TrainSummary};
 
 use super::progress::{Bar, TRAIN_TEMPLATE};
 
@@ -33,7 +33,9 @@ pub struct TrainArgs {
     /// Run directory; default `runs/{scenario}__{exp}__{seed}`.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Continue the run in --out from its checkpoint (its stored config wins, except --steps).
+    /// Continue the run in --out from its checkpoint, as it was configured: its stored config
+    /// and step budget (--steps sets another budget; --config, --uavs, --seed and --learner
+    /// are refused, since they would not apply).
     #[arg(long)]
     pub resume: bool,
     /// Hide the progress bar.
@@ -57,6 +59,9 @@ pub struct TransferArgs {
 
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
+    if args.resume {
+        return run_resume(args);
+    }
     let cfg = match &args.config {
         Some(p) => TrainConfig::from_toml_file(p)
             .with_context(|| format!("reading config {}", p.display()))?,
@@ -65,6 +70,29 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     let (cfg, opts) = resolve(args, cfg)?;
     let bar = Bar::new(!args.quiet, TRAIN_TEMPLATE);
     let summary = train(cfg, &opts, args.steps, &bar)?;
+    report(&summary);
+    Ok(())
+}
+
+/// Runs `train --resume`: the stored run continues; only its budget may change.
+fn run_resume(args: &TrainArgs) -> anyhow::Result<()> {
+    let ignored = [
+        ("--config", args.config.is_some()),
+        ("--uavs", args.uavs.is_some()),
+        ("--seed", args.seed.is_some()),
+        ("--learner", args.learner.is_some()),
+    ];
+    if let Some((flag, _)) = ignored.iter().find(|(_, given)| *given) {
+        anyhow::bail!(
+            "--resume continues the stored run as it was configured; {flag} would not apply \
+             (only --steps changes the run: its step budget)"
+        );
+    }
+    let Some(out) = &args.out else {
+        anyhow::bail!("--resume needs --out <run directory> (the one holding checkpoint.bin)");
+    };
+    let bar = Bar::new(!args.quiet, TRAIN_TEMPLATE);
+    let summary = resume(out, args.steps, &bar)?;
     report(&summary);
     Ok(())
 }

@@ -220,6 +220,28 @@ pub fn train(
     run_to_end(state, opts, progress)
 }
 
+/// Continues the run in `out_dir` from its checkpoint exactly as it was configured: the
+/// stored config, and its step budget unless `total_env_steps_override` gives another.
+/// Bit-identical to the uninterrupted run when the checkpoint holds the replay. (A caller
+/// that holds the run's config, as the pipeline does, can also pass it to [`train`] with
+/// `resume`: its budget then wins.) `progress` as in [`train`].
+pub fn resume(
+    out_dir: &Path,
+    total_env_steps_override: Option<u64>,
+    progress: &dyn Progress,
+) -> anyhow::Result<TrainSummary> {
+    let ck_path = out_dir.join(CHECKPOINT_FILE);
+    let ck = Checkpoint::load(&ck_path)
+        .with_context(|| format!("loading checkpoint {}", ck_path.display()))?;
+    let state = TrainState::from_checkpoint(&ck, total_env_steps_override)?;
+    drop(ck);
+    let opts = TrainOptions {
+        out_dir: out_dir.to_path_buf(),
+        resume: true,
+    };
+    run_to_end(state, &opts, progress)
+}
+
 /// Transfer: a fresh run of `cfg` (typically at a larger swarm size) whose agent and mixer
 /// start from the online weights stored in the checkpoint at `from`.
 ///

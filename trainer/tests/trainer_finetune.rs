@@ -8,7 +8,7 @@ mod common;
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::{LearnerKind, TrainConfig};
 use dsrnet_trainer::progress::Silent;
-use dsrnet_trainer::train::{train, transfer, TrainOptions, CHECKPOINT_FILE};
+use dsrnet_trainer::train::{resume, train, transfer, TrainOptions, CHECKPOINT_FILE};
 
 fn opts(dir: &std::path::Path, resume: bool) -> TrainOptions {
     TrainOptions {
@@ -102,6 +102,33 @@ fn an_anchored_run_resumes_bit_identically() {
         a == b,
         "resumed checkpoint differs from the uninterrupted one"
     );
+}
+
+/// An interrupted run's checkpoint stores its whole budget; `resume` without an override
+/// runs to exactly that budget (not to a default's), bit-identical to the uninterrupted run.
+#[test]
+fn a_resumed_run_keeps_its_stored_budget() {
+    let cfg = common::tiny(LearnerKind::Qmix, 600);
+    let whole = tempfile::tempdir().unwrap();
+    let split = tempfile::tempdir().unwrap();
+    train(cfg.clone(), &opts(whole.path(), false), None, &Silent).unwrap();
+    // The state at 300 env steps of the 600-step run, as an interruption would leave it.
+    train(cfg.clone(), &opts(split.path(), false), Some(300), &Silent).unwrap();
+    let path = split.path().join(CHECKPOINT_FILE);
+    let mut mid = Checkpoint::load(&path).unwrap();
+    mid.config_toml = cfg.to_toml_string();
+    mid.save(&path).unwrap();
+    let summary = resume(split.path(), None, &Silent).unwrap();
+    assert!(summary.counters.env_steps >= 600 && summary.counters.env_steps < 1000);
+    let a = std::fs::read(whole.path().join(CHECKPOINT_FILE)).unwrap();
+    let b = std::fs::read(&path).unwrap();
+    assert!(
+        a == b,
+        "resumed checkpoint differs from the uninterrupted one"
+    );
+    // A finished run resumed without a new budget does nothing more.
+    let again = resume(split.path(), None, &Silent).unwrap();
+    assert_eq!(again.counters, summary.counters);
 }
 
 #[test]
