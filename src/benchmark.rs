@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
+use dsrnet_runtime::BoundaryGuard;
 use dsrnet_sim::baselines::Baseline;
 use dsrnet_sim::render::Trajectory;
 use dsrnet_sim::{
@@ -52,10 +53,12 @@ pub struct NamedController {
 
 /// The `baselines` (each once), then every `.dsr` file in `models` (named by its file stem;
 /// when two share one, the later by its folder and stem, then primed); each model is loaded now, so a bad file fails before anything
-/// runs.
+/// runs. With a `guard`, every model is followed by itself under that boundary guard, named
+/// `<name>+guard`, so the table shows both on the same seeds.
 pub fn contenders(
     baselines: &[Baseline],
     models: &[PathBuf],
+    guard: Option<BoundaryGuard>,
 ) -> anyhow::Result<Vec<NamedController>> {
     let mut out: Vec<NamedController> = Vec::new();
     for &b in baselines {
@@ -82,9 +85,31 @@ pub fn contenders(
         while out.iter().any(|n| n.name == name) {
             name.push('\'');
         }
-        out.push(model_contender(name, path)?);
+        out.push(model_contender(name.clone(), path)?);
+        if let Some(g) = guard {
+            out.push(guarded_contender(format!("{name}+guard"), path, g)?);
+        }
     }
     Ok(out)
+}
+
+/// The `.dsr` file at `path` flown through the runtime and then `guard`, under `name`;
+/// loaded and the guard checked now, so bad input fails before anything runs.
+pub fn guarded_contender(
+    name: String,
+    path: &std::path::Path,
+    guard: BoundaryGuard,
+) -> anyhow::Result<NamedController> {
+    RuntimePolicy::load(path)?.with_guard(guard)?;
+    let path = path.to_path_buf();
+    Ok(NamedController {
+        name,
+        make: Box::new(move || {
+            Ok(Box::new(DiscreteController::new(
+                RuntimePolicy::load(&path)?.with_guard(guard)?,
+            )) as Box<dyn Controller>)
+        }),
+    })
 }
 
 /// The `.dsr` file at `path`, flown through the runtime, under `name`; loaded now, so a bad

@@ -1,9 +1,10 @@
 //! Learned policies in the evaluation loop: every UAV decides through the runtime's
-//! `Model::decide` on the exported `.dsr` file, exactly as on the UAV itself.
+//! `Model::decide` on the exported `.dsr` file, exactly as on the UAV itself, optionally
+//! followed by the runtime's boundary guard (`BoundaryGuard::choose`), as a UAV flying it would.
 use std::path::Path;
 
 use anyhow::Context;
-use dsrnet_runtime::{Action, Model, Observation, Scratch};
+use dsrnet_runtime::{Action, BoundaryGuard, Model, Observation, Scratch};
 use dsrnet_sim::DiscretePolicy;
 
 /// A `.dsr` model flown through the runtime; counts the decisions that fell back to hover.
@@ -15,6 +16,10 @@ pub struct RuntimePolicy {
     pub decisions: u64,
     /// Decisions where the input was unusable and the runtime hovered instead.
     pub fallbacks: u64,
+    /// The boundary guard applied after every decision, if any.
+    guard: Option<BoundaryGuard>,
+    /// Decisions the guard changed.
+    pub overrides: u64,
 }
 
 impl std::fmt::Debug for RuntimePolicy {
@@ -23,6 +28,8 @@ impl std::fmt::Debug for RuntimePolicy {
             .field("params", &self.model.param_count())
             .field("decisions", &self.decisions)
             .field("fallbacks", &self.fallbacks)
+            .field("guard", &self.guard)
+            .field("overrides", &self.overrides)
             .finish()
     }
 }
@@ -35,7 +42,16 @@ impl RuntimePolicy {
             scratch: Box::new(Scratch::new()),
             decisions: 0,
             fallbacks: 0,
+            guard: None,
+            overrides: 0,
         }
+    }
+
+    /// The same policy with `guard` choosing among its actions after every decision.
+    pub fn with_guard(mut self, guard: BoundaryGuard) -> anyhow::Result<Self> {
+        guard.validate()?;
+        self.guard = Some(guard);
+        Ok(self)
     }
 
     /// Reads and validates a `.dsr` file.
@@ -57,6 +73,13 @@ impl DiscretePolicy for RuntimePolicy {
         let d = self.model.decide(obs, &mut self.scratch);
         self.decisions += 1;
         self.fallbacks += u64::from(d.fallback.is_some());
-        d.action
+        match &self.guard {
+            Some(g) => {
+                let out = g.choose(&d, &obs.own);
+                self.overrides += u64::from(out.overridden);
+                out.action
+            }
+            None => d.action,
+        }
     }
 }

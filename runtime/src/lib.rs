@@ -73,6 +73,7 @@ pub mod featurize;
 pub mod format;
 mod forward;
 pub mod frame;
+pub mod guard;
 pub mod kernels;
 mod model;
 pub mod observation;
@@ -95,6 +96,7 @@ pub use featurize::{
 pub use format::{random_model_bytes, random_tensors, write_model, WriteError};
 pub use format::{LoadError, ModelSpec, TensorEntry};
 pub use frame::GoalFrame;
+pub use guard::{BoundaryGuard, Guarded, InvalidGuard};
 pub use model::{Decision, Model};
 pub use observation::{Entity, EntityKind, Observation, OwnState};
 pub use scratch::{Scratch, StudentScratch};

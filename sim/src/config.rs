@@ -245,6 +245,12 @@ impl ScenarioConfig {
         }
     }
 
+    /// The runtime's boundary guard for this world's UAV dynamics (speed and acceleration
+    /// limits, step) with its default margin.
+    pub fn boundary_guard(&self) -> dsrnet_runtime::BoundaryGuard {
+        dsrnet_runtime::BoundaryGuard::new(self.max_speed_mps, self.max_accel_mps2, self.dt_s)
+    }
+
     /// The same world without pillars and balls (walls stay): a curriculum stage for training.
     pub fn without_obstacles(mut self) -> Self {
         self.name = "pathway-v1-no-obstacles";

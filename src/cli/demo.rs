@@ -75,6 +75,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let controllers = benchmark::contenders(
         &[Baseline::Straight, Baseline::Orca],
         std::slice::from_ref(&model_path),
+        None,
     )?;
     let plan = Benchmark {
         scenario: ScenarioConfig::pathway_v1(),

@@ -71,6 +71,12 @@ pub struct EvalArgs {
     /// same corrupted observations on the same seeds.
     #[arg(long, value_enum, default_value_t = Preset::PathwayV1)]
     pub scenario: Preset,
+    /// Also fly every model under the runtime's boundary guard (`BoundaryGuard`,
+    /// docs/RUNTIME.md): after each decision, an action from which the UAV could no longer
+    /// brake before a wall, the floor or the ceiling is replaced by the best one that can.
+    /// Each model then appears twice in the table, the guarded one as `<name>+guard`.
+    #[arg(long)]
+    pub guard: bool,
 }
 
 /// Runs `dsrnet eval`: the named baselines and models, straight and orca when nothing is
@@ -86,9 +92,14 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     if baselines.is_empty() && args.models.is_empty() {
         baselines = vec![Baseline::Straight, Baseline::Orca];
     }
-    let controllers = benchmark::contenders(&baselines, &args.models)?;
+    let scenario = args.scenario.config();
+    if args.guard && args.models.is_empty() {
+        bail!("--guard guards learned policies: name at least one --model");
+    }
+    let guard = args.guard.then(|| scenario.boundary_guard());
+    let controllers = benchmark::contenders(&baselines, &args.models, guard)?;
     let plan = Benchmark {
-        scenario: args.scenario.config(),
+        scenario,
         uavs: args.uavs.clone(),
         episodes: args.episodes,
         first_seed: args.first_seed,

@@ -285,6 +285,7 @@ pub fn run(args: &PipelineArgs) -> anyhow::Result<()> {
     let controllers = benchmark::contenders(
         &[Baseline::Orca, Baseline::Straight],
         &[teacher_model.clone(), student_model.clone()],
+        None,
     )?;
     let bench = Benchmark {
         scenario: ScenarioConfig::pathway_v1(),
