@@ -2,7 +2,9 @@
 # Deployment checks for dsrnet, called by .ci/run as `bash .ci/deploy.sh`.
 #
 # Proves the runtime runs on UAV processors and decides exactly as on the host:
-#   1. host (x86_64): a test student model and its golden decisions on a fixed observation set
+#   1. host (x86_64): a test student model and its golden decisions on a fixed observation set,
+#      each with the boundary guard's choice for it (`guard` lines), which every target must
+#      reproduce too
 #   2. aarch64 Linux (companion computer), under qemu-user: the runtime's tests, the golden
 #      decisions, and the C ABI test program cross-compiled with aarch64-linux-gnu-gcc
 #   3. Cortex-M7 (flight controller, thumbv7em-none-eabihf), under qemu-system-arm
@@ -84,7 +86,7 @@ MODEL=$(realpath "$MODEL")
 [ -f "$MODEL" ] || fail "model $MODEL not found"
 GOLDEN=$OUT/golden.txt
 "$GOLDEN_TOOL" write --model "$MODEL" --out "$GOLDEN"
-echo "model: $MODEL ($(stat -c %s "$MODEL") bytes); golden: $GOLDEN ($(grep -c '^out ' "$GOLDEN") cases)"
+echo "model: $MODEL ($(stat -c %s "$MODEL") bytes); golden: $GOLDEN ($(grep -c '^out ' "$GOLDEN") cases, $(grep -c '^guard ' "$GOLDEN") guard lines, $(grep -c '^guard .* 1$' "$GOLDEN") overridden)"
 compare() { "$GOLDEN_TOOL" compare --golden "$GOLDEN" --actual "$1" --label "$2" || fail "$2 decisions differ from the host's"; }
 
 # ---------------------------------------------------------------------------------------------
@@ -117,8 +119,8 @@ step "C ABI (x86_64): test program against the static library"
 cargo build -q -p dsrnet-ffi --release || fail "build dsrnet-ffi"
 cc $CFLAGS -I ffi/include deploy/c/test_decide.c "$HOST_TARGET_DIR/release/libdsrnet_ffi.a" \
   $RUST_NATIVE_LIBS -o "$OUT/test_decide" || fail "compile deploy/c/test_decide.c"
-"$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64.txt" || { grep -v '^out ' "$OUT/c-x86_64.txt"; fail "C test program (x86_64)"; }
-grep -v '^out ' "$OUT/c-x86_64.txt"
+"$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64.txt" || { grep -Ev '^(out|guard) ' "$OUT/c-x86_64.txt"; fail "C test program (x86_64)"; }
+grep -Ev '^(out|guard) ' "$OUT/c-x86_64.txt"
 compare "$OUT/c-x86_64.txt" c-abi-x86_64
 # The same run under valgrind: no invalid read or write, no leak, on either side of the ABI.
 valgrind -q --error-exitcode=3 --leak-check=full "$OUT/test_decide" "$MODEL" "$GOLDEN" > "$OUT/c-x86_64-valgrind.txt" \
@@ -131,8 +133,8 @@ aarch64-linux-gnu-gcc $CFLAGS -I ffi/include deploy/c/test_decide.c \
   "$HOST_TARGET_DIR/aarch64-unknown-linux-gnu/release/libdsrnet_ffi.a" $RUST_NATIVE_LIBS \
   -o "$OUT/test_decide-aarch64" || fail "cross-compile deploy/c/test_decide.c"
 qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$MODEL" "$GOLDEN" > "$OUT/c-aarch64.txt" \
-  || { grep -v '^out ' "$OUT/c-aarch64.txt"; fail "C test program (aarch64)"; }
-grep -v '^out ' "$OUT/c-aarch64.txt" | tail -n 1
+  || { grep -Ev '^(out|guard) ' "$OUT/c-aarch64.txt"; fail "C test program (aarch64)"; }
+grep -Ev '^(out|guard) ' "$OUT/c-aarch64.txt" | tail -n 1
 compare "$OUT/c-aarch64.txt" c-abi-aarch64
 
 step "C ABI (thumbv7em-none-eabihf): static library without std"
@@ -171,13 +173,13 @@ run_firmware() {
   set -e
   cat "$OUT/$2.err" >&2
   if [ "$status" != 0 ]; then
-    grep -v '^out ' "$OUT/$2.txt" || true
+    grep -Ev '^(out|guard) ' "$OUT/$2.txt" || true
     fail "$2 firmware exited with status $status (124 = timeout)"
   fi
   grep -qx done "$OUT/$2.txt" || fail "$2 firmware did not finish"
 }
 run_firmware "$ELF" cortex-m7
-grep -v '^out ' "$OUT/cortex-m7.txt" || true
+grep -Ev '^(out|guard) ' "$OUT/cortex-m7.txt" || true
 fw_syms=$(arm-none-eabi-readelf -sW "$ELF") || fail "readelf $ELF"
 if echo "$fw_syms" | awk '{ print $8 }' | grep -E "$ALLOC_SYMBOLS"; then
   fail "the firmware contains an allocator"
@@ -211,11 +213,15 @@ if [ "$ram" -le "$RAM_TARGET_BYTES" ]; then echo "RAM target $(kib $RAM_TARGET_B
 else echo "RAM target $(kib $RAM_TARGET_BYTES): MISSED by $(( ram - RAM_TARGET_BYTES )) bytes"; budget_ok=0; fi
 read -r _ _ tick_min _ tick_max _ tick_total _ n_dec < <(grep '^systick_ticks_per_decide' "$OUT/cortex-m7.txt") \
   || fail "no SysTick figure in the firmware output"
+read -r _ _ guard_min _ guard_max _ guard_total _ _ < <(grep '^systick_ticks_per_guard' "$OUT/cortex-m7.txt") \
+  || fail "no guard SysTick figure in the firmware output"
 read -r _ _ cal_instr _ cal_ticks < <(grep '^systick_calibration' "$OUT/cortex-m7.txt") \
   || fail "no SysTick calibration in the firmware output"
-awk -v mn="$tick_min" -v mx="$tick_max" -v tot="$tick_total" -v n="$n_dec" -v ci="$cal_instr" -v ct="$cal_ticks" 'BEGIN {
+awk -v mn="$tick_min" -v mx="$tick_max" -v tot="$tick_total" -v n="$n_dec" -v ci="$cal_instr" -v ct="$cal_ticks" \
+    -v gmn="$guard_min" -v gmx="$guard_max" -v gtot="$guard_total" 'BEGIN {
   ipt = ci / ct
   printf "instructions per decide (QEMU -icount, %.1f instructions per SysTick tick by calibration; NOT cycles): min %.0f, mean %.0f, max %.0f\n", ipt, mn * ipt, tot / n * ipt, mx * ipt
+  printf "instructions per boundary-guard choice (same clock, after each decide): min %.0f, mean %.0f, max %.0f\n", gmn * ipt, gtot / n * ipt, gmx * ipt
 }'
 if [ "$budget_ok" = 0 ] && [ "$BUDGETS" = enforce ]; then fail "Cortex-M7 memory targets missed (DSRNET_DEPLOY_BUDGETS=enforce)"; fi
 
@@ -241,12 +247,12 @@ fixture_checks() {
     || fail "dsrnet-golden decide ($what) under qemu-aarch64"
   compare_with "$golden" "$OUT/aarch64-$name.txt" "aarch64-linux-$name"
   "$OUT/test_decide" "$model" "$golden" > "$OUT/c-x86_64-$name.txt" \
-    || { grep -v '^out ' "$OUT/c-x86_64-$name.txt"; fail "C test program (x86_64, $what)"; }
-  grep -E '^c_abi( model| golden|:)' "$OUT/c-x86_64-$name.txt" || true
+    || { grep -Ev '^(out|guard) ' "$OUT/c-x86_64-$name.txt"; fail "C test program (x86_64, $what)"; }
+  grep -E '^c_abi( model| golden| guard|:)' "$OUT/c-x86_64-$name.txt" || true
   compare_with "$golden" "$OUT/c-x86_64-$name.txt" "c-abi-x86_64-$name"
   qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT/test_decide-aarch64" "$model" "$golden" > "$OUT/c-aarch64-$name.txt" \
-    || { grep -v '^out ' "$OUT/c-aarch64-$name.txt"; fail "C test program (aarch64, $what)"; }
-  grep -v '^out ' "$OUT/c-aarch64-$name.txt" | tail -n 1
+    || { grep -Ev '^(out|guard) ' "$OUT/c-aarch64-$name.txt"; fail "C test program (aarch64, $what)"; }
+  grep -Ev '^(out|guard) ' "$OUT/c-aarch64-$name.txt" | tail -n 1
   compare_with "$golden" "$OUT/c-aarch64-$name.txt" "c-abi-aarch64-$name"
 
   step "$what fixture: Cortex-M7 (qemu-system-arm mps2-an500), a firmware image of its own"

@@ -7,12 +7,16 @@
  *    golden file (deploy/golden: raw inputs as IEEE-754 bit patterns), decides through the
  *    C ABI and checks input hash, action, fallback and every Q-value's bits against the
  *    golden decision: dsr_model_n_actions() of them (9 for action set 1, 17 for set 2), from
- *    dsr_decide_q, whose DsrDecision must also equal dsr_decide's. Prints its own decision
- *    lines ("out ...", the model's count of Q-values) so the host tool can compare too.
+ *    dsr_decide_q, whose DsrDecision must also equal dsr_decide's. Then decides again with
+ *    dsr_decide_guarded and dsr_guard_pathway_v1(): the guarded action must equal the golden
+ *    file's "guard" line, out->q and out->fallback dsr_decide's, *out_policy_action
+ *    dsr_decide's action. Prints its own decision and guard lines ("out ...", the model's
+ *    count of Q-values; "guard <case> <action> <overridden 0|1>") so the host tool can
+ *    compare too.
  * 2. Bad input: corrupt, truncated and foreign bytes; NULL pointers in every position;
  *    small or misaligned storage; a Q-value buffer one float short; unaligned model bytes
  *    (in place refused, copy load works and decides identically); bad entity kinds; too many
- *    entities.
+ *    entities; a NULL or invalid guard (nothing written).
  *
  * Exits 0 only when every check passed; the last line is "c_abi: N passed, M failed".
  */
@@ -61,6 +65,9 @@ typedef struct {
     uint32_t q_bits[DSR_MAX_ACTIONS];
     size_t n_q; /* Q-values on the golden line: the model's action count */
     int has_out;
+    uint32_t guard_action; /* the golden "guard" line, if has_guard */
+    uint32_t guard_overridden;
+    int has_guard;
 } Case;
 
 static Case cases[MAX_CASES];
@@ -149,7 +156,8 @@ static int parse_out(const char *s, unsigned *idx, Case *c) {
     return 0;
 }
 
-/* Parses the golden file's "in", "ent" and "out" lines; returns 0 on success. */
+/* Parses the golden file's "in", "ent", "out" and "guard" lines (a case's guard line after its
+ * out line); returns 0 on success. */
 static int parse_golden(const char *path) {
     FILE *fp = fopen(path, "r");
     if (!fp) { printf("cannot open %s\n", path); return -1; }
@@ -181,6 +189,15 @@ static int parse_golden(const char *path) {
             if (!cur || ent != cur->n || parse_out(line + 4, &idx, cur) != 0 || idx + 1 != n_cases)
                 goto bad;
             cur->has_out = 1;
+        } else if (strncmp(line, "guard ", 6) == 0) {
+            unsigned action, overridden;
+            char extra;
+            if (sscanf(line, "guard %u %u %u %c", &idx, &action, &overridden, &extra) != 3 ||
+                !cur || !cur->has_out || cur->has_guard || idx + 1 != n_cases || overridden > 1)
+                goto bad;
+            cur->guard_action = action;
+            cur->guard_overridden = overridden;
+            cur->has_guard = 1;
         }
     }
     fclose(fp);
@@ -210,7 +227,9 @@ static size_t fixed_q_len(size_t n_actions) {
 }
 
 static void golden_checks(const DsrModel *model, DsrScratch *scratch) {
-    int matched = 0;
+    int matched = 0, guard_matched = 0, guard_overridden = 0, golden_guards = 0;
+    const DsrGuard guard = dsr_guard_pathway_v1();
+    for (size_t i = 0; i < n_cases; i++) golden_guards += cases[i].has_guard;
     size_t n_actions = dsr_model_n_actions(model);
     check(n_actions > 0 && n_actions <= DSR_MAX_ACTIONS,
           "model's action count within DSR_MAX_ACTIONS");
@@ -239,9 +258,39 @@ static void golden_checks(const DsrModel *model, DsrScratch *scratch) {
         snprintf(what, sizeof what, "case %zu: decision equals the golden one bit for bit", i);
         check(ok, what);
         matched += ok;
+
+        /* The same decision through the boundary guard. */
+        DsrDecision g = {.action = 99, .fallback = 99};
+        uint32_t policy = 99;
+        code = dsr_decide_guarded(model, scratch, &guard, &c->own, ents, c->n, &g, &policy);
+        snprintf(what, sizeof what, "case %zu: dsr_decide_guarded status", i);
+        check_code(code, DSR_OK, what);
+        if (code != DSR_OK) continue;
+        snprintf(what, sizeof what, "case %zu: guarded q and fallback are dsr_decide's", i);
+        check(g.fallback == plain.fallback && same_q(g.q, plain.q, DSR_N_ACTIONS), what);
+        snprintf(what, sizeof what, "case %zu: *out_policy_action is dsr_decide's action", i);
+        check(policy == plain.action, what);
+        snprintf(what, sizeof what, "case %zu: guarded action is one of the model's", i);
+        check(g.action < n_actions, what);
+        uint32_t overridden = g.action != policy;
+        printf("guard %zu %u %u\n", i, g.action, overridden);
+        guard_overridden += (int)overridden;
+        if (golden_guards > 0) {
+            int gok = c->has_guard && g.action == c->guard_action &&
+                      overridden == c->guard_overridden;
+            snprintf(what, sizeof what, "case %zu: guard line equals the golden one", i);
+            check(gok, what);
+            guard_matched += gok;
+        }
     }
     printf("c_abi golden: %d of %zu cases bit-exact, %zu Q-values each\n", matched, n_cases,
            n_actions);
+    if (golden_guards > 0)
+        printf("c_abi guard: %d of %zu guard lines equal the golden ones, %d overridden\n",
+               guard_matched, n_cases, guard_overridden);
+    else
+        printf("c_abi guard: no guard lines in the golden file, %d overridden\n",
+               guard_overridden);
 }
 
 static void bad_input_checks(const unsigned char *bytes, size_t len, const DsrModel *model,
@@ -323,6 +372,56 @@ static void bad_input_checks(const unsigned char *bytes, size_t len, const DsrMo
     check_code(dsr_decide(model, scratch, &nan_own, c->entities, c->n, &d), DSR_OK, "NaN input");
     check(d.action == 0 && d.fallback == DSR_FALLBACK_NON_FINITE_OWN_STATE, "NaN input hovers");
     printf("fallback: %s\n", dsr_fallback_message(d.fallback));
+
+    /* The guarded decision: NULL in every position, invalid guards (nothing written), a NULL
+       policy action (allowed). */
+    const DsrGuard guard = dsr_guard_pathway_v1();
+    check(guard.v_max_mps == 2.0f && guard.a_max_mps2 == 4.0f && guard.dt_s == 0.1f &&
+              guard.margin_m == 0.05f,
+          "dsr_guard_pathway_v1 is 2 m/s, 4 m/s^2, 0.1 s, 5 cm");
+    DsrDecision gd, gref;
+    uint32_t policy = 99;
+    check_code(dsr_decide_guarded(model, scratch, &guard, &c->own, c->entities, c->n, &gref,
+                                  &policy),
+               DSR_OK, "reference guarded decision");
+    check(policy == ref.action, "guarded: policy action is dsr_decide's");
+    const DsrDecision untouched_g = {.action = 99, .fallback = 99};
+    uint32_t p = 99;
+    gd = untouched_g;
+    check_code(dsr_decide_guarded(model, scratch, NULL, &c->own, c->entities, c->n, &gd, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL guard");
+    check_code(dsr_decide_guarded(NULL, scratch, &guard, &c->own, c->entities, c->n, &gd, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL model");
+    check_code(dsr_decide_guarded(model, NULL, &guard, &c->own, c->entities, c->n, &gd, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL scratch");
+    check_code(dsr_decide_guarded(model, scratch, &guard, NULL, c->entities, c->n, &gd, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL own state");
+    check_code(dsr_decide_guarded(model, scratch, &guard, &c->own, NULL, 2, &gd, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL entities with n > 0");
+    check_code(dsr_decide_guarded(model, scratch, &guard, &c->own, c->entities, c->n, NULL, &p),
+               DSR_ERR_NULL_POINTER, "decide_guarded: NULL out");
+    DsrGuard bad_guards[4];
+    for (int k = 0; k < 4; k++) bad_guards[k] = guard;
+    bad_guards[0].dt_s = 0.0f;                       /* not > 0 */
+    bad_guards[1].margin_m = from_bits(0x7fc00000u); /* NaN */
+    bad_guards[2].v_max_mps = -2.0f;                 /* negative */
+    bad_guards[3].a_max_mps2 = 1e-4f;                /* 200,000 braking steps */
+    for (int k = 0; k < 4; k++) {
+        char what[96];
+        snprintf(what, sizeof what, "decide_guarded: invalid guard %d -> DSR_ERR_BAD_GUARD", k);
+        check_code(dsr_decide_guarded(model, scratch, &bad_guards[k], &c->own, c->entities, c->n,
+                                      &gd, &p),
+                   DSR_ERR_BAD_GUARD, what);
+    }
+    int g_written = p != 99 || gd.action != untouched_g.action ||
+                    gd.fallback != untouched_g.fallback ||
+                    !same_q(gd.q, untouched_g.q, DSR_N_ACTIONS);
+    check(!g_written, "decide_guarded errors: neither out nor *out_policy_action written");
+    check(strcmp(dsr_error_message(DSR_ERR_BAD_GUARD), "unknown status code") != 0,
+          "DSR_ERR_BAD_GUARD has a message");
+    check_code(dsr_decide_guarded(model, scratch, &guard, &c->own, c->entities, c->n, &gd, NULL),
+               DSR_OK, "decide_guarded: NULL out_policy_action is allowed");
+    check(same_decision(&gd, &gref), "decide_guarded without the policy action: same decision");
 
     /* Q-value buffers: one float short is refused with nothing written; a larger one is
        written up to the model's count only; NULL is reported. */

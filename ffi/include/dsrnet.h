@@ -37,6 +37,11 @@
 // The Q-value buffer of `dsr_decide_q` holds fewer floats than `dsr_model_n_actions()`.
 #define DSR_ERR_Q_BUFFER_TOO_SMALL 7
 
+// The `DsrGuard` of `dsr_decide_guarded` is invalid: a speed, acceleration or step that is
+// not finite and positive, a margin that is not finite and >= 0, or more than 1024 braking
+// steps (`v_max_mps / (a_max_mps2 * dt_s)`).
+#define DSR_ERR_BAD_GUARD 8
+
 // The model bytes end early, or continue past the declared end.
 #define DSR_ERR_MODEL_TRUNCATED 10
 
@@ -162,6 +167,21 @@ typedef struct {
   // an action-set-1 model; `dsr_decide_q` gives a set-2 model's other eight.
   float q[DSR_N_ACTIONS];
 } DsrDecision;
+
+// The boundary guard's parameters (the runtime's `BoundaryGuard`): the UAV dynamics it
+// plans with and the clearance it keeps. `dsr_guard_pathway_v1()` gives pathway-v1's.
+typedef struct {
+  // Speed limit, m/s: the speed of the velocity commands, and the cap on the velocity after
+  // each step. Finite and > 0.
+  float v_max_mps;
+  // Acceleration limit the velocity tracks the command under, m/s². Finite and > 0.
+  float a_max_mps2;
+  // Decision and integration step, s. Finite and > 0; `v_max_mps / (a_max_mps2 * dt_s)`
+  // (the braking steps) at most 1024.
+  float dt_s;
+  // Clearance kept beyond the UAV radius at the end of braking, m. Finite and >= 0.
+  float margin_m;
+} DsrGuard;
 
 #ifdef __cplusplus
 extern "C" {
@@ -296,6 +316,37 @@ int32_t dsr_decide_q(const DsrModel *model,
                      DsrDecision *out,
                      float *q,
                      size_t q_len);
+
+// The boundary guard for `pathway-v1`'s dynamics: `v_max_mps` 2, `a_max_mps2` 4, `dt_s`
+// 0.1 and `margin_m` 0.05 (the runtime's `BoundaryGuard::PATHWAY_V1`). For other dynamics,
+// fill a `DsrGuard` with the UAV's own limits and step.
+DsrGuard dsr_guard_pathway_v1(void);
+
+// [`dsr_decide`], then the boundary guard `*guard` (the runtime's `BoundaryGuard`):
+// `out->action` is the action the guard flies, which is the policy's own unless, after one
+// step of it, the UAV could not brake before a face of the flight box (then the safe action
+// with the highest Q-value, or, when none is safe, the one whose braking ends farthest from
+// the faces). `out->q` and `out->fallback` are the policy's, as `dsr_decide` gives them (a
+// fallback decision is kept: it is already hover). `*out_policy_action`, unless
+// `out_policy_action` is NULL, receives the policy's own action, `dsr_decide`'s
+// `out->action`; the guard overrode it when the two differ.
+//
+// The guard reads the own state's velocity, wall clearances and radius, so
+// `wall_clearance_m` must be the real distances to the faces. A guard that is not valid
+// (see `DsrGuard`; `dsr_guard_pathway_v1()` is) is `DSR_ERR_BAD_GUARD`. On any error
+// (also those of `dsr_decide`) neither `*out` nor `*out_policy_action` is written.
+//
+// # Safety
+// As [`dsr_decide`], and `guard` valid for one read, `out_policy_action` NULL or valid for
+// one write.
+int32_t dsr_decide_guarded(const DsrModel *model,
+                           DsrScratch *scratch,
+                           const DsrGuard *guard,
+                           const DsrOwnState *own,
+                           const DsrEntity *entities,
+                           size_t n_entities,
+                           DsrDecision *out,
+                           uint32_t *out_policy_action);
 
 #ifdef __cplusplus
 }  // extern "C"

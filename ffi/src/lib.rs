@@ -15,6 +15,9 @@
 //!   `DSR_FALLBACK_*` reason.
 //! - **Bounded time.** A decision costs O(d² + n·d·heads) for at most
 //!   [`dsrnet_runtime::MAX_ENTITIES`] kept entities, whatever the input count.
+//! - **Optional boundary guard.** [`dsr_decide_guarded`] decides like [`dsr_decide`] and
+//!   then applies the runtime's [`BoundaryGuard`] ([`DsrGuard`], [`dsr_guard_pathway_v1`]),
+//!   which keeps the UAV able to brake before the flight box's faces.
 //!
 //! ```c
 //! static _Alignas(16) const uint8_t MODEL[] = { /* student.dsr */ };
@@ -44,7 +47,9 @@ use core::ffi::{c_char, c_void, CStr};
 use core::mem::{align_of, size_of};
 use core::ptr;
 
-use dsrnet_runtime::{Decision, Entity, EntityKind, Model, Observation, OwnState, Scratch};
+use dsrnet_runtime::{
+    BoundaryGuard, Decision, Entity, EntityKind, Model, Observation, OwnState, Scratch,
+};
 
 pub use status::*;
 pub use types::*;
@@ -418,7 +423,7 @@ pub unsafe extern "C" fn dsr_decide(
     }
     // SAFETY: the caller's guarantees, passed on.
     match unsafe { decide_checked(model, scratch, own, entities, n_entities) } {
-        Ok(d) => {
+        Ok((d, _)) => {
             // SAFETY: non-null, writable by contract.
             unsafe { ptr::write(out, c_decision(&d)) };
             DSR_OK
@@ -461,13 +466,82 @@ pub unsafe extern "C" fn dsr_decide_q(
     }
     // SAFETY: the caller's guarantees, passed on.
     match unsafe { decide_checked(model, scratch, own, entities, n_entities) } {
-        Ok(d) => {
+        Ok((d, _)) => {
             // SAFETY: non-null, aligned, valid for `q_len >= n_actions` writes by contract;
             // `out` non-null and writable.
             unsafe {
                 let q_out = core::slice::from_raw_parts_mut(q, n_actions);
                 q_out.copy_from_slice(d.q_values());
                 ptr::write(out, c_decision(&d));
+            }
+            DSR_OK
+        }
+        Err(code) => code,
+    }
+}
+
+/// The boundary guard for `pathway-v1`'s dynamics: `v_max_mps` 2, `a_max_mps2` 4, `dt_s`
+/// 0.1 and `margin_m` 0.05 (the runtime's `BoundaryGuard::PATHWAY_V1`). For other dynamics,
+/// fill a `DsrGuard` with the UAV's own limits and step.
+#[no_mangle]
+pub extern "C" fn dsr_guard_pathway_v1() -> DsrGuard {
+    DsrGuard::from(BoundaryGuard::PATHWAY_V1)
+}
+
+/// [`dsr_decide`], then the boundary guard `*guard` (the runtime's `BoundaryGuard`):
+/// `out->action` is the action the guard flies, which is the policy's own unless, after one
+/// step of it, the UAV could not brake before a face of the flight box (then the safe action
+/// with the highest Q-value, or, when none is safe, the one whose braking ends farthest from
+/// the faces). `out->q` and `out->fallback` are the policy's, as `dsr_decide` gives them (a
+/// fallback decision is kept: it is already hover). `*out_policy_action`, unless
+/// `out_policy_action` is NULL, receives the policy's own action, `dsr_decide`'s
+/// `out->action`; the guard overrode it when the two differ.
+///
+/// The guard reads the own state's velocity, wall clearances and radius, so
+/// `wall_clearance_m` must be the real distances to the faces. A guard that is not valid
+/// (see `DsrGuard`; `dsr_guard_pathway_v1()` is) is `DSR_ERR_BAD_GUARD`. On any error
+/// (also those of `dsr_decide`) neither `*out` nor `*out_policy_action` is written.
+///
+/// # Safety
+/// As [`dsr_decide`], and `guard` valid for one read, `out_policy_action` NULL or valid for
+/// one write.
+// The decision's arguments plus the guard and a second output: eight arguments.
+#[allow(clippy::too_many_arguments)]
+#[no_mangle]
+pub unsafe extern "C" fn dsr_decide_guarded(
+    model: *const DsrModel,
+    scratch: *mut DsrScratch,
+    guard: *const DsrGuard,
+    own: *const DsrOwnState,
+    entities: *const DsrEntity,
+    n_entities: usize,
+    out: *mut DsrDecision,
+    out_policy_action: *mut u32,
+) -> i32 {
+    if out.is_null() || guard.is_null() || model.is_null() || scratch.is_null() || own.is_null() {
+        return DSR_ERR_NULL_POINTER;
+    }
+    // SAFETY: non-null, valid for one read by contract; `DsrGuard` is four floats (any bit
+    // pattern is valid, NaNs are rejected below).
+    let guard = BoundaryGuard::from(unsafe { ptr::read(guard) });
+    if guard.validate().is_err() {
+        return DSR_ERR_BAD_GUARD;
+    }
+    // SAFETY: the caller's guarantees, passed on.
+    match unsafe { decide_checked(model, scratch, own, entities, n_entities) } {
+        Ok((d, own)) => {
+            let guarded = guard.choose(&d, &own);
+            let c = DsrDecision {
+                action: guarded.action.index() as u32,
+                ..c_decision(&d)
+            };
+            // SAFETY: `out` non-null and writable by contract; `out_policy_action` written
+            // only when non-null, then writable by contract.
+            unsafe {
+                ptr::write(out, c);
+                if !out_policy_action.is_null() {
+                    ptr::write(out_policy_action, d.action.index() as u32);
+                }
             }
             DSR_OK
         }
@@ -489,8 +563,9 @@ fn c_decision(d: &Decision) -> DsrDecision {
     }
 }
 
-/// The argument checks and the decision of [`dsr_decide`] and [`dsr_decide_q`], writing
-/// nothing the caller sees.
+/// The argument checks and the decision of [`dsr_decide`], [`dsr_decide_q`] and
+/// [`dsr_decide_guarded`], writing nothing the caller sees; also the own state it decided
+/// on (read once), for the guard.
 ///
 /// # Safety
 /// As [`dsr_decide`] (without `out`).
@@ -500,7 +575,7 @@ unsafe fn decide_checked(
     own: *const DsrOwnState,
     entities: *const DsrEntity,
     n_entities: usize,
-) -> Result<Decision, i32> {
+) -> Result<(Decision, OwnState), i32> {
     if model.is_null() || scratch.is_null() || own.is_null() {
         return Err(DSR_ERR_NULL_POINTER);
     }
@@ -529,7 +604,7 @@ unsafe fn decide_checked(
         own: OwnState::from(own),
         entities: scratch.entities.get(..n_entities).unwrap_or(&[]),
     };
-    Ok(model.decide(&obs, &mut scratch.scratch))
+    Ok((model.decide(&obs, &mut scratch.scratch), obs.own))
 }
 
 /// Static text of a status code, for Rust callers and tests.

@@ -18,6 +18,10 @@ pub const DSR_ERR_BAD_ENTITY_KIND: i32 = 5;
 pub const DSR_ERR_TOO_MANY_ENTITIES: i32 = 6;
 /// The Q-value buffer of `dsr_decide_q` holds fewer floats than `dsr_model_n_actions()`.
 pub const DSR_ERR_Q_BUFFER_TOO_SMALL: i32 = 7;
+/// The `DsrGuard` of `dsr_decide_guarded` is invalid: a speed, acceleration or step that is
+/// not finite and positive, a margin that is not finite and >= 0, or more than 1024 braking
+/// steps (`v_max_mps / (a_max_mps2 * dt_s)`).
+pub const DSR_ERR_BAD_GUARD: i32 = 8;
 /// The model bytes end early, or continue past the declared end.
 pub const DSR_ERR_MODEL_TRUNCATED: i32 = 10;
 /// The bytes are not a `.dsr` file (wrong magic).
@@ -113,6 +117,9 @@ pub(crate) fn message(code: i32) -> &'static core::ffi::CStr {
         DSR_ERR_BAD_ENTITY_KIND => c"entity kind is neither DSR_KIND_UAV nor DSR_KIND_OBSTACLE",
         DSR_ERR_TOO_MANY_ENTITIES => c"more than DSR_MAX_INPUT_ENTITIES entities",
         DSR_ERR_Q_BUFFER_TOO_SMALL => c"Q-value buffer smaller than dsr_model_n_actions()",
+        DSR_ERR_BAD_GUARD => {
+            c"invalid boundary guard: v_max, a_max and dt must be finite and > 0, margin finite and >= 0, braking steps <= 1024"
+        }
         DSR_ERR_MODEL_TRUNCATED => c"model bytes truncated or followed by extra bytes",
         DSR_ERR_MODEL_BAD_MAGIC => c"not a .dsr model file (bad magic)",
         DSR_ERR_MODEL_UNSUPPORTED => {

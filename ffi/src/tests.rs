@@ -441,6 +441,7 @@ fn every_code_has_a_message() {
         DSR_ERR_BAD_ENTITY_KIND,
         DSR_ERR_TOO_MANY_ENTITIES,
         DSR_ERR_Q_BUFFER_TOO_SMALL,
+        DSR_ERR_BAD_GUARD,
         DSR_ERR_MODEL_TRUNCATED,
         DSR_ERR_MODEL_BAD_MAGIC,
         DSR_ERR_MODEL_UNSUPPORTED,
@@ -658,4 +659,289 @@ fn crc32fast_free(bytes: &[u8]) -> u32 {
         }
     }
     !crc
+}
+
+/// `dsr_decide_guarded` with `guard`, into a decision and a policy action prefilled with 99.
+fn decide_guarded(
+    l: &Loaded,
+    guard: &DsrGuard,
+    own: &DsrOwnState,
+    ents: &[DsrEntity],
+) -> (i32, DsrDecision, u32) {
+    let mut out = DsrDecision {
+        action: 99,
+        fallback: 99,
+        q: [7.0; DSR_N_ACTIONS],
+    };
+    let mut policy = 99u32;
+    let ptr_ents = if ents.is_empty() {
+        ptr::null()
+    } else {
+        ents.as_ptr()
+    };
+    // SAFETY: live model and scratch, valid inputs and outputs.
+    let code = unsafe {
+        dsr_decide_guarded(
+            l.model,
+            l.scratch,
+            guard,
+            own,
+            ptr_ents,
+            ents.len(),
+            &mut out,
+            &mut policy,
+        )
+    };
+    (code, out, policy)
+}
+
+#[test]
+fn the_pathway_v1_guard_is_the_runtime_s() {
+    let g = dsr_guard_pathway_v1();
+    assert_eq!(BoundaryGuard::from(g), BoundaryGuard::PATHWAY_V1);
+    assert_eq!(
+        (g.v_max_mps, g.a_max_mps2, g.dt_s, g.margin_m),
+        (2.0, 4.0, 0.1, 0.05)
+    );
+    assert_eq!(BoundaryGuard::from(g).validate(), Ok(()));
+}
+
+/// On every case of the fixed set and for both action sets, the guarded decision is the
+/// runtime's decision with `BoundaryGuard::choose`'s action, and the policy's action and
+/// Q-values are `dsr_decide`'s.
+#[test]
+fn guarded_decisions_equal_the_runtime_s_guard_on_the_whole_fixed_set() {
+    let guard = dsr_guard_pathway_v1();
+    let mut overridden = 0;
+    let mut kept = 0;
+    for bytes in [student_bytes(), v2_student_bytes()] {
+        let l = load_in_place(&bytes);
+        let reference = Model::from_bytes_owned(&bytes).unwrap();
+        let mut scratch = Scratch::new();
+        for i in 0..N_CASES {
+            let (own, ents) = c_entities(i);
+            let c = case(i);
+            let want = reference.decide(&c.observation(), &mut scratch);
+            let chosen = BoundaryGuard::PATHWAY_V1.choose(&want, &c.own);
+            let (code, d, policy) = decide_guarded(&l, &guard, &own, &ents);
+            assert_eq!(code, DSR_OK, "case {i}");
+            assert_eq!(d.action as usize, chosen.action.index(), "case {i}");
+            assert_eq!(policy as usize, want.action.index(), "case {i}");
+            let (code, plain) = decide(&l, &own, &ents);
+            assert_eq!(code, DSR_OK);
+            assert_eq!(plain.action, policy, "case {i}");
+            assert_eq!(
+                DsrDecision {
+                    action: plain.action,
+                    ..d
+                },
+                plain,
+                "case {i}: fallback and Q-values are the policy's"
+            );
+            assert_eq!(chosen.overridden, d.action != policy, "case {i}");
+            overridden += usize::from(chosen.overridden);
+            kept += usize::from(!chosen.overridden);
+            // Without the policy action: the same decision.
+            let mut alone = DsrDecision {
+                action: 99,
+                fallback: 99,
+                q: [7.0; DSR_N_ACTIONS],
+            };
+            // SAFETY: as in `decide_guarded`; a NULL policy action is allowed.
+            let code = unsafe {
+                dsr_decide_guarded(
+                    l.model,
+                    l.scratch,
+                    &guard,
+                    &own,
+                    ents.as_ptr(),
+                    ents.len(),
+                    &mut alone,
+                    ptr::null_mut(),
+                )
+            };
+            assert_eq!((code, alone), (DSR_OK, d), "case {i}");
+        }
+    }
+    assert!(
+        overridden > 0 && kept > 0,
+        "{overridden} overridden, {kept} kept"
+    );
+}
+
+#[test]
+fn an_invalid_guard_is_reported_and_nothing_is_written() {
+    let l = load_in_place(&student_bytes());
+    let (own, ents) = c_entities(3);
+    let good = dsr_guard_pathway_v1();
+    let bad = [
+        DsrGuard { dt_s: 0.0, ..good },
+        DsrGuard {
+            v_max_mps: -2.0,
+            ..good
+        },
+        DsrGuard {
+            a_max_mps2: f32::INFINITY,
+            ..good
+        },
+        DsrGuard {
+            margin_m: f32::NAN,
+            ..good
+        },
+        DsrGuard {
+            margin_m: -0.01,
+            ..good
+        },
+        // 2 / (1e-4 * 0.1) = 200,000 braking steps.
+        DsrGuard {
+            a_max_mps2: 1e-4,
+            ..good
+        },
+    ];
+    for g in bad {
+        let (code, d, policy) = decide_guarded(&l, &g, &own, &ents);
+        assert_eq!(code, DSR_ERR_BAD_GUARD, "{g:?}");
+        assert_eq!((d.action, d.fallback, d.q), (99, 99, [7.0; DSR_N_ACTIONS]));
+        assert_eq!(policy, 99);
+    }
+    // A zero margin is valid.
+    let zero = DsrGuard {
+        margin_m: 0.0,
+        ..good
+    };
+    assert_eq!(decide_guarded(&l, &zero, &own, &ents).0, DSR_OK);
+    // `dsr_decide`'s argument errors come through, also writing nothing.
+    let mut wrong_kind = ents.clone();
+    wrong_kind[0].kind = 9;
+    let (code, d, policy) = decide_guarded(&l, &good, &own, &wrong_kind);
+    assert_eq!((code, d.action, policy), (DSR_ERR_BAD_ENTITY_KIND, 99, 99));
+    // A NaN own state is not an error: the hover fallback, kept by the guard.
+    let mut nan_own = own;
+    nan_own.wall_clearance_m[2] = f32::NAN;
+    let (code, d, policy) = decide_guarded(&l, &good, &nan_own, &ents);
+    assert_eq!(code, DSR_OK);
+    assert_eq!(
+        (d.action, d.fallback, policy),
+        (0, DSR_FALLBACK_NON_FINITE_OWN_STATE, 0)
+    );
+}
+
+#[test]
+fn guarded_decide_reports_null_pointers_and_writes_nothing() {
+    let l = load_in_place(&student_bytes());
+    let (own, ents) = c_entities(3);
+    let g = dsr_guard_pathway_v1();
+    let mut out = DsrDecision {
+        action: 99,
+        fallback: 99,
+        q: [7.0; DSR_N_ACTIONS],
+    };
+    let before = out;
+    let mut policy = 99u32;
+    let (e, n) = (ents.as_ptr(), ents.len());
+    // SAFETY: every pointer valid or NULL, none dereferenced when the call fails.
+    unsafe {
+        let calls = [
+            dsr_decide_guarded(
+                ptr::null(),
+                l.scratch,
+                &g,
+                &own,
+                e,
+                n,
+                &mut out,
+                &mut policy,
+            ),
+            dsr_decide_guarded(
+                l.model,
+                ptr::null_mut(),
+                &g,
+                &own,
+                e,
+                n,
+                &mut out,
+                &mut policy,
+            ),
+            dsr_decide_guarded(
+                l.model,
+                l.scratch,
+                ptr::null(),
+                &own,
+                e,
+                n,
+                &mut out,
+                &mut policy,
+            ),
+            dsr_decide_guarded(
+                l.model,
+                l.scratch,
+                &g,
+                ptr::null(),
+                e,
+                n,
+                &mut out,
+                &mut policy,
+            ),
+            dsr_decide_guarded(
+                l.model,
+                l.scratch,
+                &g,
+                &own,
+                ptr::null(),
+                1,
+                &mut out,
+                &mut policy,
+            ),
+            dsr_decide_guarded(
+                l.model,
+                l.scratch,
+                &g,
+                &own,
+                e,
+                n,
+                ptr::null_mut(),
+                &mut policy,
+            ),
+        ];
+        for (k, code) in calls.into_iter().enumerate() {
+            assert_eq!(code, DSR_ERR_NULL_POINTER, "NULL in position {k}");
+        }
+        // NULL comes before an invalid guard: the pointer is the first thing wrong.
+        let bad = DsrGuard { dt_s: 0.0, ..g };
+        assert_eq!(
+            dsr_decide_guarded(
+                l.model,
+                l.scratch,
+                &bad,
+                &own,
+                e,
+                n,
+                ptr::null_mut(),
+                &mut policy
+            ),
+            DSR_ERR_NULL_POINTER
+        );
+        let many = DSR_MAX_INPUT_ENTITIES + 1;
+        assert_eq!(
+            dsr_decide_guarded(l.model, l.scratch, &g, &own, e, many, &mut out, &mut policy),
+            DSR_ERR_TOO_MANY_ENTITIES
+        );
+    }
+    assert_eq!((out, policy), (before, 99));
+    // A NULL entity list with n = 0 is a valid empty set.
+    // SAFETY: as above.
+    let code = unsafe {
+        dsr_decide_guarded(
+            l.model,
+            l.scratch,
+            &g,
+            &own,
+            ptr::null(),
+            0,
+            &mut out,
+            &mut policy,
+        )
+    };
+    assert_eq!(code, DSR_OK);
+    assert_ne!(policy, 99);
 }

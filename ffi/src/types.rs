@@ -2,7 +2,9 @@
 
 use core::fmt::{self, Write};
 
-use dsrnet_runtime::{ActionSet, Entity, EntityKind, LoadError, OwnState, MAX_ACTIONS};
+use dsrnet_runtime::{
+    ActionSet, BoundaryGuard, Entity, EntityKind, LoadError, OwnState, MAX_ACTIONS,
+};
 
 use crate::{DsrModel, DsrScratch};
 
@@ -79,6 +81,45 @@ pub struct DsrDecision {
     /// Q-values of actions 0 to 8 (all zero when the input was rejected): every action of
     /// an action-set-1 model; `dsr_decide_q` gives a set-2 model's other eight.
     pub q: [f32; DSR_N_ACTIONS],
+}
+
+/// The boundary guard's parameters (the runtime's `BoundaryGuard`): the UAV dynamics it
+/// plans with and the clearance it keeps. `dsr_guard_pathway_v1()` gives pathway-v1's.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DsrGuard {
+    /// Speed limit, m/s: the speed of the velocity commands, and the cap on the velocity after
+    /// each step. Finite and > 0.
+    pub v_max_mps: f32,
+    /// Acceleration limit the velocity tracks the command under, m/s². Finite and > 0.
+    pub a_max_mps2: f32,
+    /// Decision and integration step, s. Finite and > 0; `v_max_mps / (a_max_mps2 * dt_s)`
+    /// (the braking steps) at most 1024.
+    pub dt_s: f32,
+    /// Clearance kept beyond the UAV radius at the end of braking, m. Finite and >= 0.
+    pub margin_m: f32,
+}
+
+impl From<DsrGuard> for BoundaryGuard {
+    fn from(g: DsrGuard) -> Self {
+        BoundaryGuard {
+            v_max_mps: g.v_max_mps,
+            a_max_mps2: g.a_max_mps2,
+            dt_s: g.dt_s,
+            margin_m: g.margin_m,
+        }
+    }
+}
+
+impl From<BoundaryGuard> for DsrGuard {
+    fn from(g: BoundaryGuard) -> Self {
+        DsrGuard {
+            v_max_mps: g.v_max_mps,
+            a_max_mps2: g.a_max_mps2,
+            dt_s: g.dt_s,
+            margin_m: g.margin_m,
+        }
+    }
 }
 
 impl From<DsrOwnState> for OwnState {

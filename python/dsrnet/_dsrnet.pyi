@@ -108,6 +108,7 @@ def evaluate(
     first_seed: int = 0,
     name: Optional[str] = None,
     action_set: Optional[int] = None,
+    guard: bool = False,
 ) -> dict[str, Any]: ...
 def export_onnx(model_path: _Path, out_path: Optional[_Path] = None) -> bytes: ...
 def featurize(own: _ObsBatch, entities: _ObsBatch) -> dict[str, npt.NDArray[np.float32]]:

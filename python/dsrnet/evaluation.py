@@ -81,6 +81,7 @@ def evaluate(
     first_seed: int = 0,
     name: Optional[str] = None,
     action_set: Optional[int] = None,
+    guard: bool = False,
 ) -> Metrics:
     """Flies ``controller`` for ``episodes`` episodes of ``n_uavs`` UAVs.
 
@@ -92,8 +93,14 @@ def evaluate(
     ``action_set`` is the set a callable's indices belong to (default 1; 2 for a set-2
     policy's ``decide``: ``action_set=policy.action_set``). A policy flies its own set; if
     ``action_set`` is given it must be that one.
+
+    ``guard=True`` flies a policy's decisions through the runtime's boundary guard, which
+    replaces any action from which the UAV could no longer brake before a wall, the floor or
+    the ceiling (``dsrnet eval --guard``; a policy only, else ``ValueError``).
     """
-    d = _dsrnet.evaluate(controller, n_uavs, episodes, scenario, first_seed, name, action_set)
+    d = _dsrnet.evaluate(
+        controller, n_uavs, episodes, scenario, first_seed, name, action_set, guard
+    )
     fields = dict(d)
     for k in _PROPORTIONS:
         fields[k] = Proportion(**d[k])

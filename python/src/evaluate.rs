@@ -2,7 +2,8 @@
 //!
 //! Three kinds of controller, all flown on the evaluation seeds `first_seed ..
 //! first_seed + episodes` exactly as `dsrnet eval` flies them:
-//! - a `dsrnet.Policy`: `Model::decide` per UAV on the raw observations (the Rust path);
+//! - a `dsrnet.Policy`: `Model::decide` per UAV on the raw observations (the Rust path),
+//!   with `guard=True` followed by the runtime's boundary guard, as `dsrnet eval --guard`;
 //! - `"orca"` or `"straight"`: the sim's baselines;
 //! - a Python callable `f(obs_batch) -> actions`: called once per step with the batch of
 //!   the flying UAVs (UAV order), its actions flown through `Env::step`.
@@ -96,9 +97,10 @@ fn evaluate_callable(
 /// Evaluates `controller` (a `Policy`, `"orca"`, `"straight"` or a callable) at `n_uavs`
 /// UAVs over `episodes` seeds from `first_seed`; returns the metrics dict. A callable's
 /// answers are actions of `action_set` (default 1; a policy flies its own set, which
-/// `action_set` must then be if given).
+/// `action_set` must then be if given). `guard` flies a policy's decisions through the
+/// runtime's boundary guard for the scenario's dynamics (a policy only).
 #[pyfunction]
-#[pyo3(signature = (controller, n_uavs, episodes, scenario = "pathway-v1", first_seed = 0, name = None, action_set = None))]
+#[pyo3(signature = (controller, n_uavs, episodes, scenario = "pathway-v1", first_seed = 0, name = None, action_set = None, guard = false))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, not a Rust API
 pub fn evaluate<'py>(
     py: Python<'py>,
@@ -109,8 +111,15 @@ pub fn evaluate<'py>(
     first_seed: u64,
     name: Option<String>,
     action_set: Option<u16>,
+    guard: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let set = action_set.map(self::action_set).transpose()?;
+    let is_policy = controller.extract::<PyRef<'_, PyPolicy>>().is_ok();
+    if guard && !is_policy {
+        return Err(PyValueError::new_err(
+            "guard=True guards a dsrnet.Policy's decisions; the controller is not one",
+        ));
+    }
     if episodes == 0 {
         return Err(PyValueError::new_err("episodes must be at least 1"));
     }
@@ -132,11 +141,17 @@ pub fn evaluate<'py>(
                 )));
             }
             let (model, scratch) = (&p.model, &mut p.scratch);
+            let boundary = guard.then(|| config.boundary_guard());
             let mut ctl = DiscreteController::new(|obs: &dsrnet_runtime::Observation<'_>| {
-                model.decide(obs, scratch).action
+                let d = model.decide(obs, scratch);
+                match &boundary {
+                    Some(g) => g.choose(&d, &obs.own).action,
+                    None => d.action,
+                }
             });
             let m = evaluate_seeds(&mut ctl, &config, n_uavs, seeds, |_| {}).map_err(sim_err)?;
-            (m, "policy".to_string())
+            let label = if guard { "policy+guard" } else { "policy" };
+            (m, label.to_string())
         } else if let Ok(label) = controller.extract::<String>() {
             let baseline = Baseline::ALL
                 .into_iter()

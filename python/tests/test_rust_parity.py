@@ -8,6 +8,8 @@ import json
 import subprocess
 from pathlib import Path
 
+import pytest
+
 import dsrnet
 
 N_UAVS = 4
@@ -64,6 +66,43 @@ def test_python_episodes_and_metrics_equal_rusts(
     orca = dsrnet.evaluate("orca", N_UAVS, EPISODES)
     assert student.csv_row == rust_rows["student"]
     assert orca.csv_row == rust_rows["orca"]
+
+
+def test_a_guarded_policy_flies_as_dsrnet_eval_guard_does(
+    rust_bin: Path, student_path: Path, tmp_path: Path
+) -> None:
+    # 200 episodes of 2 UAVs (about a second): on these seeds the unguarded student hits a
+    # side wall (1 % of UAVs), so the guarded row differs from the unguarded one and the
+    # comparison is not of two identical runs.
+    n_uavs, episodes = 2, 200
+    subprocess.run(
+        [
+            str(rust_bin),
+            "eval",
+            "--model",
+            str(student_path),
+            "--guard",
+            "--uavs",
+            str(n_uavs),
+            "--episodes",
+            str(episodes),
+            "--out",
+            str(tmp_path),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    with open(tmp_path / "metrics.csv", newline="") as f:
+        rust_rows = {row[1]: ",".join(row) for row in csv.reader(f) if row[0] != "scenario"}
+    assert rust_rows["student+guard"] != rust_rows["student"]
+    policy = dsrnet.Policy.load(student_path)
+    guarded = dsrnet.evaluate(policy, n_uavs, episodes, name="student+guard", guard=True)
+    plain = dsrnet.evaluate(policy, n_uavs, episodes, name="student")
+    assert guarded.csv_row == rust_rows["student+guard"]
+    assert plain.csv_row == rust_rows["student"]
+    with pytest.raises(ValueError, match="guards a dsrnet.Policy"):
+        dsrnet.evaluate("orca", n_uavs, 1, guard=True)
 
 
 def test_cli_export_onnx_writes_the_python_export(

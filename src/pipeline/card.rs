@@ -92,6 +92,7 @@ pub fn write_card(dir: &Path, card: &Card<'_>) -> anyhow::Result<()> {
         card.episodes,
         crate::benchmark::table("pathway-v1", &rows)
     );
+    let _ = writeln!(md, "## Flying it\n\n{}\n", flying_it(card.name));
     let _ = writeln!(
         md,
         "## Limits\n\nTrained and measured on pathway-v1 only (a 40 × 12 × 6 m corridor, \
@@ -101,4 +102,16 @@ pub fn write_card(dir: &Path, card: &Card<'_>) -> anyhow::Result<()> {
     );
     let out = dir.join(format!("{}.MODEL_CARD.md", card.name));
     std::fs::write(&out, md).with_context(|| format!("writing {}", out.display()))
+}
+
+/// The card's "Flying it" section: the guard the runtime offers after the policy, the same
+/// text for every model (its figures are measured per release, `reports/boundary-guard/`).
+fn flying_it(name: &str) -> String {
+    format!(
+        "Follow each decision with the runtime's boundary guard (`dsrnet_runtime::BoundaryGuard::choose`, \
+         or its C ABI call; docs/RUNTIME.md and docs/DEPLOY.md). The guard replaces any action \
+         from which the UAV could no longer brake before the corridor's walls, floor or ceiling, \
+         using the exact clearances in its own state. `cargo run --release -- eval --model \
+         {name}.dsr --guard --crashes` flies the model with and without it on the same seeds."
+    )
 }

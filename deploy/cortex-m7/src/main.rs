@@ -2,21 +2,25 @@
 //!
 //! Boots on QEMU's `mps2-an500` (Cortex-M7, thumbv7em-none-eabihf), loads the student
 //! policy embedded in flash **in place** (no copy, no heap), decides on the fixed observation
-//! set of `dsrnet-deploy-fixtures`, and prints over semihosting:
+//! set of `dsrnet-deploy-fixtures`, runs the boundary guard of the fixtures
+//! ([`dsrnet_deploy_fixtures::GUARD`]) on each decision, and prints over semihosting:
 //!
 //! ```text
 //! model <file bytes> params <n> in_place <true|false> actions <9|17>
 //! out <case> <input hash> <action> <fallback> <q bits> ..   (per case; a Q-value per action)
+//! guard <case> <guarded action> <overridden 0|1>              (per case, after its out line)
 //! stack_high_water_bytes load <n> decide <n> room <n>
 //! sizes_bytes model <n> scratch <n> case <n> decision <n>
 //! systick_ticks_per_decide min <n> max <n> total <n> cases <n>
+//! systick_ticks_per_guard min <n> max <n> total <n> cases <n>
 //! systick_calibration instructions <n> ticks <n>
 //! done
 //! ```
 //!
 //! then leaves QEMU through the semihosting exit call (status 0, or 1 on any failure).
-//! `.ci/deploy.sh` compares the `out` lines with the host's golden file. Models of action
-//! set 1 (9 actions) and set 2 (17) are both accepted; each line carries the model's own count.
+//! `.ci/deploy.sh` compares the `out` and `guard` lines with the host's golden file. Models of
+//! action set 1 (9 actions) and set 2 (17) are both accepted; each line carries the model's
+//! own count.
 #![no_std]
 #![no_main]
 #![deny(missing_docs)]
@@ -32,8 +36,10 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 
-use dsrnet_deploy_fixtures::{case, fallback_code, input_hash, write_decision_line, Case, N_CASES};
-use dsrnet_runtime::{Decision, LoadError, Model, StudentScratch};
+use dsrnet_deploy_fixtures::{
+    case, fallback_code, input_hash, write_decision_line, write_guard_line, Case, GUARD, N_CASES,
+};
+use dsrnet_runtime::{Decision, Guarded, LoadError, Model, StudentScratch};
 
 /// Byte wrapper that gives the embedded `.dsr` file the alignment in-place loading needs
 /// (the format pads the tensor data to a multiple of 16 from the file start).
@@ -94,11 +100,16 @@ fn run() -> Result<(), ()> {
         return Err(());
     }
     write_model_line(&mut out, model)?;
+    // `GUARD` is a constant and valid; checked anyway, as a flight stack would check its own.
+    if GUARD.validate().is_err() {
+        let _ = writeln!(out, "guard error: invalid boundary guard");
+        return Err(());
+    }
 
     let mut core = cortex_m::Peripherals::take().ok_or(())?;
     start_tick_counter(&mut core.SYST);
 
-    let (ticks, decide_high_water) = decide_all(model, scratch, &mut out)?;
+    let (ticks, guard_ticks, decide_high_water) = decide_all(model, scratch, &mut out)?;
     writeln!(
         out,
         "stack_high_water_bytes load {load_high_water} decide {decide_high_water} room {}",
@@ -121,6 +132,12 @@ fn run() -> Result<(), ()> {
         out,
         "systick_ticks_per_decide min {} max {} total {} cases {N_CASES}",
         ticks.min, ticks.max, ticks.total
+    )
+    .map_err(|_| ())?;
+    writeln!(
+        out,
+        "systick_ticks_per_guard min {} max {} total {} cases {N_CASES}",
+        guard_ticks.min, guard_ticks.max, guard_ticks.total
     )
     .map_err(|_| ())?;
     // Calibration: `asm::delay(n)` runs exactly 2n + 2 instructions (a `subs`/`bne` loop).
@@ -157,12 +174,26 @@ fn ticks_between(start: u32, end: u32) -> u32 {
     start.wrapping_sub(end) & SYST_RELOAD
 }
 
-/// SysTick ticks per decision over the fixed set.
+/// SysTick ticks per call over the fixed set.
 #[derive(Clone, Copy)]
 struct Ticks {
     min: u32,
     max: u32,
     total: u32,
+}
+
+impl Ticks {
+    const NONE: Ticks = Ticks {
+        min: u32::MAX,
+        max: 0,
+        total: 0,
+    };
+
+    fn add(&mut self, ticks: u32) {
+        self.min = self.min.min(ticks);
+        self.max = self.max.max(ticks);
+        self.total = self.total.wrapping_add(ticks);
+    }
 }
 
 /// Validates the embedded file and maps its weights in place (no copy: they stay in flash).
@@ -177,9 +208,10 @@ fn load() -> Result<Option<&'static Model<'static>>, LoadError> {
     Ok(cortex_m::singleton!(: Model<'static> = model).map(|m| &*m))
 }
 
-/// Decides on every case of the fixed set and prints each decision line at once; returns
-/// the SysTick ticks each `decide` call took (case generation and hashing excluded) and the
-/// deepest stack any case took to decide, in bytes below the top of the stack.
+/// Decides on every case of the fixed set, runs the guard on each decision, and prints each
+/// case's decision and guard lines at once; returns the SysTick ticks each `decide` call
+/// and each `choose` call took (case generation and hashing excluded) and the deepest stack
+/// any case took to decide and guard, in bytes below the top of the stack.
 ///
 /// No decision is kept for printing later: the RAM is then the same whatever the model's
 /// action count (64 kept cases took 2,816 bytes of `.bss` at set 1's nine Q-values and would
@@ -194,45 +226,48 @@ fn decide_all<W: Write>(
     model: &Model<'_>,
     scratch: &mut StudentScratch,
     out: &mut W,
-) -> Result<(Ticks, usize), ()> {
-    let mut ticks = Ticks {
-        min: u32::MAX,
-        max: 0,
-        total: 0,
-    };
+) -> Result<(Ticks, Ticks, usize), ()> {
+    let mut ticks = Ticks::NONE;
+    let mut guard_ticks = Ticks::NONE;
     let mut high_water_bytes = 0;
     for i in 0..N_CASES {
         stack::paint();
         let decided = decide_case(model, scratch, i);
         high_water_bytes = high_water_bytes.max(stack::high_water_bytes());
-        ticks.min = ticks.min.min(decided.ticks);
-        ticks.max = ticks.max.max(decided.ticks);
-        ticks.total = ticks.total.wrapping_add(decided.ticks);
+        ticks.add(decided.ticks);
+        guard_ticks.add(decided.guard_ticks);
         write_case_line(out, i, &decided)?;
     }
-    Ok((ticks, high_water_bytes))
+    Ok((ticks, guard_ticks, high_water_bytes))
 }
 
-/// One case's decision, the hash of the inputs it was made on, and the SysTick ticks the
-/// `decide` call took.
+/// One case's decision, the guard's choice for it, the hash of the inputs it was made on,
+/// and the SysTick ticks the `decide` and the `choose` call took.
 struct Decided {
     decision: Decision,
+    guarded: Guarded,
     input_hash: u32,
     ticks: u32,
+    guard_ticks: u32,
 }
 
-/// Builds case `case_index` and decides on it: the work whose stack use is reported.
+/// Builds case `case_index`, decides on it and guards the decision: the work whose stack
+/// use is reported.
 #[inline(never)]
 fn decide_case(model: &Model<'_>, scratch: &mut StudentScratch, case_index: usize) -> Decided {
     let c = case(case_index);
     let obs = c.observation();
     let t0 = SYST::get_current();
     let decision = model.decide(&obs, scratch);
-    let ticks = ticks_between(t0, SYST::get_current());
+    let t1 = SYST::get_current();
+    let guarded = GUARD.choose(&decision, &obs.own);
+    let t2 = SYST::get_current();
     Decided {
         decision,
+        guarded,
         input_hash: input_hash(&obs),
-        ticks,
+        ticks: ticks_between(t0, t1),
+        guard_ticks: ticks_between(t1, t2),
     }
 }
 
@@ -252,8 +287,8 @@ fn write_model_line<W: Write>(out: &mut W, model: &Model<'_>) -> Result<(), ()> 
     .map_err(|_| ())
 }
 
-/// One case's `out` line. Not inlined, so the formatting's temporaries stay out of
-/// `decide_all`'s frame, which the decide stack figure includes.
+/// One case's `out` and `guard` lines. Not inlined, so the formatting's temporaries stay
+/// out of `decide_all`'s frame, which the decide stack figure includes.
 #[inline(never)]
 fn write_case_line<W: Write>(out: &mut W, case_index: usize, decided: &Decided) -> Result<(), ()> {
     let d = &decided.decision;
@@ -266,7 +301,9 @@ fn write_case_line<W: Write>(out: &mut W, case_index: usize, decided: &Decided) 
         // The model's own Q-values: 9 (set 1) or 17 (set 2), as in the golden file.
         d.q_values(),
     )
-    .map_err(|_| ())
+    .map_err(|_| ())?;
+    let g = &decided.guarded;
+    write_guard_line(out, case_index, g.action.index(), g.overridden).map_err(|_| ())
 }
 
 /// A fault ends the run at once with a failure status instead of hanging until the timeout.

@@ -9,7 +9,8 @@
 //! ```
 //!
 //! `compare` exits non-zero unless every golden case is matched (actions, fallbacks and
-//! inputs exactly; Q-values bit-exactly unless `--q-rel-tol` allows more).
+//! inputs exactly; Q-values bit-exactly unless `--q-rel-tol` allows more; the boundary
+//! guard's `guard` lines exactly, when the golden file has them).
 
 use std::collections::HashMap;
 use std::process::ExitCode;
@@ -133,8 +134,16 @@ fn run(args: &[String]) -> Result<bool, String> {
             for f in &c.failures {
                 println!("  MISMATCH {label}: {f}");
             }
+            let guard = if golden.values().any(|d| d.guard.is_some()) {
+                format!(
+                    "guard lines {} matched ({} overridden)",
+                    c.guard_matched, c.guard_overridden
+                )
+            } else {
+                "no guard lines in the golden file".to_owned()
+            };
             println!(
-                "golden {label}: {} cases, {} bit-exact, {} within Q rel tol {tol:e}, {} failed; max Q rel diff {:.3e}",
+                "golden {label}: {} cases, {} bit-exact, {} within Q rel tol {tol:e}, {} failed; max Q rel diff {:.3e}; {guard}",
                 c.cases,
                 c.bit_exact,
                 c.within_tolerance,
