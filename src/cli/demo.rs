@@ -2,8 +2,9 @@
 //!
 //! Loads the shipped student (`models/pathway-v1/student.dsr`) — or, when no trained model
 //! ships yet, writes and loads a seeded random-weight student and says so — measures its
-//! decision latency through the runtime, evaluates it against the `straight` and `orca`
-//! baselines at N = 2..32 on the evaluation seeds, prints the table, and writes the CSV, the
+//! decision latency through the runtime, evaluates it with and without the runtime's
+//! boundary guard against the `straight` and `orca` baselines at N = 2..32 on the evaluation
+//! seeds, prints the table, and writes the CSV, the
 //! metric plots and one rendered episode.
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -72,13 +73,15 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let label = model_path
         .file_stem()
         .map_or("model".to_string(), |s| s.to_string_lossy().into_owned());
+    // The model with and without the runtime's boundary guard, as a UAV would fly it.
+    let scenario = ScenarioConfig::pathway_v1();
     let controllers = benchmark::contenders(
         &[Baseline::Straight, Baseline::Orca],
         std::slice::from_ref(&model_path),
-        None,
+        Some(scenario.boundary_guard()),
     )?;
     let plan = Benchmark {
-        scenario: ScenarioConfig::pathway_v1(),
+        scenario,
         uavs: args.uavs.clone(),
         episodes: args.episodes,
         first_seed: 0,
