@@ -5,10 +5,11 @@
 //! update without the setup. Prints the last update's statistics so a change that alters
 //! the results shows up.
 //!
-//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes] [steps]`
+//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes] [steps] [n_step]`
 //!
 //! `steps` (default 100, the bench's whole episodes) set to 8 gives a training run's batch:
-//! 32 chunks of `chunk_steps = 8`.
+//! 32 chunks of `chunk_steps = 8`; `n_step` (default 1, the bench's) set to 3 gives the
+//! teacher config's targets, whose target network runs on frames 3..=8 only.
 //!
 //! One warm-up update (which grows the learner's buffers) runs before the counted ones, in
 //! [`counted_updates`], so `valgrind --tool=callgrind --collect-atstart=no
@@ -48,12 +49,14 @@ fn main() {
     let n_uavs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(8);
     let n_episodes: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
     let steps: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(STEPS);
+    let n_step: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let episodes: Vec<Episode> = (0..n_episodes)
         .map(|_| Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, steps, ENTITIES))
         .collect();
     let cfg = TrainConfig {
         n_uavs,
+        n_step,
         ..TrainConfig::default()
     };
     let mut learner = Learner::init(&cfg, &mut rng).expect("the default config builds");

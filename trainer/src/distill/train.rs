@@ -137,7 +137,7 @@ impl StudentTrainer {
             let _ = self.batch.push(&s.features);
             self.q_t.extend_from_slice(s.teacher_q());
         }
-        let q_s = self.net.forward_into(&self.batch, &mut self.cache);
+        let q_s = self.net.forward_uncopied_into(&self.batch, &mut self.cache);
         // 2. The loss and ∂L/∂q_S, then back through the network.
         self.dq.resize(q_s.len(), 0.0);
         let loss = weighted_batch_loss_and_grad(
@@ -149,8 +149,13 @@ impl StudentTrainer {
             &mut self.weights,
         );
         self.grads.fill(0.0);
-        self.net
-            .backward_into(&self.cache, &self.dq, &mut self.grads, &mut self.scratch);
+        self.net.backward_given_input_into(
+            &self.batch,
+            &self.cache,
+            &self.dq,
+            &mut self.grads,
+            &mut self.scratch,
+        );
         loss
     }
 

@@ -1,8 +1,8 @@
 //! A sampled batch of episodes laid out for the learner: every (episode, frame, agent) where
 //! the agent is alive becomes one row of one [`AgentBatch`], so the online network runs a
 //! single batched forward over the whole batch. The target network runs one over a copy of
-//! the rows of frames 1 and later: its values are only read at `t + 1`, and frame 0 of a
-//! chunk of 8 steps is a ninth of the rows.
+//! the rows whose bootstrap value an n-step target can read (`target_frames`): with
+//! `n_step = 3` on chunks of 8 steps that is frames 3..=8, two thirds of the rows.
 
 use dsrnet_runtime::Features;
 
@@ -23,15 +23,49 @@ pub struct EpisodeBatch<'a> {
     pub row_of: Vec<Option<usize>>,
     /// Network inputs, one row per alive (episode, frame, agent).
     pub inputs: AgentBatch,
-    /// The rows of `inputs` at frames ≥ 1, in the same order: the target network's inputs.
+    /// The rows of `inputs` at the frames whose target value is read ([`target_frames`]),
+    /// in the same order: the target network's inputs.
     pub next_inputs: AgentBatch,
-    /// Per episode, its frame-0 rows plus those of every episode before it.
-    frame0_rows_through: Vec<usize>,
+    /// The n of the n-step targets the layout serves.
+    n_step: usize,
+    /// Per episode, its first frame with target rows.
+    first_target_frame: Vec<usize>,
+    /// Per episode, the rows of `inputs` before its first target row that are not target
+    /// rows, plus those of every episode before it.
+    skipped_rows_through: Vec<usize>,
+}
+
+/// The frames `1..n_frames` of an episode (or chunk) whose target-network value an n-step
+/// target can read: `min(n_step, last) ..= last`, with `last = n_frames − 1`.
+///
+/// A target `y_t` bootstraps from the frame after the step where its chain stops
+/// ([`n_step_targets`](super::nstep::n_step_targets)): after n steps (frame `t + n ≥ n`), at
+/// the sequence's last frame, or at a cut — a terminal step or an agent that left — whose
+/// value is 0 without the network. Frames `1..n` are read by no target.
+pub fn target_frames(n_frames: usize, n_step: usize) -> std::ops::Range<usize> {
+    let last = n_frames.saturating_sub(1);
+    n_step.clamp(1, last.max(1))..n_frames
 }
 
 impl<'a> EpisodeBatch<'a> {
-    /// Lays out `episodes`.
-    pub fn new(episodes: Vec<&'a Episode>) -> Self {
+    /// Lays out `episodes` for targets of `n_step` steps (0 is taken as 1).
+    pub fn new(episodes: Vec<&'a Episode>, n_step: usize) -> Self {
+        let n_step = n_step.max(1);
+        Self::lay_out(episodes, n_step, |n_frames| target_frames(n_frames, n_step))
+    }
+
+    /// The layout with target rows at every frame ≥ 1, as if every bootstrap value were
+    /// read: the reference the pruned layout is tested against.
+    #[cfg(test)]
+    pub(crate) fn with_every_target_frame(episodes: Vec<&'a Episode>, n_step: usize) -> Self {
+        Self::lay_out(episodes, n_step.max(1), |n_frames| 1..n_frames.max(1))
+    }
+
+    fn lay_out(
+        episodes: Vec<&'a Episode>,
+        n_step: usize,
+        frames_of: impl Fn(usize) -> std::ops::Range<usize>,
+    ) -> Self {
         let n_agents = episodes.iter().map(|e| e.n_agents).max().unwrap_or(0);
         let mut frame_start = Vec::with_capacity(episodes.len());
         let mut n_frames = 0;
@@ -53,15 +87,18 @@ impl<'a> EpisodeBatch<'a> {
         let mut inputs = AgentBatch::with_k_pad(k_pad, n_rows);
         let mut f = Features::default();
         let mut row = 0;
-        // Per episode, the rows of its frames ≥ 1 (they follow its frame-0 rows).
+        // Per episode, the rows of its target frames (they follow its other rows).
         let mut later_rows = Vec::with_capacity(episodes.len());
-        let mut frame0_rows_through = Vec::with_capacity(episodes.len());
-        let mut frame0_rows = 0;
+        let mut first_target_frame = Vec::with_capacity(episodes.len());
+        let mut skipped_rows_through = Vec::with_capacity(episodes.len());
+        let mut skipped_rows = 0;
         for (b, ep) in episodes.iter().enumerate() {
             let first = row;
             let mut later = row;
+            let frames = frames_of(ep.n_frames());
+            first_target_frame.push(frames.start);
             for t in 0..ep.n_frames() {
-                if t == 1 {
+                if t == frames.start {
                     later = row;
                 }
                 for i in 0..ep.n_agents {
@@ -74,11 +111,11 @@ impl<'a> EpisodeBatch<'a> {
                     }
                 }
             }
-            if ep.n_frames() <= 1 {
+            if frames.is_empty() {
                 later = row;
             }
-            frame0_rows += later - first;
-            frame0_rows_through.push(frame0_rows);
+            skipped_rows += later - first;
+            skipped_rows_through.push(skipped_rows);
             later_rows.push(later..row);
         }
         let mut next_inputs = AgentBatch::with_k_pad(k_pad, n_rows);
@@ -92,7 +129,9 @@ impl<'a> EpisodeBatch<'a> {
             row_of,
             inputs,
             next_inputs,
-            frame0_rows_through,
+            n_step,
+            first_target_frame,
+            skipped_rows_through,
         }
     }
 
@@ -104,10 +143,18 @@ impl<'a> EpisodeBatch<'a> {
         self.row_of[(self.frame_start[b] + t) * self.n_agents + i]
     }
 
-    /// Frame-0 rows of episodes `0..=b`: row `r` of episode `b` at a frame ≥ 1 is row
-    /// `r − frame0_rows_through(b)` of `next_inputs`.
-    pub fn frame0_rows_through(&self, b: usize) -> usize {
-        self.frame0_rows_through[b]
+    /// Row of agent `i` at frame `t` of episode `b` in `next_inputs` (the target network's
+    /// output), if it is alive there and `t` is one of the [`target_frames`].
+    pub fn target_row(&self, b: usize, t: usize, i: usize) -> Option<usize> {
+        if t < self.first_target_frame[b] {
+            return None;
+        }
+        self.row(b, t, i).map(|r| r - self.skipped_rows_through[b])
+    }
+
+    /// The n of the n-step targets this layout serves.
+    pub fn n_step(&self) -> usize {
+        self.n_step
     }
 
     /// Rows (alive agent-frames) in the batch.
@@ -150,45 +197,67 @@ mod tests {
     }
 
     #[test]
-    fn the_target_rows_are_the_rows_of_frames_after_the_first() {
+    fn target_frames_are_the_frames_an_n_step_target_reads() {
+        // A chunk of 8 steps has frames 0..=8.
+        assert_eq!(target_frames(9, 1), 1..9);
+        assert_eq!(target_frames(9, 3), 3..9);
+        assert_eq!(target_frames(9, 8), 8..9);
+        // n longer than the chunk: only the last frame bootstraps.
+        assert_eq!(target_frames(9, 20), 8..9);
+        // No step, no target.
+        assert!(target_frames(1, 3).is_empty());
+        assert!(target_frames(0, 3).is_empty());
+    }
+
+    #[test]
+    fn the_target_rows_are_the_rows_of_the_target_frames() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let episodes = ragged_episodes(&mut rng);
-        let batch = EpisodeBatch::new(episodes.iter().collect());
-        let (all, next) = (&batch.inputs, &batch.next_inputs);
-        assert_eq!(next.k_pad(), all.k_pad());
-        let (k, mut seen) = (all.k_pad(), 0);
-        for (b, ep) in episodes.iter().enumerate() {
-            for t in 1..ep.n_frames() {
-                for i in 0..ep.n_agents {
-                    let Some(r) = batch.row(b, t, i) else {
-                        continue;
-                    };
-                    let tn = r - batch.frame0_rows_through(b);
-                    assert_eq!(
-                        next.own[tn * D_OWN..(tn + 1) * D_OWN],
-                        all.own[r * D_OWN..(r + 1) * D_OWN]
-                    );
-                    let ents = |x: &AgentBatch, r: usize| {
-                        x.entities[r * k * D_ENT..(r + 1) * k * D_ENT].to_vec()
-                    };
-                    assert_eq!(ents(next, tn), ents(all, r));
-                    assert_eq!(
-                        next.mask[tn * k..(tn + 1) * k],
-                        all.mask[r * k..(r + 1) * k]
-                    );
-                    assert_eq!(
-                        next.kinds[tn * k..(tn + 1) * k],
-                        all.kinds[r * k..(r + 1) * k]
-                    );
-                    seen += 1;
+        for n_step in [1, 2, 3, 20] {
+            let batch = EpisodeBatch::new(episodes.iter().collect(), n_step);
+            let (all, next) = (&batch.inputs, &batch.next_inputs);
+            assert_eq!(next.k_pad(), all.k_pad());
+            let (k, mut seen) = (all.k_pad(), 0);
+            for (b, ep) in episodes.iter().enumerate() {
+                let frames = target_frames(ep.n_frames(), n_step);
+                for t in 0..ep.n_frames() {
+                    for i in 0..ep.n_agents {
+                        let target = batch.target_row(b, t, i);
+                        let Some(r) = batch.row(b, t, i) else {
+                            assert_eq!(target, None);
+                            continue;
+                        };
+                        let Some(tn) = target else {
+                            assert!(!frames.contains(&t), "n {n_step}: frame {t} has a value");
+                            continue;
+                        };
+                        assert!(frames.contains(&t), "n {n_step}: frame {t} needs none");
+                        assert_eq!(
+                            next.own[tn * D_OWN..(tn + 1) * D_OWN],
+                            all.own[r * D_OWN..(r + 1) * D_OWN]
+                        );
+                        let ents = |x: &AgentBatch, r: usize| {
+                            x.entities[r * k * D_ENT..(r + 1) * k * D_ENT].to_vec()
+                        };
+                        assert_eq!(ents(next, tn), ents(all, r));
+                        assert_eq!(
+                            next.mask[tn * k..(tn + 1) * k],
+                            all.mask[r * k..(r + 1) * k]
+                        );
+                        assert_eq!(
+                            next.kinds[tn * k..(tn + 1) * k],
+                            all.kinds[r * k..(r + 1) * k]
+                        );
+                        seen += 1;
+                    }
                 }
             }
+            assert_eq!(
+                seen,
+                next.n_agents(),
+                "n {n_step}: every target row is read"
+            );
+            assert!(seen > 0 && seen < all.n_agents(), "n {n_step}: {seen} rows");
         }
-        assert_eq!(
-            seen,
-            next.n_agents(),
-            "every target row is some frame ≥ 1 row"
-        );
-        assert!(seen > 10 && seen < all.n_agents());
     }
 }

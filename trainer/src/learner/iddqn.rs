@@ -23,7 +23,7 @@ use crate::nn::DsrNet;
 pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
-    (gamma, n_step): (f32, usize),
+    gamma: f32,
     agent_grads: &mut DsrNet,
     bufs: &mut AgentBuffers,
 ) -> TdLoss {
@@ -34,13 +34,13 @@ pub(super) fn loss_and_grads(
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
     //    action, and at t+1 for the double-Q argmax.
-    let q = agent.forward_into(&batch.inputs, online);
-    // 3. Target forward on the same rows (targets are constants: no backward through it).
+    let q = agent.forward_uncopied_into(&batch.inputs, online);
+    // 3. Target forward on the rows of the frames an n-step target reads (targets are
+    //    constants: no backward through it).
     let q_target = target_agent.q_values_into(&batch.next_inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
-    let (errors, q_sum, y_sum) =
-        per_agent_td_errors(batch, agent.n_actions(), q, q_target, (gamma, n_step));
+    let (errors, q_sum, y_sum) = per_agent_td_errors(batch, agent.n_actions(), q, q_target, gamma);
     let n = errors.len().max(1) as f32;
     // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
     //    whose argmax is not differentiated).
@@ -51,7 +51,7 @@ pub(super) fn loss_and_grads(
         dq[at] += 2.0 * delta / n;
     }
     // 6. Backward through the agent network.
-    agent.backward_into(online, &dq, agent_grads, scratch);
+    agent.backward_given_input_into(&batch.inputs, online, &dq, agent_grads, scratch);
     TdLoss {
         loss: loss / f64::from(n),
         // IDDQN's loss is per-agent already; there is no separate term.
@@ -64,7 +64,7 @@ pub(super) fn loss_and_grads(
 /// Each alive (episode, step, agent)'s Double-DQN error on its own reward, in batch order:
 /// `(index into q of the taken action, δ = q − y)`, plus the sums of the taken q and of y;
 /// `q` is (rows, `n_actions`) over `batch.inputs`, `q_target` the same over
-/// `batch.next_inputs`.
+/// `batch.next_inputs`; the n of the n-step targets is the batch's.
 /// Each agent's steps while alive form one n-step sequence (an agent never comes back once
 /// it has left). IDDQN's loss, and QMIX's optional per-agent term.
 pub(super) fn per_agent_td_errors(
@@ -72,9 +72,10 @@ pub(super) fn per_agent_td_errors(
     n_actions: usize,
     q: &[f32],
     q_target: &[f32],
-    (gamma, n_step): (f32, usize),
+    gamma: f32,
 ) -> (Vec<(usize, f32)>, f64, f64) {
     let a = n_actions;
+    let n_step = batch.n_step();
     let mut errors: Vec<(usize, f32)> = Vec::new();
     let (mut q_sum, mut y_sum) = (0.0f64, 0.0f64);
     let (mut taken, mut rewards, mut boot, mut cut) = (vec![], vec![], vec![], vec![]);
@@ -90,10 +91,12 @@ pub(super) fn per_agent_td_errors(
                     break;
                 };
                 let next = batch.row(b, t + 1, i);
-                // Double Q: the online network picks, the target network evaluates.
+                // Double Q: the online network picks, the target network evaluates. A frame
+                // no n-step target reads has no target row (and its value is not used).
                 boot.push(next.map_or(0.0, |rn| {
-                    let tn = rn - batch.frame0_rows_through(b);
-                    q_target[tn * a + argmax(&q[rn * a..(rn + 1) * a])]
+                    batch.target_row(b, t + 1, i).map_or(0.0, |tn| {
+                        q_target[tn * a + argmax(&q[rn * a..(rn + 1) * a])]
+                    })
                 }));
                 cut.push(next.is_none());
                 rewards.push(ep.agent_reward(t, i));

@@ -196,7 +196,7 @@ impl Learner {
     /// One learner update on a batch of episodes.
     pub fn update(&mut self, episodes: Vec<&Episode>) -> UpdateStats {
         // 1. Lay the batch out as rows of alive (episode, frame, agent).
-        let batch = EpisodeBatch::new(episodes);
+        let batch = EpisodeBatch::new(episodes, self.n_step);
         // 2–7. Loss and gradients (see qmix.rs / iddqn.rs).
         let mut agent_grads = self.agent.zeros_like();
         let (loss, mixer_grads) = match &self.mixer {
@@ -206,7 +206,7 @@ impl Learner {
                     &batch,
                     (&self.agent, &self.target_agent),
                     (mixer, target_mixer),
-                    (self.gamma, self.n_step),
+                    self.gamma,
                     self.agent_td_weight,
                     (&mut agent_grads, &mut mg),
                     &mut self.buffers,
@@ -217,7 +217,7 @@ impl Learner {
                 iddqn::loss_and_grads(
                     &batch,
                     (&self.agent, &self.target_agent),
-                    (self.gamma, self.n_step),
+                    self.gamma,
                     &mut agent_grads,
                     &mut self.buffers,
                 ),

@@ -65,12 +65,13 @@ pub(super) fn loss_and_grads(
     batch: &EpisodeBatch<'_>,
     (agent, target_agent): (&DsrNet, &DsrNet),
     (mixer, target_mixer): (&Mixer, &Mixer),
-    (gamma, n_step): (f32, usize),
+    gamma: f32,
     agent_td_weight: f32,
     (agent_grads, mixer_grads): (&mut DsrNet, &mut Mixer),
     bufs: &mut AgentBuffers,
 ) -> TdLoss {
     let n = batch.n_agents;
+    let n_step = batch.n_step();
     // Q rows are the agent's action set long (9 or 17); replay stores indices into them.
     let a = agent.n_actions();
     let d_u = batch.episodes.first().map_or(0, |e| e.d_global);
@@ -81,9 +82,9 @@ pub(super) fn loss_and_grads(
         scratch,
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent) row.
-    let q = agent.forward_into(&batch.inputs, online);
-    // 3. Target forward on the rows of frames ≥ 1 (it is only read at t + 1); its outputs
-    //    are constants.
+    let q = agent.forward_uncopied_into(&batch.inputs, online);
+    // 3. Target forward on the rows of the frames an n-step target reads (`target_frames`);
+    //    its outputs are constants.
     let q_target = target_agent.q_values_into(&batch.next_inputs, target);
 
     // 4. Gather per transition: chosen-action q and state at t; double-Q values and state at
@@ -117,11 +118,12 @@ pub(super) fn loss_and_grads(
                 }
                 match batch.row(b, t + 1, i) {
                     Some(rn) => {
-                        // Double Q: the online network picks the action…
-                        let a_star = argmax(&q[rn * a..(rn + 1) * a]);
-                        // …the target network evaluates it.
-                        let tn = rn - batch.frame0_rows_through(b);
-                        next.q.push(q_target[tn * a + a_star]);
+                        // Double Q: the online network picks the action, the target network
+                        // evaluates it. A frame no n-step target reads has no target row.
+                        let value = batch.target_row(b, t + 1, i).map_or(0.0, |tn| {
+                            q_target[tn * a + argmax(&q[rn * a..(rn + 1) * a])]
+                        });
+                        next.q.push(value);
                         next.u.extend_from_slice(ep.global_state(t + 1, i));
                         next.alive.push(true);
                     }
@@ -199,8 +201,7 @@ pub(super) fn loss_and_grads(
     // 8. The per-agent TD term (β > 0 only): its gradient joins the team term's on the
     //    taken actions before the one backward pass through the agent network.
     let loss_agent_td = if agent_td_weight > 0.0 {
-        let (errors, _, _) =
-            super::iddqn::per_agent_td_errors(batch, a, q, q_target, (gamma, n_step));
+        let (errors, _, _) = super::iddqn::per_agent_td_errors(batch, a, q, q_target, gamma);
         let inv = 1.0 / errors.len().max(1) as f32;
         let mut sum = 0.0f64;
         for &(at, delta) in &errors {
@@ -211,7 +212,7 @@ pub(super) fn loss_and_grads(
     } else {
         0.0
     };
-    agent.backward_into(online, &dq, agent_grads, scratch);
+    agent.backward_given_input_into(&batch.inputs, online, &dq, agent_grads, scratch);
     TdLoss {
         loss: loss * f64::from(inv_g) + f64::from(agent_td_weight) * loss_agent_td,
         loss_agent_td,
@@ -226,7 +227,7 @@ pub fn qmix_td_loss(
     batch: &EpisodeBatch<'_>,
     nets: (&DsrNet, &DsrNet),
     mixers: (&Mixer, &Mixer),
-    gamma_n_step: (f32, usize),
+    gamma: f32,
     agent_td_weight: f32,
 ) -> TdLoss {
     use crate::nn::ParametersExt;
@@ -237,7 +238,7 @@ pub fn qmix_td_loss(
         batch,
         nets,
         mixers,
-        gamma_n_step,
+        gamma,
         agent_td_weight,
         (&mut ag, &mut mg),
         &mut bufs,
@@ -334,9 +335,10 @@ mod tests {
             episode(&mut rng, 3, 5, &[6, 2, 4]),
             episode(&mut rng, 3, 4, &[9, 9, 1]),
         ];
-        let batch = EpisodeBatch::new(eps.iter().collect());
-        // 3-step targets: the check covers the n-step sums across deaths and both ends.
-        let gamma = (0.9, 3);
+        // 3-step targets: the check covers the n-step sums across deaths and both ends, and
+        // the target rows laid out only for the frames those targets read.
+        let batch = EpisodeBatch::new(eps.iter().collect(), 3);
+        let gamma = 0.9;
         // β = 0.7 adds the per-agent term L_i = Σ (q_i − y_i)² / #alive rows, y_i from the
         // agents' own rewards, cut where each agent leaves: d(L + β L_i)/dθ is checked.
         for beta in [0.0f32, 0.7] {
@@ -380,6 +382,60 @@ mod tests {
     }
 
     #[test]
+    fn the_pruned_target_rows_give_the_same_bits_as_targets_at_every_frame() {
+        // The batch runs the target network only on the frames an n-step target reads. A
+        // frame it leaves out would change the loss if any target read it (its value is 0
+        // there), so equal bits against the layout with target rows at every frame ≥ 1
+        // show none is read — for QMIX with and without the per-agent term, and IDDQN.
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let (agent, target_agent, mixer, target_mixer) = small_nets(&mut rng, MixerPooling::Sum);
+        let eps = [
+            episode(&mut rng, 3, 8, &[9, 2, 5]),
+            episode(&mut rng, 4, 8, &[10, 10, 1, 7]),
+            episode(&mut rng, 2, 3, &[9, 9]),
+        ];
+        for n_step in [1, 3, 4, 12] {
+            let pruned = EpisodeBatch::new(eps.iter().collect(), n_step);
+            let every = EpisodeBatch::with_every_target_frame(eps.iter().collect(), n_step);
+            if n_step > 1 {
+                assert!(pruned.next_inputs.n_agents() < every.next_inputs.n_agents());
+            }
+            let qmix = |batch: &EpisodeBatch<'_>, beta: f32| {
+                let (mut ag, mut mg) = (agent.zeros_like(), mixer.zeros_like());
+                let l = loss_and_grads(
+                    batch,
+                    (&agent, &target_agent),
+                    (&mixer, &target_mixer),
+                    0.9,
+                    beta,
+                    (&mut ag, &mut mg),
+                    &mut AgentBuffers::default(),
+                );
+                (l, ag.flatten(), mg.flatten())
+            };
+            for beta in [0.0f32, 0.7] {
+                assert_eq!(
+                    qmix(&pruned, beta),
+                    qmix(&every, beta),
+                    "n {n_step}, β {beta}"
+                );
+            }
+            let iddqn = |batch: &EpisodeBatch<'_>| {
+                let mut ag = agent.zeros_like();
+                let l = super::super::iddqn::loss_and_grads(
+                    batch,
+                    (&agent, &target_agent),
+                    0.9,
+                    &mut ag,
+                    &mut AgentBuffers::default(),
+                );
+                (l, ag.flatten())
+            };
+            assert_eq!(iddqn(&pruned), iddqn(&every), "IDDQN, n {n_step}");
+        }
+    }
+
+    #[test]
     fn padded_agents_of_a_mixed_size_batch_contribute_nothing() {
         // A batch of a 4-agent and a 2-agent episode lays the 2-agent one out with two
         // padded agents, absent from frame 0. The batch loss is the mean over transitions, so
@@ -398,13 +454,13 @@ mod tests {
         let big = episode(&mut rng, 4, 5, &[9, 3, 9, 5]);
         let small = episode(&mut rng, 2, 3, &[9, 2]);
         let grads = |eps: Vec<&Episode>| {
-            let batch = EpisodeBatch::new(eps);
+            let batch = EpisodeBatch::new(eps, 3);
             let (mut ag, mut mg) = (agent.zeros_like(), mixer.zeros_like());
             let l = loss_and_grads(
                 &batch,
                 (&agent, &target_agent),
                 (&mixer, &target_mixer),
-                (0.9, 3),
+                0.9,
                 0.0,
                 (&mut ag, &mut mg),
                 &mut AgentBuffers::default(),
@@ -461,18 +517,18 @@ mod tests {
             }
         }
         let l3 = qmix_td_loss(
-            &EpisodeBatch::new(vec![&three]),
+            &EpisodeBatch::new(vec![&three], 4),
             (&agent, &agent),
             (&mixer, &mixer),
-            (0.99, 4),
+            0.99,
             // The per-agent term must ignore dead agents too.
             0.5,
         );
         let l2 = qmix_td_loss(
-            &EpisodeBatch::new(vec![&two]),
+            &EpisodeBatch::new(vec![&two], 4),
             (&agent, &agent),
             (&mixer, &mixer),
-            (0.99, 4),
+            0.99,
             // The per-agent term must ignore dead agents too.
             0.5,
         );

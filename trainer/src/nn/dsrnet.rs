@@ -218,6 +218,9 @@ pub struct DsrCache {
     chunk_agents: usize,
     /// Copy of the forward's input (backward recomputes the encoder from it).
     input: AgentBatch,
+    /// (rows, k_pad) of the input of an uncopied forward ([`DsrNet::forward_uncopied_into`]),
+    /// which the caller hands to backward.
+    input_shape: Option<(usize, usize)>,
     /// Q, (B, A).
     q: Vec<f32>,
     /// α, (B, P, H, k_pad + 1), P = 1 pool (shared) or 2 (per-kind: UAVs, then obstacles).
@@ -344,6 +347,19 @@ impl DsrNet {
         &cache.q
     }
 
+    /// [`DsrNet::forward_into`] without the input copy: `cache` can then serve only
+    /// [`DsrNet::backward_given_input_into`] with this same `batch`, which the caller keeps
+    /// (a learner's batch outlives its update; copying it cost 3 % of one).
+    pub fn forward_uncopied_into<'c>(
+        &self,
+        batch: &AgentBatch,
+        cache: &'c mut DsrCache,
+    ) -> &'c [f32] {
+        self.forward_into_plan(batch, cache, false, Plan::DEFAULT);
+        cache.input_shape = Some((batch.n_agents(), batch.k_pad()));
+        &cache.q
+    }
+
     /// Q-values only (target network) into a caller-owned cache, which then cannot serve a
     /// backward (no input copy); returns Q (B, A) row-major.
     pub fn q_values_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
@@ -363,6 +379,7 @@ impl DsrNet {
         let per_agent_alpha = self.alpha_per_agent(batch.n_tokens());
         cache.batch = n;
         cache.chunk_agents = plan.chunk_agents;
+        cache.input_shape = None;
         if keep_input {
             cache.input.copy_from(batch);
         } else {
@@ -500,14 +517,44 @@ impl DsrNet {
         grads: &mut DsrNet,
         scratch: &mut DsrScratch,
     ) {
+        assert_eq!(
+            cache.input.n_agents(),
+            cache.batch,
+            "backward needs a cache from forward / forward_into"
+        );
+        self.backward_shards(&cache.input, cache, dq, grads, scratch);
+    }
+
+    /// [`DsrNet::backward_into`] after [`DsrNet::forward_uncopied_into`]: `input` must be the
+    /// batch that forward ran on (its shape is checked, its values cannot be).
+    pub fn backward_given_input_into(
+        &self,
+        input: &AgentBatch,
+        cache: &DsrCache,
+        dq: &[f32],
+        grads: &mut DsrNet,
+        scratch: &mut DsrScratch,
+    ) {
+        assert_eq!(
+            cache.input_shape,
+            Some((input.n_agents(), input.k_pad())),
+            "backward_given_input_into needs the batch of forward_uncopied_into"
+        );
+        self.backward_shards(input, cache, dq, grads, scratch);
+    }
+
+    /// The backward of both entry points, over `input`, the forward's batch.
+    fn backward_shards(
+        &self,
+        input: &AgentBatch,
+        cache: &DsrCache,
+        dq: &[f32],
+        grads: &mut DsrNet,
+        scratch: &mut DsrScratch,
+    ) {
         let n = cache.batch;
         let n_actions = self.n_actions();
         assert_eq!(dq.len(), n * n_actions, "dq shape");
-        assert_eq!(
-            cache.input.n_agents(),
-            n,
-            "backward needs a cache from forward / forward_into"
-        );
         let n_shards = cache.ranges.len();
         scratch.shards.resize_with(n_shards, ShardScratch::default);
         let mut items = Vec::with_capacity(n_shards);
@@ -531,7 +578,7 @@ impl DsrNet {
         }
         run_shards(items, |(range, shard, bufs, dq_s, g)| {
             self.backward_shard(
-                &cache.input,
+                input,
                 &cache.alpha,
                 range,
                 shard,
@@ -806,6 +853,67 @@ mod tests {
             DsrNet::init(&bad, &mut rng),
             Err(ConfigError::HeadsDoNotDivide { .. })
         ));
+    }
+
+    /// `n` agents with 0..=12 random entities each.
+    fn random_batch(rng: &mut ChaCha8Rng, n: usize) -> AgentBatch {
+        use rand::Rng;
+        let feats: Vec<_> = (0..n)
+            .map(|_| {
+                let k = rng.random_range(0..=12);
+                random_features(k, rng)
+            })
+            .collect();
+        AgentBatch::from_features(&feats)
+    }
+
+    #[test]
+    fn the_uncopied_forward_and_its_backward_give_the_copying_pairs_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(41);
+        let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+        // Over 2 × 1,024 agents: two shards, several encoder chunks each.
+        let batch = random_batch(&mut rng, 2_300);
+        let dq = rand_vec(batch.n_agents() * net.n_actions(), 1.0, &mut rng);
+        let (mut copied, mut uncopied) = (DsrCache::new(), DsrCache::new());
+        let q1 = net.forward_into(&batch, &mut copied).to_vec();
+        let q2 = net.forward_uncopied_into(&batch, &mut uncopied).to_vec();
+        assert_eq!(q1, q2);
+        let (mut g1, mut g2) = (net.zeros_like(), net.zeros_like());
+        net.backward_into(&copied, &dq, &mut g1, &mut DsrScratch::default());
+        let mut scratch = DsrScratch::default();
+        net.backward_given_input_into(&batch, &uncopied, &dq, &mut g2, &mut scratch);
+        assert_eq!(g1.flatten(), g2.flatten());
+        // Another batch than forward's is refused where its shape tells.
+        let other = random_batch(&mut rng, 10);
+        let refused = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut g = net.zeros_like();
+            net.backward_given_input_into(&other, &uncopied, &dq, &mut g, &mut scratch);
+        }));
+        assert!(refused.is_err());
+    }
+
+    #[test]
+    fn an_agents_q_values_do_not_depend_on_the_rest_of_the_batch() {
+        // The learner runs the target network on only the rows it reads, so each row's
+        // Q-values must not depend on which other rows share the batch, where the row sits in
+        // a shard or an encoder chunk, or how many rows the GEMMs see — at the teacher's size,
+        // for batches of 4 rows or more.
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        let net = DsrNet::init(&DsrNetConfig::teacher(), &mut rng).unwrap();
+        let batch = random_batch(&mut rng, 2_500);
+        let a = net.n_actions();
+        let all = net.q_values(&batch);
+        // Below 4 rows faer multiplies with other kernels (1..=3 rows differ in the last bit).
+        for (r0, n) in [(3, 4), (5, 17), (1, 130), (777, 1_100), (1_300, 1_200)] {
+            let mut part = AgentBatch::with_k_pad(batch.k_pad(), n);
+            part.extend_rows(&batch, r0..r0 + n);
+            assert_eq!(
+                net.q_values(&part),
+                all[r0 * a..(r0 + n) * a],
+                "rows {r0}..{}",
+                r0 + n
+            );
+        }
     }
 
     #[test]
