@@ -29,8 +29,8 @@ use dsrnet_runtime::Attention;
 use rand::Rng;
 
 use super::kernels::{
-    add_col_sums, add_pair_combination, axpy, combine_rows, dispatch, dots, exp_fast, gemm_ab,
-    gemm_abt, gemm_atb, View, ViewMut,
+    add_col_sums, axpy, combine_rows, dispatch, dots, exp_fast, gemm_ab, gemm_abt, gemm_atb,
+    pair_combination, View, ViewMut,
 };
 use super::linear::{uniform_fan_in, Linear};
 use super::params::{visit_prefixed, visit_prefixed_mut, ParamError, Parameters};
@@ -238,7 +238,7 @@ impl AttentionPool {
             &cache.mask,
             dc,
             grads,
-            &mut dt,
+            (&mut dt, true),
             &mut scratch,
         );
         dt
@@ -357,6 +357,11 @@ impl AttentionPool {
 
     /// Backward of [`AttentionPool::forward_into`]: adds the parameter gradients into `grads`
     /// and dL/dT into `dtokens` (batch, n_tok, d).
+    ///
+    /// With `dtokens_add` false the pooling path overwrites the present tokens' rows instead
+    /// (same bits as zeroing `dtokens` first) and leaves the absent tokens' rows as they were,
+    /// so a caller that reads only present tokens need not zero the buffer; the query path is
+    /// added into token 0's rows either way (token 0 is present in DSRNet).
     // The inputs are exactly forward's inputs, the cache, the two outputs and the scratch;
     // bundling them would only rename them.
     #[allow(clippy::too_many_arguments)]
@@ -367,7 +372,7 @@ impl AttentionPool {
         mask: &[bool],
         dc: View<'_>,
         grads: &mut AttentionPool,
-        dtokens: &mut [f32],
+        (dtokens, dtokens_add): (&mut [f32], bool),
         scratch: &mut AttentionScratch,
     ) {
         let (d, n_heads) = (self.d(), self.n_heads);
@@ -397,7 +402,7 @@ impl AttentionPool {
             gemm_ab(dst, false, do_h, self.v.weight().rows_range(h * d_h, d_h));
         }
         // 3. pooling and softmax, per row, all heads at once
-        let dr = sized(&mut scratch.dr, batch * n_heads * d, true);
+        let dr = sized(&mut scratch.dr, batch * n_heads * d, false);
         let da = sized(&mut scratch.da, n_heads * n_tok, false);
         dispatch(PoolBackward {
             tokens,
@@ -406,6 +411,7 @@ impl AttentionPool {
             r: &cache.r,
             dp,
             dtokens,
+            add: dtokens_add,
             dr,
             da,
             shape: RowShape { n_tok, d, n_heads },
@@ -597,7 +603,8 @@ impl pulp::WithSimd for Pool<'_> {
     }
 }
 
-/// Step 3 of the backward over a whole batch: adds into dT and dr given dp.
+/// Step 3 of the backward over a whole batch given dp: writes dr, and dT of the present
+/// tokens (added to what `dtokens` holds when `add`; absent tokens' rows are not touched).
 struct PoolBackward<'a> {
     tokens: &'a [f32],
     mask: &'a [bool],
@@ -605,6 +612,7 @@ struct PoolBackward<'a> {
     r: &'a [f32],
     dp: &'a [f32],
     dtokens: &'a mut [f32],
+    add: bool,
     dr: &'a mut [f32],
     /// Scratch dα, (H, n_tok).
     da: &'a mut [f32],
@@ -662,11 +670,12 @@ impl pulp::WithSimd for PoolBackward<'_> {
                     for h in 0..n_heads {
                         (wa[h], wd[h]) = (a[h * n_tok + j], da[h * n_tok + j]);
                     }
-                    add_pair_combination(&mut dtoks[j * d..(j + 1) * d], &wa, dp, &wd, r);
+                    let dt_j = &mut dtoks[j * d..(j + 1) * d];
+                    pair_combination(dt_j, self.add, &wa, dp, &wd, r);
                 }
             }
             for (h, dr_h) in dr.chunks_exact_mut(d).enumerate() {
-                combine_rows(dr_h, true, &da[h * n_tok..(h + 1) * n_tok], toks, m);
+                combine_rows(dr_h, false, &da[h * n_tok..(h + 1) * n_tok], toks, m);
             }
         }
     }

@@ -669,7 +669,10 @@ impl DsrNet {
             .restore_into(att_tokens, n_tok, att_mask, alpha, &mut enc.attn);
         // 3. attention, then the direct e_0 path of z
         let pools = self.attn.n_pools();
-        let dtokens = sized(&mut s.dtokens, pools * nb * n_tok * d, true);
+        // Only present tokens' gradients are read (own token, present entities), and attention
+        // writes every one of those: no zeroing, except for per-kind attention, whose fold adds
+        // both copies of every token, absent ones included.
+        let dtokens = sized(&mut s.dtokens, pools * nb * n_tok * d, per_kind);
         let dc = View::new(dz, nb, 2 * d).cols_range(d, d);
         self.attn.backward_into(
             &enc.attn,
@@ -677,7 +680,7 @@ impl DsrNet {
             att_mask,
             dc,
             &mut grads.attn,
-            dtokens,
+            (dtokens, per_kind),
             &mut s.attn,
         );
         if per_kind {

@@ -406,10 +406,14 @@ pub fn combine_rows(out: &mut [f32], add: bool, w: &[f32], rows: &[f32], keep: &
     }
 }
 
-/// `out[c] += Σ_i (a[i] · xs[i][c] + b[i] · ys[i][c])`, summed over i in order;
+/// `out[c] (+)= Σ_i (a[i] · xs[i][c] + b[i] · ys[i][c])`, summed over i in order (starting
+/// from `out` when `add`, from zero otherwise: the bits of zeroing `out` first);
 /// `xs`, `ys`: (a.len(), out.len()). Blocked like [`combine_rows`].
 #[inline(always)]
-pub fn add_pair_combination(out: &mut [f32], a: &[f32], xs: &[f32], b: &[f32], ys: &[f32]) {
+pub fn pair_combination(out: &mut [f32], add: bool, a: &[f32], xs: &[f32], b: &[f32], ys: &[f32]) {
+    if !add {
+        out.fill(0.0);
+    }
     let d = out.len();
     let n = a.len();
     assert_eq!(
@@ -546,14 +550,16 @@ mod tests {
             }
         }
         let b = [1.0, 0.25, -0.5, 3.0, 0.0];
-        let mut out = start.clone();
-        add_pair_combination(&mut out, &w, &rows, &b, &ys);
-        for (c, &o) in out.iter().enumerate() {
-            let mut want = start[c];
-            for i in 0..n {
-                want += w[i] * rows[i * d + c] + b[i] * ys[i * d + c];
+        for add in [false, true] {
+            let mut out = start.clone();
+            pair_combination(&mut out, add, &w, &rows, &b, &ys);
+            for (c, &o) in out.iter().enumerate() {
+                let mut want = if add { start[c] } else { 0.0 };
+                for i in 0..n {
+                    want += w[i] * rows[i * d + c] + b[i] * ys[i * d + c];
+                }
+                assert_eq!(o, want, "add {add}, column {c}");
             }
-            assert_eq!(o, want, "column {c}");
         }
     }
 
