@@ -1,8 +1,17 @@
 //! A sampled batch of episodes laid out for the learner: every (episode, frame, agent) where
-//! the agent is alive becomes one row of one [`AgentBatch`], so the online network runs a
-//! single batched forward over the whole batch. The target network runs one over a copy of
-//! the rows whose bootstrap value an n-step target can read (`target_frames`): with
-//! `n_step = 3` on chunks of 8 steps that is frames 3..=8, two thirds of the rows.
+//! the agent is alive becomes one row, so each network runs one batched forward per role.
+//!
+//! * `inputs`: the rows of every frame but each episode's (chunk's) last — the frames with a
+//!   step, whose Q-values are trained. The online forward over them is kept for backward.
+//! * `boot_inputs`: the rows of each episode's last frame. They have no step and so no
+//!   gradient: the online network only picks their double-Q argmax, in a forward without
+//!   backward (on chunks of 8 steps they are a ninth of the rows).
+//! * `next_inputs`: copies of the rows whose bootstrap value an n-step target can read
+//!   ([`target_frames`]): the target network's inputs. With `n_step = 3` on chunks of 8
+//!   steps that is frames 3..=8, two thirds of the rows.
+//!
+//! Online rows are numbered across both online batches, `inputs` first, then `boot_inputs`
+//! ([`EpisodeBatch::row`]).
 
 use dsrnet_runtime::Features;
 
@@ -19,20 +28,20 @@ pub struct EpisodeBatch<'a> {
     pub n_agents: usize,
     /// Per episode, the index of its frame 0 in the (episode, frame) numbering.
     pub frame_start: Vec<usize>,
-    /// Row of each (episode, frame, agent) in `inputs`, `None` when the agent is dead there.
+    /// Online row of each (episode, frame, agent), `None` when the agent is dead there: rows
+    /// below `inputs.n_agents()` are in `inputs`, the others in `boot_inputs`.
     pub row_of: Vec<Option<usize>>,
-    /// Network inputs, one row per alive (episode, frame, agent).
+    /// The trained rows: every alive (episode, frame, agent) at a frame with a step.
     pub inputs: AgentBatch,
-    /// The rows of `inputs` at the frames whose target value is read ([`target_frames`]),
-    /// in the same order: the target network's inputs.
+    /// The rows of each episode's last frame (online argmax only, no gradient).
+    pub boot_inputs: AgentBatch,
+    /// The rows at the frames whose target value is read ([`target_frames`]), in (episode,
+    /// frame, agent) order: the target network's inputs.
     pub next_inputs: AgentBatch,
+    /// Row of each (episode, frame, agent) in `next_inputs`, if it has one.
+    target_of: Vec<Option<usize>>,
     /// The n of the n-step targets the layout serves.
     n_step: usize,
-    /// Per episode, its first frame with target rows.
-    first_target_frame: Vec<usize>,
-    /// Per episode, the rows of `inputs` before its first target row that are not target
-    /// rows, plus those of every episode before it.
-    skipped_rows_through: Vec<usize>,
 }
 
 /// The frames `1..n_frames` of an episode (or chunk) whose target-network value an n-step
@@ -83,44 +92,52 @@ impl<'a> EpisodeBatch<'a> {
                     .unwrap_or(0),
             );
         }
+        let slot = |b: usize, t: usize, i: usize| (frame_start[b] + t) * n_agents + i;
         let mut row_of = vec![None; n_frames * n_agents];
         let mut inputs = AgentBatch::with_k_pad(k_pad, n_rows);
+        let mut boot_inputs = AgentBatch::with_k_pad(k_pad, episodes.len() * n_agents);
         let mut f = Features::default();
-        let mut row = 0;
-        // Per episode, the rows of its target frames (they follow its other rows).
-        let mut later_rows = Vec::with_capacity(episodes.len());
-        let mut first_target_frame = Vec::with_capacity(episodes.len());
-        let mut skipped_rows_through = Vec::with_capacity(episodes.len());
-        let mut skipped_rows = 0;
-        for (b, ep) in episodes.iter().enumerate() {
-            let first = row;
-            let mut later = row;
-            let frames = frames_of(ep.n_frames());
-            first_target_frame.push(frames.start);
-            for t in 0..ep.n_frames() {
-                if t == frames.start {
-                    later = row;
-                }
-                for i in 0..ep.n_agents {
-                    if ep.is_alive(t, i) {
-                        ep.features_into(t, i, &mut f);
-                        // k_pad is the batch maximum, so push cannot fail.
-                        let _ = inputs.push(&f);
-                        row_of[(frame_start[b] + t) * n_agents + i] = Some(row);
-                        row += 1;
+        // The trained frames of every episode, then the last frames of every episode.
+        for last_only in [false, true] {
+            let (rows, offset) = if last_only {
+                (&mut boot_inputs, inputs.n_agents())
+            } else {
+                (&mut inputs, 0)
+            };
+            for (b, ep) in episodes.iter().enumerate() {
+                let Some(last) = ep.n_frames().checked_sub(1) else {
+                    continue;
+                };
+                let frames = if last_only { last..last + 1 } else { 0..last };
+                for t in frames {
+                    for i in 0..ep.n_agents {
+                        if ep.is_alive(t, i) {
+                            ep.features_into(t, i, &mut f);
+                            row_of[slot(b, t, i)] = Some(offset + rows.n_agents());
+                            // k_pad is the batch maximum, so push cannot fail.
+                            let _ = rows.push(&f);
+                        }
                     }
                 }
             }
-            if frames.is_empty() {
-                later = row;
-            }
-            skipped_rows += later - first;
-            skipped_rows_through.push(skipped_rows);
-            later_rows.push(later..row);
         }
+        let n_train = inputs.n_agents();
+        let mut target_of = vec![None; n_frames * n_agents];
         let mut next_inputs = AgentBatch::with_k_pad(k_pad, n_rows);
-        for rows in later_rows {
-            next_inputs.extend_rows(&inputs, rows);
+        for (b, ep) in episodes.iter().enumerate() {
+            for t in frames_of(ep.n_frames()) {
+                for i in 0..ep.n_agents {
+                    let Some(r) = row_of[slot(b, t, i)] else {
+                        continue;
+                    };
+                    target_of[slot(b, t, i)] = Some(next_inputs.n_agents());
+                    if r < n_train {
+                        next_inputs.extend_rows(&inputs, r..r + 1);
+                    } else {
+                        next_inputs.extend_rows(&boot_inputs, r - n_train..r - n_train + 1);
+                    }
+                }
+            }
         }
         EpisodeBatch {
             episodes,
@@ -128,28 +145,27 @@ impl<'a> EpisodeBatch<'a> {
             frame_start,
             row_of,
             inputs,
+            boot_inputs,
             next_inputs,
+            target_of,
             n_step,
-            first_target_frame,
-            skipped_rows_through,
         }
     }
 
-    /// Row of agent `i` at frame `t` of episode `b`, if it is alive there.
+    fn slot(&self, b: usize, t: usize, i: usize) -> Option<usize> {
+        (i < self.episodes[b].n_agents).then(|| (self.frame_start[b] + t) * self.n_agents + i)
+    }
+
+    /// Online row of agent `i` at frame `t` of episode `b`, if it is alive there: a row of
+    /// `inputs` below `inputs.n_agents()`, of `boot_inputs` (minus that) from there on.
     pub fn row(&self, b: usize, t: usize, i: usize) -> Option<usize> {
-        if i >= self.episodes[b].n_agents {
-            return None;
-        }
-        self.row_of[(self.frame_start[b] + t) * self.n_agents + i]
+        self.slot(b, t, i).and_then(|s| self.row_of[s])
     }
 
     /// Row of agent `i` at frame `t` of episode `b` in `next_inputs` (the target network's
     /// output), if it is alive there and `t` is one of the [`target_frames`].
     pub fn target_row(&self, b: usize, t: usize, i: usize) -> Option<usize> {
-        if t < self.first_target_frame[b] {
-            return None;
-        }
-        self.row(b, t, i).map(|r| r - self.skipped_rows_through[b])
+        self.slot(b, t, i).and_then(|s| self.target_of[s])
     }
 
     /// The n of the n-step targets this layout serves.
@@ -157,9 +173,9 @@ impl<'a> EpisodeBatch<'a> {
         self.n_step
     }
 
-    /// Rows (alive agent-frames) in the batch.
+    /// Online rows (alive agent-frames) in the batch: `inputs` and `boot_inputs`.
     pub fn n_rows(&self) -> usize {
-        self.inputs.n_agents()
+        self.inputs.n_agents() + self.boot_inputs.n_agents()
     }
 
     /// Transitions (episode steps) in the batch.
@@ -209,55 +225,71 @@ mod tests {
         assert!(target_frames(0, 3).is_empty());
     }
 
+    /// Own features, entities, mask and kinds of row `r` of `x`.
+    fn row_values(x: &AgentBatch, r: usize) -> (Vec<f32>, Vec<f32>, Vec<bool>, Vec<u8>) {
+        let k = x.k_pad();
+        (
+            x.own[r * D_OWN..(r + 1) * D_OWN].to_vec(),
+            x.entities[r * k * D_ENT..(r + 1) * k * D_ENT].to_vec(),
+            x.mask[r * k..(r + 1) * k].to_vec(),
+            x.kinds[r * k..(r + 1) * k].to_vec(),
+        )
+    }
+
     #[test]
-    fn the_target_rows_are_the_rows_of_the_target_frames() {
+    fn trained_rows_bootstrap_rows_and_target_rows_hold_the_frames_they_should() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let episodes = ragged_episodes(&mut rng);
         for n_step in [1, 2, 3, 20] {
             let batch = EpisodeBatch::new(episodes.iter().collect(), n_step);
-            let (all, next) = (&batch.inputs, &batch.next_inputs);
-            assert_eq!(next.k_pad(), all.k_pad());
-            let (k, mut seen) = (all.k_pad(), 0);
+            let (train, boot, next) = (&batch.inputs, &batch.boot_inputs, &batch.next_inputs);
+            assert_eq!((next.k_pad(), boot.k_pad()), (train.k_pad(), train.k_pad()));
+            let n_train = train.n_agents();
+            let (mut seen, mut rows) = (0, 0);
             for (b, ep) in episodes.iter().enumerate() {
                 let frames = target_frames(ep.n_frames(), n_step);
                 for t in 0..ep.n_frames() {
                     for i in 0..ep.n_agents {
                         let target = batch.target_row(b, t, i);
                         let Some(r) = batch.row(b, t, i) else {
+                            assert!(!ep.is_alive(t, i));
                             assert_eq!(target, None);
                             continue;
                         };
+                        rows += 1;
+                        // The last frame has no step: its rows are the bootstrap rows.
+                        let online = if t + 1 == ep.n_frames() {
+                            assert!(r >= n_train, "n {n_step}: last frame {t} is trained");
+                            row_values(boot, r - n_train)
+                        } else {
+                            assert!(r < n_train, "n {n_step}: frame {t} is not trained");
+                            row_values(train, r)
+                        };
+                        assert_eq!(online, row_values(&ep_batch(ep, t, i, train.k_pad()), 0));
                         let Some(tn) = target else {
                             assert!(!frames.contains(&t), "n {n_step}: frame {t} has a value");
                             continue;
                         };
                         assert!(frames.contains(&t), "n {n_step}: frame {t} needs none");
-                        assert_eq!(
-                            next.own[tn * D_OWN..(tn + 1) * D_OWN],
-                            all.own[r * D_OWN..(r + 1) * D_OWN]
-                        );
-                        let ents = |x: &AgentBatch, r: usize| {
-                            x.entities[r * k * D_ENT..(r + 1) * k * D_ENT].to_vec()
-                        };
-                        assert_eq!(ents(next, tn), ents(all, r));
-                        assert_eq!(
-                            next.mask[tn * k..(tn + 1) * k],
-                            all.mask[r * k..(r + 1) * k]
-                        );
-                        assert_eq!(
-                            next.kinds[tn * k..(tn + 1) * k],
-                            all.kinds[r * k..(r + 1) * k]
-                        );
+                        assert_eq!(row_values(next, tn), online);
                         seen += 1;
                     }
                 }
             }
+            assert_eq!(rows, batch.n_rows());
             assert_eq!(
                 seen,
                 next.n_agents(),
                 "n {n_step}: every target row is read"
             );
-            assert!(seen > 0 && seen < all.n_agents(), "n {n_step}: {seen} rows");
+            assert!(seen > 0 && seen < rows, "n {n_step}: {seen} rows");
         }
+    }
+
+    /// Agent `i` at frame `t` of `ep` alone in a batch padded to `k_pad`.
+    fn ep_batch(ep: &Episode, t: usize, i: usize, k_pad: usize) -> AgentBatch {
+        let mut x = AgentBatch::with_k_pad(k_pad, 1);
+        x.push(&ep.features(t, i)).unwrap();
+        x
     }
 }

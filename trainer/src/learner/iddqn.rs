@@ -29,22 +29,23 @@ pub(super) fn loss_and_grads(
 ) -> TdLoss {
     let AgentBuffers {
         online,
+        boot,
         target,
         scratch,
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
     //    action, and at t+1 for the double-Q argmax.
-    let q = agent.forward_uncopied_into(&batch.inputs, online);
+    let q = super::qmix::online_q_values(agent, batch, online, boot);
     // 3. Target forward on the rows of the frames an n-step target reads (targets are
     //    constants: no backward through it).
     let q_target = target_agent.q_values_into(&batch.next_inputs, target);
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
-    let (errors, q_sum, y_sum) = per_agent_td_errors(batch, agent.n_actions(), q, q_target, gamma);
+    let (errors, q_sum, y_sum) = per_agent_td_errors(batch, agent.n_actions(), &q, q_target, gamma);
     let n = errors.len().max(1) as f32;
     // 5. dL/dQ: 2δ/n at the taken action, zero elsewhere (including every t+1 use of Q,
     //    whose argmax is not differentiated).
-    let mut dq = vec![0.0f32; q.len()];
+    let mut dq = vec![0.0f32; batch.inputs.n_agents() * agent.n_actions()];
     let mut loss = 0.0f64;
     for &(at, delta) in &errors {
         loss += f64::from(delta) * f64::from(delta);

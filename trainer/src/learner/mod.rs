@@ -52,8 +52,10 @@ pub fn mixer_net_config(cfg: &TrainConfig) -> MixerConfig {
 /// batches) instead of being allocated, page-faulted and zeroed again each update.
 #[derive(Clone, Debug, Default)]
 pub struct AgentBuffers {
-    /// The online forward, kept for backward.
+    /// The online forward of the trained rows, kept for backward.
     pub online: DsrCache,
+    /// The online forward of the bootstrap rows (each chunk's last frame; Q-values only).
+    pub boot: DsrCache,
     /// The target forward (Q-values only).
     pub target: DsrCache,
     /// Backward's buffers.

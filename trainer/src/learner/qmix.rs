@@ -25,7 +25,7 @@ use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
 use super::AgentBuffers;
 use crate::controller::argmax;
-use crate::nn::{DsrNet, Mixer, MixerBatch};
+use crate::nn::{DsrCache, DsrNet, Mixer, MixerBatch};
 
 /// A TD loss value and its diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -78,11 +78,13 @@ pub(super) fn loss_and_grads(
     let n_groups = batch.n_transitions();
     let AgentBuffers {
         online,
+        boot,
         target,
         scratch,
     } = bufs;
-    // 2. Online forward on every alive (episode, frame, agent) row.
-    let q = agent.forward_uncopied_into(&batch.inputs, online);
+    // 2. Online forward on every alive (episode, frame, agent) row: the trained rows kept
+    //    for backward, the last frames' without (only their argmax is read).
+    let q = online_q_values(agent, batch, online, boot);
     // 3. Target forward on the rows of the frames an n-step target reads (`target_frames`);
     //    its outputs are constants.
     let q_target = target_agent.q_values_into(&batch.next_inputs, target);
@@ -192,7 +194,7 @@ pub(super) fn loss_and_grads(
     // 7. Backward through the mixer, scatter dL/dq_i onto the taken actions, then backward
     //    through the agent network. Dead agents' dq is dropped (they had no row).
     let dq_agents = mixer.backward(&mix_cache, &d_q_tot, mixer_grads);
-    let mut dq = vec![0.0f32; q.len()];
+    let mut dq = vec![0.0f32; batch.inputs.n_agents() * a];
     for (slot, at) in taken_at.iter().enumerate() {
         if let Some(at) = at {
             dq[*at] += dq_agents[slot];
@@ -201,7 +203,7 @@ pub(super) fn loss_and_grads(
     // 8. The per-agent TD term (β > 0 only): its gradient joins the team term's on the
     //    taken actions before the one backward pass through the agent network.
     let loss_agent_td = if agent_td_weight > 0.0 {
-        let (errors, _, _) = super::iddqn::per_agent_td_errors(batch, a, q, q_target, gamma);
+        let (errors, _, _) = super::iddqn::per_agent_td_errors(batch, a, &q, q_target, gamma);
         let inv = 1.0 / errors.len().max(1) as f32;
         let mut sum = 0.0f64;
         for &(at, delta) in &errors {
@@ -219,6 +221,19 @@ pub(super) fn loss_and_grads(
         q_taken_mean: (q_sum * f64::from(inv_g)) as f32,
         target_mean: (y_sum * f64::from(inv_g)) as f32,
     }
+}
+
+/// Q-values (rows, A) of every online row of `batch` ([`EpisodeBatch::row`]): the trained
+/// rows' forward stays in `online` for backward, the bootstrap rows' runs in `boot`.
+pub(super) fn online_q_values(
+    agent: &DsrNet,
+    batch: &EpisodeBatch<'_>,
+    online: &mut DsrCache,
+    boot: &mut DsrCache,
+) -> Vec<f32> {
+    let mut q = agent.forward_uncopied_into(&batch.inputs, online).to_vec();
+    q.extend_from_slice(agent.q_values_into(&batch.boot_inputs, boot));
+    q
 }
 
 /// The QMIX TD loss of a batch without touching any gradient buffer (the gradient check

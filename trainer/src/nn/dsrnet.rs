@@ -363,7 +363,7 @@ impl DsrNet {
     /// Q-values only (target network) into a caller-owned cache, which then cannot serve a
     /// backward (no input copy); returns Q (B, A) row-major.
     pub fn q_values_into<'c>(&self, batch: &AgentBatch, cache: &'c mut DsrCache) -> &'c [f32] {
-        self.forward_into_plan(batch, cache, false, Plan::DEFAULT);
+        self.forward_into_plan(batch, cache, false, Plan::FORWARD_ONLY);
         &cache.q
     }
 
@@ -906,6 +906,12 @@ mod tests {
         let batch = random_batch(&mut rng, 2_500);
         let a = net.n_actions();
         let all = net.q_values(&batch);
+        // Two shards of the forward-only plan give the one-shard forward's bits.
+        let (mut cache, mut small) = (DsrCache::new(), AgentBatch::with_k_pad(batch.k_pad(), 0));
+        small.extend_rows(&batch, 0..600);
+        assert_eq!(Plan::FORWARD_ONLY.shards(600).len(), 2);
+        assert_eq!(Plan::DEFAULT.shards(600).len(), 1);
+        assert_eq!(net.q_values(&small), net.forward_into(&small, &mut cache));
         // Below 4 rows faer multiplies with other kernels (1..=3 rows differ in the last bit).
         for (r0, n) in [(3, 4), (5, 17), (1, 130), (777, 1_100), (1_300, 1_200)] {
             let mut part = AgentBatch::with_k_pad(batch.k_pad(), n);

@@ -35,6 +35,15 @@ impl Plan {
         min_shard_agents: 1024,
     };
 
+    /// The plan of forwards without a backward (target network, bootstrap rows, acting).
+    /// Their layout fixes no gradient sum, and an agent's Q-values do not depend on the
+    /// other rows of its shard (for shards of 4 rows or more, tested), so shards may be
+    /// smaller: two threads from 512 agents on.
+    pub const FORWARD_ONLY: Plan = Plan {
+        min_shard_agents: 256,
+        ..Plan::DEFAULT
+    };
+
     /// The row ranges of the shards of an `n`-agent batch (one empty shard when `n` is 0).
     pub(crate) fn shards(&self, n: usize) -> Vec<std::ops::Range<usize>> {
         let k = if n >= self.n_shards * self.min_shard_agents {
