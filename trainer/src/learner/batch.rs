@@ -15,6 +15,7 @@
 
 use dsrnet_runtime::Features;
 
+use crate::nn::shard::join;
 use crate::nn::AgentBatch;
 use crate::replay::Episode;
 
@@ -73,17 +74,15 @@ impl<'a> EpisodeBatch<'a> {
     fn lay_out(
         episodes: Vec<&'a Episode>,
         n_step: usize,
-        frames_of: impl Fn(usize) -> std::ops::Range<usize>,
+        frames_of: impl Fn(usize) -> std::ops::Range<usize> + Sync,
     ) -> Self {
         let n_agents = episodes.iter().map(|e| e.n_agents).max().unwrap_or(0);
         let mut frame_start = Vec::with_capacity(episodes.len());
         let mut n_frames = 0;
-        let mut n_rows = 0;
         let mut k_pad = 0;
         for ep in &episodes {
             frame_start.push(n_frames);
             n_frames += ep.n_frames();
-            n_rows += ep.alive.iter().filter(|&&a| a).count();
             k_pad = k_pad.max(
                 ep.ent_offsets
                     .windows(2)
@@ -93,52 +92,42 @@ impl<'a> EpisodeBatch<'a> {
             );
         }
         let slot = |b: usize, t: usize, i: usize| (frame_start[b] + t) * n_agents + i;
+        // The frames of each role per episode: trained (every frame with a step), bootstrap
+        // (the last), target (those an n-step target reads).
+        let trained = |n: usize| 0..n.saturating_sub(1);
+        let last = |n: usize| n.saturating_sub(1)..n;
+        // Number the rows from the alive masks alone: trained rows of every episode, then the
+        // bootstrap rows; the target rows on their own.
         let mut row_of = vec![None; n_frames * n_agents];
-        let mut inputs = AgentBatch::with_k_pad(k_pad, n_rows);
-        let mut boot_inputs = AgentBatch::with_k_pad(k_pad, episodes.len() * n_agents);
-        let mut f = Features::default();
-        // The trained frames of every episode, then the last frames of every episode.
-        for last_only in [false, true] {
-            let (rows, offset) = if last_only {
-                (&mut boot_inputs, inputs.n_agents())
-            } else {
-                (&mut inputs, 0)
-            };
-            for (b, ep) in episodes.iter().enumerate() {
-                let Some(last) = ep.n_frames().checked_sub(1) else {
-                    continue;
-                };
-                let frames = if last_only { last..last + 1 } else { 0..last };
-                for t in frames {
-                    for i in 0..ep.n_agents {
-                        if ep.is_alive(t, i) {
-                            ep.features_into(t, i, &mut f);
-                            row_of[slot(b, t, i)] = Some(offset + rows.n_agents());
-                            // k_pad is the batch maximum, so push cannot fail.
-                            let _ = rows.push(&f);
-                        }
-                    }
-                }
-            }
-        }
-        let n_train = inputs.n_agents();
         let mut target_of = vec![None; n_frames * n_agents];
-        let mut next_inputs = AgentBatch::with_k_pad(k_pad, n_rows);
-        for (b, ep) in episodes.iter().enumerate() {
-            for t in frames_of(ep.n_frames()) {
-                for i in 0..ep.n_agents {
-                    let Some(r) = row_of[slot(b, t, i)] else {
-                        continue;
-                    };
-                    target_of[slot(b, t, i)] = Some(next_inputs.n_agents());
-                    if r < n_train {
-                        next_inputs.extend_rows(&inputs, r..r + 1);
-                    } else {
-                        next_inputs.extend_rows(&boot_inputs, r - n_train..r - n_train + 1);
-                    }
-                }
+        let number = |of: &mut Vec<Option<usize>>, frames: &dyn Fn(usize) -> _, n: &mut usize| {
+            for (b, ep) in episodes.iter().enumerate() {
+                for_alive(ep, frames(ep.n_frames()), |t, i| {
+                    of[slot(b, t, i)] = Some(*n);
+                    *n += 1;
+                });
             }
-        }
+        };
+        let mut n_online = 0;
+        number(&mut row_of, &trained, &mut n_online);
+        let n_train = n_online;
+        number(&mut row_of, &last, &mut n_online);
+        let mut n_target = 0;
+        number(&mut target_of, &frames_of, &mut n_target);
+        // Decoding the features is most of the layout's time: the trained rows on one
+        // thread, the bootstrap and target rows on the other (same rows in the same order).
+        let eps = &episodes;
+        let (inputs, (boot_inputs, next_inputs)) = join(
+            || decode_rows(eps, (k_pad, n_train), &trained),
+            || {
+                (
+                    decode_rows(eps, (k_pad, n_online - n_train), &last),
+                    decode_rows(eps, (k_pad, n_target), &frames_of),
+                )
+            },
+        );
+        debug_assert_eq!(inputs.n_agents() + boot_inputs.n_agents(), n_online);
+        debug_assert_eq!(next_inputs.n_agents(), n_target);
         EpisodeBatch {
             episodes,
             n_agents,
@@ -182,6 +171,36 @@ impl<'a> EpisodeBatch<'a> {
     pub fn n_transitions(&self) -> usize {
         self.episodes.iter().map(|e| e.n_steps()).sum()
     }
+}
+
+/// Calls `f(t, i)` for every agent `i` alive at each frame `t` of `frames`, in order.
+fn for_alive(ep: &Episode, frames: std::ops::Range<usize>, mut f: impl FnMut(usize, usize)) {
+    for t in frames {
+        for i in 0..ep.n_agents {
+            if ep.is_alive(t, i) {
+                f(t, i);
+            }
+        }
+    }
+}
+
+/// The rows of every alive agent at the frames `frames_of(n_frames)` of each episode, in
+/// (episode, frame, agent) order, padded to `k_pad` entities (`capacity` rows reserved).
+fn decode_rows(
+    episodes: &[&Episode],
+    (k_pad, capacity): (usize, usize),
+    frames_of: &(impl Fn(usize) -> std::ops::Range<usize> + ?Sized),
+) -> AgentBatch {
+    let mut rows = AgentBatch::with_k_pad(k_pad, capacity);
+    let mut f = Features::default();
+    for ep in episodes {
+        for_alive(ep, frames_of(ep.n_frames()), |t, i| {
+            ep.features_into(t, i, &mut f);
+            // k_pad is the batch maximum, so push cannot fail.
+            let _ = rows.push(&f);
+        });
+    }
+    rows
 }
 
 #[cfg(test)]

@@ -25,6 +25,7 @@ use super::batch::EpisodeBatch;
 use super::nstep::n_step_targets;
 use super::AgentBuffers;
 use crate::controller::argmax;
+use crate::nn::shard::join;
 use crate::nn::{DsrCache, DsrNet, Mixer, MixerBatch};
 
 /// A TD loss value and its diagnostics.
@@ -49,6 +50,18 @@ struct Groups {
 }
 
 impl Groups {
+    /// The mixer's view of these groups of `n_agents` slots, each with its team's size.
+    fn mixer_batch<'g>(&'g self, n_agents: usize, team_sizes: &'g [usize]) -> MixerBatch<'g> {
+        MixerBatch {
+            n_groups: team_sizes.len(),
+            n_agents,
+            q: &self.q,
+            states: &self.u,
+            alive: &self.alive,
+            team_sizes: Some(team_sizes),
+        }
+    }
+
     fn with_capacity(g: usize, n: usize, d_u: usize) -> Self {
         Groups {
             q: Vec::with_capacity(g * n),
@@ -142,23 +155,12 @@ pub(super) fn loss_and_grads(
         }
     }
 
-    // 5. Mix: online Q_tot(t) (kept for backward), target Q'_tot(t+1).
-    let (q_tot, mix_cache) = mixer.forward(&MixerBatch {
-        n_groups,
-        n_agents: n,
-        q: &now.q,
-        states: &now.u,
-        alive: &now.alive,
-        team_sizes: Some(&team_sizes),
-    });
-    let q_tot_next = target_mixer.q_tot(&MixerBatch {
-        n_groups,
-        n_agents: n,
-        q: &next.q,
-        states: &next.u,
-        alive: &next.alive,
-        team_sizes: Some(&team_sizes),
-    });
+    // 5. Mix: online Q_tot(t) (kept for backward), target Q'_tot(t+1), on two threads (they
+    //    are independent).
+    let ((q_tot, mix_cache), q_tot_next) = join(
+        || mixer.forward(&now.mixer_batch(n, &team_sizes)),
+        || target_mixer.q_tot(&next.mixer_batch(n, &team_sizes)),
+    );
 
     // 6. Targets and TD errors. A terminal step has no next value; test the flag rather than
     //    multiply by (1 − terminal): a group with nobody alive may mix to NaN. Groups are

@@ -1,6 +1,6 @@
 //! Sharding a batch across threads: the [`Plan`] that cuts a batch into row shards (and
 //! encoder chunks), and [`run_shards`], which runs independent shard work items on scoped
-//! threads when the machine has the cores.
+//! threads when the machine has the cores; [`join`] does the same for two closures.
 
 /// How a batch is cut up for [`DsrNet`](super::DsrNet)'s forward and backward.
 ///
@@ -82,4 +82,21 @@ pub(crate) fn run_shards<T: Send>(items: Vec<T>, f: impl Fn(T) + Sync) {
             f(item);
         }
     });
+}
+
+/// Runs `a` on this thread and `b` on a scoped thread when cores allow (one after the other
+/// otherwise) and returns both results. They must be independent, so the results do not
+/// depend on the schedule; a panic in `b` is resumed here.
+pub(crate) fn join<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+    if !threads_available() {
+        return (a(), b());
+    }
+    std::thread::scope(|s| {
+        let hb = s.spawn(b);
+        let ra = a();
+        match hb.join() {
+            Ok(rb) => (ra, rb),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
 }
