@@ -6,11 +6,12 @@
 //! seeds; [`Validation`] keeps the per-size metrics and the one figure the best snapshot is
 //! chosen on, the unweighted mean of the per-size success.
 
-use dsrnet_sim::{Metrics, SimError};
+use dsrnet_sim::{Metrics, MetricsAccumulator, SimError};
 
 use crate::config::TrainConfig;
 use crate::controller::GreedyController;
 use crate::env::{scenario_config, FIRST_VALIDATION_SEED};
+use crate::nn::shard::join;
 use crate::nn::DsrNet;
 
 /// Greedy metrics of `net` on `cfg`'s scenario and swarm size over `episodes` validation seeds.
@@ -31,13 +32,27 @@ pub fn evaluate_greedy_at(
     episodes: u64,
 ) -> Result<Metrics, SimError> {
     let scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
-    dsrnet_sim::evaluate_seeds(
-        &mut GreedyController::new(net),
-        &scenario,
-        n_uavs,
-        FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + episodes,
-        |_| {},
-    )
+    // The seeds' two halves fly on two threads (each episode depends only on its seed); the
+    // metrics then take the episodes in seed order, so they are what one thread computes.
+    let seeds = FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + episodes;
+    let mid = seeds.start + episodes / 2;
+    let fly = |seeds: std::ops::Range<u64>| {
+        let mut stats = Vec::with_capacity((seeds.end - seeds.start) as usize);
+        dsrnet_sim::evaluate_seeds(
+            &mut GreedyController::new(net),
+            &scenario,
+            n_uavs,
+            seeds,
+            |ep| stats.push(ep.clone()),
+        )
+        .map(|_| stats)
+    };
+    let (first, second) = join(|| fly(seeds.start..mid), || fly(mid..seeds.end));
+    let mut acc = MetricsAccumulator::new(n_uavs);
+    for ep in first?.iter().chain(&second?) {
+        acc.add(ep);
+    }
+    Ok(acc.finish())
 }
 
 /// One in-training validation: the greedy metrics at each of a run's swarm sizes.
@@ -124,4 +139,35 @@ pub fn eval_values(m: &Metrics) -> Vec<(&'static str, f64)> {
         ("eval/timeout", m.timeout.value),
         ("eval/mean_min_separation_m", m.mean_min_separation_m),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::DsrNetConfig;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_two_threaded_validation_equals_one_thread_flying_the_seeds_in_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
+        let cfg = TrainConfig {
+            max_episode_steps: 60,
+            ..TrainConfig::default()
+        };
+        let scenario = scenario_config(cfg.scenario, cfg.max_episode_steps);
+        // An odd count: the halves differ in size.
+        for episodes in [1, 5] {
+            let one_thread = dsrnet_sim::evaluate_seeds(
+                &mut GreedyController::new(&net),
+                &scenario,
+                3,
+                FIRST_VALIDATION_SEED..FIRST_VALIDATION_SEED + episodes,
+                |_| {},
+            )
+            .unwrap();
+            assert_eq!(evaluate_greedy_at(&net, &cfg, 3, episodes).unwrap(), one_thread);
+        }
+    }
 }
