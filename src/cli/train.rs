@@ -6,6 +6,7 @@ use anyhow::Context;
 
 use dsrnet_trainer::checkpoint::Checkpoint;
 use dsrnet_trainer::config::{LearnerKind, TrainConfig};
+use dsrnet_trainer::phases::PhaseTimes;
 use dsrnet_trainer::train::{resume, train, transfer, TrainOptions, TrainSummary};
 
 use super::progress::{Bar, TRAIN_TEMPLATE};
@@ -157,6 +158,24 @@ fn report(s: &TrainSummary) {
             .map_or("n/a".into(), |v| format!("{v:.3}")),
         s.out_dir.display()
     );
+    println!("{}", phase_line(&s.phases));
+}
+
+/// This invocation's wall time by phase, largest share first: where a run's time went.
+fn phase_line(p: &PhaseTimes) -> String {
+    let total = p.total_s();
+    let mut named = p.named();
+    named.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let parts: Vec<String> = named
+        .iter()
+        .map(|(name, s)| {
+            format!(
+                "{name} {s:.1} s ({:.1} %)",
+                100.0 * s / total.max(f64::MIN_POSITIVE)
+            )
+        })
+        .collect();
+    format!("wall time {total:.2} s by phase: {}", parts.join(", "))
 }
 
 #[cfg(test)]

@@ -167,7 +167,10 @@ mod tests {
                 |_| {},
             )
             .unwrap();
-            assert_eq!(evaluate_greedy_at(&net, &cfg, 3, episodes).unwrap(), one_thread);
+            assert_eq!(
+                evaluate_greedy_at(&net, &cfg, 3, episodes).unwrap(),
+                one_thread
+            );
         }
     }
 }
