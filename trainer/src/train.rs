@@ -12,7 +12,7 @@ use anyhow::{bail, Context};
 use rand_chacha::ChaCha8Rng;
 
 use crate::best::{BestSnapshot, BEST_CHECKPOINT_FILE};
-use crate::checkpoint::{Checkpoint, Counters, NetWeights, StoredReplay};
+use crate::checkpoint::{Checkpoint, Counters, NetWeights, ReplayRef, StoredReplay};
 use crate::config::TrainConfig;
 use crate::env::training_episode_seed;
 use crate::eval::Validation;
@@ -166,11 +166,16 @@ impl TrainState {
         })
     }
 
-    /// Saves a checkpoint into `dir`.
+    /// Saves a checkpoint into `dir`, the replay (when the config keeps it) streamed from
+    /// the live buffer rather than copied into the checkpoint first.
     pub fn save(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join(CHECKPOINT_FILE);
-        self.to_checkpoint()
-            .save(&path)
+        let replay = self.cfg.checkpoint_replay.then(|| ReplayRef {
+            capacity: self.replay.capacity(),
+            episodes: self.replay.iter().collect(),
+        });
+        self.checkpoint_with(false)
+            .save_with_replay(&path, replay)
             .with_context(|| format!("writing {}", path.display()))
     }
 }

@@ -112,15 +112,62 @@ impl From<DecodeError> for CheckpointError {
     }
 }
 
+/// The header of a payload of `len` bytes whose CRC-32 is `crc`.
+fn header(len: u64, crc: u32) -> [u8; HEADER_LEN] {
+    let mut h = [0u8; HEADER_LEN];
+    h[..8].copy_from_slice(&MAGIC);
+    h[8..12].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    h[12..20].copy_from_slice(&len.to_le_bytes());
+    h[20..24].copy_from_slice(&crc.to_le_bytes());
+    h
+}
+
 /// Header + payload as one byte vector.
 pub fn seal(payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    out.extend_from_slice(&header(payload.len() as u64, crc32fast::hash(payload)));
     out.extend_from_slice(payload);
     out
+}
+
+/// Where a streamed payload goes: the file, with its length and CRC-32 kept as it grows.
+pub struct PayloadSink {
+    out: std::io::BufWriter<std::fs::File>,
+    crc: crc32fast::Hasher,
+    len: u64,
+}
+
+impl PayloadSink {
+    /// Appends `bytes` to the payload.
+    pub fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.crc.update(bytes);
+        self.len += bytes.len() as u64;
+        self.out.write_all(bytes)
+    }
+}
+
+/// Writes a checkpoint file whose payload `payload` streams into the sink it is given, with
+/// [`write_atomic`]'s guarantees. The header's length and CRC are written last (the file
+/// starts with a placeholder), so the payload is never held in memory whole: the bytes are
+/// those of [`seal`] over the same payload.
+pub fn write_atomic_streamed(
+    path: &Path,
+    payload: impl FnOnce(&mut PayloadSink) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    replace_atomically(path, |f| {
+        use std::io::{Seek, SeekFrom};
+        f.write_all(&[0u8; HEADER_LEN])?;
+        let mut sink = PayloadSink {
+            out: std::io::BufWriter::with_capacity(1 << 20, f.try_clone()?),
+            crc: crc32fast::Hasher::new(),
+            len: 0,
+        };
+        payload(&mut sink)?;
+        let PayloadSink { out, crc, len } = sink;
+        out.into_inner().map_err(|e| e.into_error())?;
+        f.seek(SeekFrom::Start(0))?;
+        f.write_all(&header(len, crc.finalize()))
+    })
 }
 
 /// Checks the header and checksum of `bytes`; returns the payload.
@@ -180,6 +227,15 @@ pub fn unseal(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
 /// Writes `bytes` to `path` atomically: temp file in the same directory, fsync, rename,
 /// fsync of the directory.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    replace_atomically(path, |f| f.write_all(bytes))
+}
+
+/// Fills a temporary file in `path`'s directory with `fill`, fsyncs it, renames it over
+/// `path` and fsyncs the directory; the temporary file is removed on failure.
+fn replace_atomically(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -191,7 +247,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        fill(&mut f)?;
         f.sync_all()?;
         drop(f);
         std::fs::rename(&tmp, path)?;

@@ -53,6 +53,15 @@ pub struct StoredReplay {
     pub episodes: Vec<Episode>,
 }
 
+/// A replay section borrowed from the live buffer, for [`Checkpoint::save_with_replay`].
+#[derive(Clone, Debug)]
+pub struct ReplayRef<'a> {
+    /// The buffer's capacity in episodes.
+    pub capacity: usize,
+    /// Its episodes, oldest first.
+    pub episodes: Vec<&'a Episode>,
+}
+
 impl StoredReplay {
     /// The agent count of every stored episode, oldest first (several in a run across swarm
     /// sizes).
@@ -88,6 +97,22 @@ impl Checkpoint {
     /// The sealed file bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer::default();
+        self.encode_head(&mut w);
+        match &self.replay {
+            None => w.u8(0),
+            Some(r) => {
+                encode_replay_start(&mut w, r.capacity, r.episodes.len());
+                for ep in &r.episodes {
+                    encode_episode(&mut w, ep);
+                }
+            }
+        }
+        self.encode_tail(&mut w);
+        file::seal(&w.bytes)
+    }
+
+    /// Everything before the replay section.
+    fn encode_head(&self, w: &mut Writer) {
         w.str(&self.config_toml);
         let c = &self.counters;
         for v in [
@@ -121,22 +146,14 @@ impl Checkpoint {
             w.u64(st.stream);
             w.u128(st.word_pos);
         }
-        match &self.replay {
-            None => w.u8(0),
-            Some(r) => {
-                w.u8(1);
-                w.u64(r.capacity as u64);
-                w.u64(r.episodes.len() as u64);
-                for ep in &r.episodes {
-                    encode_episode(&mut w, ep);
-                }
-            }
-        }
+    }
+
+    /// Everything after the replay section.
+    fn encode_tail(&self, w: &mut Writer) {
         if let Some(anchor) = &self.anchor {
             w.u8(ANCHOR_TAG);
             w.f32s(anchor);
         }
-        file::seal(&w.bytes)
     }
 
     /// Decodes sealed file bytes.
@@ -256,7 +273,46 @@ impl Checkpoint {
 
     /// Writes the checkpoint to `path` atomically.
     pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
-        write_atomic(path, &self.to_bytes()).map_err(CheckpointError::Io)
+        let replay = self.replay.as_ref().map(|r| ReplayRef {
+            capacity: r.capacity,
+            episodes: r.episodes.iter().collect(),
+        });
+        self.save_with_replay(path, replay)
+    }
+
+    /// Writes the checkpoint to `path` atomically with `replay` as its replay section (or
+    /// none), the same bytes as [`Checkpoint::to_bytes`] of the checkpoint holding those
+    /// episodes. The episodes are encoded one at a time straight into the file: a training
+    /// run's replay (gigabytes at 16 UAVs) is neither copied nor held encoded in memory.
+    /// A checkpoint has one replay section: `self.replay` is not written, and one that holds
+    /// a replay may not be saved without one (asserted).
+    pub fn save_with_replay(
+        &self,
+        path: &Path,
+        replay: Option<ReplayRef<'_>>,
+    ) -> Result<(), CheckpointError> {
+        assert!(
+            self.replay.is_none() || replay.is_some(),
+            "save_with_replay takes the replay from its argument, not from the checkpoint"
+        );
+        file::write_atomic_streamed(path, |sink| {
+            let mut w = Writer::default();
+            self.encode_head(&mut w);
+            match &replay {
+                None => w.u8(0),
+                Some(r) => encode_replay_start(&mut w, r.capacity, r.episodes.len()),
+            }
+            sink.write(&w.bytes)?;
+            for ep in replay.iter().flat_map(|r| &r.episodes) {
+                w.bytes.clear();
+                encode_episode(&mut w, ep);
+                sink.write(&w.bytes)?;
+            }
+            w.bytes.clear();
+            self.encode_tail(&mut w);
+            sink.write(&w.bytes)
+        })
+        .map_err(CheckpointError::Io)
     }
 
     /// Reads and validates a checkpoint file.
@@ -281,6 +337,13 @@ const ANCHOR_TAG: u8 = 0xA1;
 
 fn invalid(field: &'static str, reason: String) -> CheckpointError {
     CheckpointError::Decode(DecodeError::Invalid { field, reason })
+}
+
+/// The replay section's start: present, capacity, episode count.
+fn encode_replay_start(w: &mut Writer, capacity: usize, n_episodes: usize) {
+    w.u8(1);
+    w.u64(capacity as u64);
+    w.u64(n_episodes as u64);
 }
 
 fn encode_episode(w: &mut Writer, ep: &Episode) {
@@ -363,6 +426,36 @@ mod tests {
             }),
             anchor: None,
         }
+    }
+
+    #[test]
+    fn a_streamed_save_writes_the_sealed_bytes_and_loads_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let ck = sample();
+        let path = dir.path().join("ck.bin");
+        ck.save(&path).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), ck.to_bytes());
+        assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+        // The replay borrowed from elsewhere gives the same file as the one it holds.
+        let stored = ck.replay.clone().unwrap();
+        let bare = Checkpoint {
+            replay: None,
+            ..ck.clone()
+        };
+        let replay = ReplayRef {
+            capacity: stored.capacity,
+            episodes: stored.episodes.iter().collect(),
+        };
+        let path2 = dir.path().join("ck2.bin");
+        bare.save_with_replay(&path2, Some(replay)).unwrap();
+        assert_eq!(std::fs::read(&path2).unwrap(), ck.to_bytes());
+        // Without a replay: the bare checkpoint's bytes; no temporary file is left behind.
+        bare.save(&path2).unwrap();
+        assert_eq!(std::fs::read(&path2).unwrap(), bare.to_bytes());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+        // A checkpoint holding a replay cannot be saved without one.
+        let dropped = std::panic::catch_unwind(|| ck.save_with_replay(&path2, None));
+        assert!(dropped.is_err());
     }
 
     #[test]
