@@ -35,10 +35,9 @@ pub(super) fn loss_and_grads(
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent): Q at t for the taken
     //    action, and at t+1 for the double-Q argmax.
-    let q = super::qmix::online_q_values(agent, batch, online, boot);
     // 3. Target forward on the rows of the frames an n-step target reads (targets are
-    //    constants: no backward through it).
-    let q_target = target_agent.q_values_into(&batch.next_inputs, target);
+    //    constants: no backward through it), beside the bootstrap rows' online forward.
+    let (q, q_target) = super::qmix::q_values((agent, target_agent), batch, (online, boot, target));
     // 4. Per-agent TD errors. Each agent's steps while alive form one n-step sequence (an
     //    agent never comes back once it has left).
     let (errors, q_sum, y_sum) = per_agent_td_errors(batch, agent.n_actions(), &q, q_target, gamma);

@@ -97,10 +97,9 @@ pub(super) fn loss_and_grads(
     } = bufs;
     // 2. Online forward on every alive (episode, frame, agent) row: the trained rows kept
     //    for backward, the last frames' without (only their argmax is read).
-    let q = online_q_values(agent, batch, online, boot);
     // 3. Target forward on the rows of the frames an n-step target reads (`target_frames`);
     //    its outputs are constants.
-    let q_target = target_agent.q_values_into(&batch.next_inputs, target);
+    let (q, q_target) = q_values((agent, target_agent), batch, (online, boot, target));
 
     // 4. Gather per transition: chosen-action q and state at t; double-Q values and state at
     //    t+1. Dead agents get q = 0 and alive = false, so the mixer ignores them.
@@ -225,17 +224,25 @@ pub(super) fn loss_and_grads(
     }
 }
 
-/// Q-values (rows, A) of every online row of `batch` ([`EpisodeBatch::row`]): the trained
-/// rows' forward stays in `online` for backward, the bootstrap rows' runs in `boot`.
-pub(super) fn online_q_values(
-    agent: &DsrNet,
+/// Q-values (rows, A) of every online row of `batch` ([`EpisodeBatch::row`]) and of every
+/// target row ([`EpisodeBatch::target_row`]). The trained rows' forward runs first, on its
+/// two shards, and stays in `online` for backward. The bootstrap rows' online forward (in
+/// `boot`) and the target network's forward (in `target`) need nothing from each other, so
+/// they run side by side: the bootstrap rows alone are too few to keep both cores busy.
+/// Forwards without a backward give each row's Q-values whatever rows share their batch or
+/// thread (tested in `nn::dsrnet`), so this is the sequential result bit for bit.
+pub(super) fn q_values<'t>(
+    (agent, target_agent): (&DsrNet, &DsrNet),
     batch: &EpisodeBatch<'_>,
-    online: &mut DsrCache,
-    boot: &mut DsrCache,
-) -> Vec<f32> {
+    (online, boot, target): (&mut DsrCache, &mut DsrCache, &'t mut DsrCache),
+) -> (Vec<f32>, &'t [f32]) {
     let mut q = agent.forward_uncopied_into(&batch.inputs, online).to_vec();
-    q.extend_from_slice(agent.q_values_into(&batch.boot_inputs, boot));
-    q
+    let (q_boot, q_target) = join(
+        || agent.q_values_into(&batch.boot_inputs, boot),
+        || target_agent.q_values_into(&batch.next_inputs, target),
+    );
+    q.extend_from_slice(q_boot);
+    (q, q_target)
 }
 
 /// The QMIX TD loss of a batch without touching any gradient buffer (the gradient check
@@ -266,7 +273,8 @@ pub fn qmix_td_loss(
 mod tests {
     use super::*;
     use crate::nn::gradcheck::check_param_grads;
-    use crate::nn::{DsrNetConfig, MixerConfig, MixerPooling, ParametersExt};
+    use crate::nn::shard::Plan;
+    use crate::nn::{AgentBatch, DsrNetConfig, MixerConfig, MixerPooling, ParametersExt};
     use crate::replay::Episode;
     use dsrnet_runtime::{EntityKind, Features, D_ENT};
     use rand::{Rng, SeedableRng};
@@ -450,6 +458,40 @@ mod tests {
             };
             assert_eq!(iddqn(&pruned), iddqn(&every), "IDDQN, n {n_step}");
         }
+    }
+
+    #[test]
+    fn side_by_side_forwards_give_the_one_thread_q_values() {
+        // 12 episodes of 12 agents: 144 bootstrap rows and over 400 target rows, so both
+        // forwards that run side by side also split into two shards each.
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let (agent, target_agent, _, _) = small_nets(&mut rng, MixerPooling::Sum);
+        let eps: Vec<Episode> = (0..12)
+            .map(|_| episode(&mut rng, 12, 8, &[9; 12]))
+            .collect();
+        let batch = EpisodeBatch::new(eps.iter().collect(), 3);
+        assert_eq!(batch.boot_inputs.n_agents(), 144);
+        assert!(batch.next_inputs.n_agents() >= 2 * Plan::FORWARD_ONLY.min_shard_agents);
+        let one_thread = |net: &DsrNet, inputs: &AgentBatch| {
+            let mut cache = DsrCache::new();
+            let plan = Plan {
+                n_shards: 1,
+                ..Plan::FORWARD_ONLY
+            };
+            net.forward_into_plan(inputs, &mut cache, false, plan);
+            cache.q().to_vec()
+        };
+        let mut expected = one_thread(&agent, &batch.inputs);
+        expected.extend(one_thread(&agent, &batch.boot_inputs));
+        let (mut online, mut boot, mut target) =
+            (DsrCache::new(), DsrCache::new(), DsrCache::new());
+        let (q, q_target) = q_values(
+            (&agent, &target_agent),
+            &batch,
+            (&mut online, &mut boot, &mut target),
+        );
+        assert_eq!(q, expected);
+        assert_eq!(q_target, one_thread(&target_agent, &batch.next_inputs));
     }
 
     #[test]

@@ -874,7 +874,7 @@ mod tests {
     fn the_uncopied_forward_and_its_backward_give_the_copying_pairs_bits() {
         let mut rng = ChaCha8Rng::seed_from_u64(41);
         let net = DsrNet::init(&DsrNetConfig::student(), &mut rng).unwrap();
-        // Over 2 × 1,024 agents: two shards, several encoder chunks each.
+        // Over 2 × 128 agents: two shards, several encoder chunks each.
         let batch = random_batch(&mut rng, 2_300);
         let dq = rand_vec(batch.n_agents() * net.n_actions(), 1.0, &mut rng);
         let (mut copied, mut uncopied) = (DsrCache::new(), DsrCache::new());
@@ -908,9 +908,9 @@ mod tests {
         let all = net.q_values(&batch);
         // Two shards of the forward-only plan give the one-shard forward's bits.
         let (mut cache, mut small) = (DsrCache::new(), AgentBatch::with_k_pad(batch.k_pad(), 0));
-        small.extend_rows(&batch, 0..600);
-        assert_eq!(Plan::FORWARD_ONLY.shards(600).len(), 2);
-        assert_eq!(Plan::DEFAULT.shards(600).len(), 1);
+        small.extend_rows(&batch, 0..200);
+        assert_eq!(Plan::FORWARD_ONLY.shards(200).len(), 2);
+        assert_eq!(Plan::DEFAULT.shards(200).len(), 1);
         assert_eq!(net.q_values(&small), net.forward_into(&small, &mut cache));
         // Below 4 rows faer multiplies with other kernels (1..=3 rows differ in the last bit).
         for (r0, n) in [(3, 4), (5, 17), (1, 130), (777, 1_100), (1_300, 1_200)] {

@@ -28,19 +28,24 @@ impl Plan {
     ///   machine and under any timing. The shards run on two threads when
     ///   `std::thread::available_parallelism()` is at least 2, one after the other
     ///   otherwise (same results either way).
-    /// * 1,024 agents per shard at least: below that a thread start costs more than it saves.
+    /// * 128 agents per shard at least, so two shards from 256 rows: a thread start (tens of
+    ///   µs) is a small part of a 128-row shard's forward and backward (about 0.5 ms for the
+    ///   teacher). A training batch of 32 chunks × 8 steps has 1,000–2,500 alive rows at
+    ///   N = 8–16, which the earlier minimum of 1,024 per shard ran on one thread whenever
+    ///   fewer than 2,048 were alive.
     pub const DEFAULT: Plan = Plan {
         chunk_agents: 128,
         n_shards: 2,
-        min_shard_agents: 1024,
+        min_shard_agents: 128,
     };
 
     /// The plan of forwards without a backward (target network, bootstrap rows, acting).
     /// Their layout fixes no gradient sum, and an agent's Q-values do not depend on the
     /// other rows of its shard (for shards of 4 rows or more, tested), so shards may be
-    /// smaller: two threads from 512 agents on.
+    /// smaller: two threads from 128 agents on (a batch's bootstrap rows, one per alive agent
+    /// of each chunk, are 100–500).
     pub const FORWARD_ONLY: Plan = Plan {
-        min_shard_agents: 256,
+        min_shard_agents: 64,
         ..Plan::DEFAULT
     };
 
