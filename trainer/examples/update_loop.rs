@@ -5,11 +5,16 @@
 //! update without the setup. Prints the last update's statistics so a change that alters
 //! the results shows up.
 //!
-//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes] [steps] [n_step]`
+//! `cargo run --release -p dsrnet-trainer --example update_loop -- <updates> [uavs] [episodes] [steps] [n_step] [stay]`
 //!
 //! `steps` (default 100, the bench's whole episodes) set to 8 gives a training run's batch:
 //! 32 chunks of `chunk_steps = 8`; `n_step` (default 1, the bench's) set to 3 gives the
 //! teacher config's targets, whose target network runs on frames 3..=8 only.
+//!
+//! `stay` (default 1: every agent alive in every frame) is the share of agents that fly the
+//! whole episode; each of the others leaves at a frame drawn uniformly, so the batch has the
+//! dead slots and the smaller shards of a real run's batches (at N = 16, `stay` 0.3 gives
+//! about 60 % alive rows, near what a 500k-step run trains on). The alive share is printed.
 //!
 //! One warm-up update (which grows the learner's buffers) runs before the counted ones, in
 //! [`counted_updates`], so `valgrind --tool=callgrind --collect-atstart=no
@@ -20,7 +25,7 @@ use dsrnet_trainer::config::TrainConfig;
 use dsrnet_trainer::learner::{Learner, UpdateStats};
 use dsrnet_trainer::nn::ParametersExt;
 use dsrnet_trainer::replay::Episode;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Steps per episode unless given.
@@ -34,6 +39,29 @@ fn counted_updates(learner: &mut Learner, episodes: &[Episode], updates: usize) 
     for _ in 0..updates {
         print_stats(learner.update(episodes.iter().collect()));
     }
+}
+
+/// `ep` with agent i alive only in frames before `leave[i]` (its steps after that are a dead
+/// agent's: action 0, reward 0).
+fn with_departures(ep: &Episode, leave: &[usize]) -> Episode {
+    let n = ep.n_agents;
+    let mut out = Episode::new(n, ep.d_global);
+    for t in 0..ep.n_frames() {
+        let feats: Vec<_> = (0..n).map(|i| ep.features(t, i)).collect();
+        let global = &ep.global[t * n * ep.d_global..(t + 1) * n * ep.d_global];
+        let alive: Vec<bool> = (0..n).map(|i| t < leave[i]).collect();
+        out.push_frame(&feats, global, &alive);
+        if t + 1 < ep.n_frames() {
+            let acts: Vec<u8> = (0..n)
+                .map(|i| if alive[i] { ep.action(t, i) as u8 } else { 0 })
+                .collect();
+            let r: Vec<f32> = (0..n)
+                .map(|i| if alive[i] { ep.agent_reward(t, i) } else { 0.0 })
+                .collect();
+            out.push_step(&acts, ep.rewards[t], &r, false);
+        }
+    }
+    out
 }
 
 fn print_stats(stats: UpdateStats) {
@@ -50,10 +78,39 @@ fn main() {
     let n_episodes: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
     let steps: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(STEPS);
     let n_step: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1);
+    let stay: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(1.0);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let episodes: Vec<Episode> = (0..n_episodes)
-        .map(|_| Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, steps, ENTITIES))
+        .map(|_| {
+            let ep = Episode::synthetic(&mut rng, n_uavs, GLOBAL_STATE_DIM, steps, ENTITIES);
+            if stay >= 1.0 {
+                return ep;
+            }
+            let leave: Vec<usize> = (0..n_uavs)
+                .map(|_| {
+                    if rng.random_bool(stay.max(0.0)) {
+                        steps + 1
+                    } else {
+                        rng.random_range(0..=steps)
+                    }
+                })
+                .collect();
+            with_departures(&ep, &leave)
+        })
         .collect();
+    let (alive, slots) = episodes.iter().fold((0, 0), |(a, s), ep| {
+        let n = ep.n_frames() * ep.n_agents;
+        (
+            a + (0..ep.n_frames())
+                .map(|t| (0..ep.n_agents).filter(|&i| ep.is_alive(t, i)).count())
+                .sum::<usize>(),
+            s + n,
+        )
+    });
+    println!(
+        "alive rows {alive} of {slots} ({:.1} %)",
+        100.0 * alive as f64 / slots as f64
+    );
     let cfg = TrainConfig {
         n_uavs,
         n_step,
