@@ -120,22 +120,27 @@ pub struct Mixer {
     v: Mlp,
 }
 
-/// What the mixer forward saves for backward.
+/// What the mixer forward saves for backward. Per-agent tensors hold the alive slots only,
+/// in slot order: a dead slot's p_i and w1_i enter nothing, and in a training batch about
+/// half the slots are dead (arrived, crashed, or padding of a smaller swarm).
 #[derive(Clone, Debug, Default)]
 pub struct MixerCache {
     n_groups: usize,
     n_agents: usize,
+    /// The slot (group · N + agent) of every alive agent, ascending, (L).
+    live: Vec<usize>,
+    /// q of the alive slots, (L).
     q: Vec<f32>,
+    /// u of the alive slots, (L, d_state).
     states: Vec<f32>,
-    alive: Vec<bool>,
     n_alive: Vec<usize>,
     /// Team size per group, (G).
     team_size: Vec<usize>,
-    /// p, (G·N, m).
+    /// p, (L, m).
     p: Vec<f32>,
     /// g, (G, m).
     g: Vec<f32>,
-    /// A [p_i ; g] + a before |·|, (G·N, e).
+    /// A [p_i ; g] + a before |·|, (L, e).
     pre1: Vec<f32>,
     /// h, (G, e).
     h: Vec<f32>,
@@ -235,46 +240,53 @@ impl Mixer {
             }
             None => vec![n_a; n_g],
         };
+        let live: Vec<usize> = (0..rows).filter(|&s| batch.alive[s]).collect();
+        let n_live = live.len();
+        let mut states = Vec::with_capacity(n_live * d_s);
+        for &s in &live {
+            states.extend_from_slice(&batch.states[s * d_s..(s + 1) * d_s]);
+        }
         let mut c = MixerCache {
             n_groups: n_g,
             n_agents: n_a,
-            q: batch.q.to_vec(),
-            states: batch.states.to_vec(),
-            alive: batch.alive.to_vec(),
+            q: live.iter().map(|&s| batch.q[s]).collect(),
+            states,
+            live,
             team_size,
             ..MixerCache::default()
         };
-        // 1. p_i for every slot in one GEMM.
-        c.p = vec![0.0; rows * m];
+        // 1. p_i for every alive slot in one GEMM.
+        c.p = vec![0.0; n_live * m];
         self.phi.forward_into(
-            View::new(batch.states, rows, d_s),
-            ViewMut::new(&mut c.p, rows, m),
+            View::new(&c.states, n_live, d_s),
+            ViewMut::new(&mut c.p, n_live, m),
         );
         relu(&mut c.p);
-        // 2. g = mean over alive slots.
+        // 2. g = mean over alive slots (each group's p_i summed in slot order).
         c.g = vec![0.0; n_g * m];
         c.n_alive = vec![0; n_g];
-        for gi in 0..n_g {
-            let g = &mut c.g[gi * m..(gi + 1) * m];
-            for i in 0..n_a {
-                let s = gi * n_a + i;
-                if batch.alive[s] {
-                    axpy(g, 1.0, &c.p[s * m..(s + 1) * m]);
-                    c.n_alive[gi] += 1;
-                }
-            }
-            if c.n_alive[gi] > 0 {
-                let inv = 1.0 / c.n_alive[gi] as f32;
+        for (r, &s) in c.live.iter().enumerate() {
+            let gi = s / n_a;
+            axpy(
+                &mut c.g[gi * m..(gi + 1) * m],
+                1.0,
+                &c.p[r * m..(r + 1) * m],
+            );
+            c.n_alive[gi] += 1;
+        }
+        for (g, &n) in c.g.chunks_exact_mut(m).zip(&c.n_alive) {
+            if n > 0 {
+                let inv = 1.0 / n as f32;
                 g.iter_mut().for_each(|x| *x *= inv);
             }
         }
         let g = View::new(&c.g, n_g, m);
         // 3. A [p_i ; g] + a = A_p p_i + (A_g g + a), A_p/A_g the two column halves of A.
-        c.pre1 = vec![0.0; rows * e];
+        c.pre1 = vec![0.0; n_live * e];
         gemm_abt(
-            ViewMut::new(&mut c.pre1, rows, e),
+            ViewMut::new(&mut c.pre1, n_live, e),
             false,
-            View::new(&c.p, rows, m),
+            View::new(&c.p, n_live, m),
             self.a.weight().cols_range(0, m),
         );
         let mut ag = vec![0.0; n_g * e];
@@ -285,10 +297,10 @@ impl Mixer {
             g,
             self.a.weight().cols_range(m, m),
         );
-        for s in 0..rows {
+        for (r, &s) in c.live.iter().enumerate() {
             let gi = s / n_a;
             axpy(
-                &mut c.pre1[s * e..(s + 1) * e],
+                &mut c.pre1[r * e..(r + 1) * e],
                 1.0,
                 &ag[gi * e..(gi + 1) * e],
             );
@@ -296,14 +308,12 @@ impl Mixer {
         // 4. h = elu(Σ_alive q_i |pre1_i| + B g + b_B), or the mean over alive agents.
         c.h = vec![0.0; n_g * e];
         self.b.forward_into(g, ViewMut::new(&mut c.h, n_g, e));
-        for s in 0..rows {
-            if batch.alive[s] {
-                let gi = s / n_a;
-                let qs = batch.q[s] * self.pool_scale(c.n_alive[gi], c.team_size[gi]);
-                let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[s * e..(s + 1) * e]);
-                for (hk, &pk) in h.iter_mut().zip(pre) {
-                    *hk += qs * pk.abs();
-                }
+        for (r, &s) in c.live.iter().enumerate() {
+            let gi = s / n_a;
+            let qs = c.q[r] * self.pool_scale(c.n_alive[gi], c.team_size[gi]);
+            let (h, pre) = (&mut c.h[gi * e..(gi + 1) * e], &c.pre1[r * e..(r + 1) * e]);
+            for (hk, &pk) in h.iter_mut().zip(pre) {
+                *hk += qs * pk.abs();
             }
         }
         elu(&mut c.h);
@@ -358,26 +368,25 @@ impl Mixer {
         self.b.backward_params(g, dpre_h_v, &mut grads.b);
         self.b
             .backward_input_into(dpre_h_v, ViewMut::new(&mut dg, n_g, m), true);
+        let n_live = c.live.len();
         let mut dq = vec![0.0; rows];
-        let mut dpre1 = vec![0.0; rows * e];
-        for s in 0..rows {
-            if c.alive[s] {
-                let gi = s / n_a;
-                let inv = self.pool_scale(c.n_alive[gi], c.team_size[gi]);
-                let dh = &dpre_h[gi * e..(gi + 1) * e];
-                let pre = &c.pre1[s * e..(s + 1) * e];
-                let mut acc = 0.0;
-                let qs = c.q[s] * inv;
-                for ((d1, &dk), &pk) in dpre1[s * e..(s + 1) * e].iter_mut().zip(dh).zip(pre) {
-                    acc += dk * pk.abs();
-                    *d1 = qs * dk * sign(pk);
-                }
-                dq[s] = acc * inv;
+        let mut dpre1 = vec![0.0; n_live * e];
+        for (r, &s) in c.live.iter().enumerate() {
+            let gi = s / n_a;
+            let inv = self.pool_scale(c.n_alive[gi], c.team_size[gi]);
+            let dh = &dpre_h[gi * e..(gi + 1) * e];
+            let pre = &c.pre1[r * e..(r + 1) * e];
+            let mut acc = 0.0;
+            let qs = c.q[r] * inv;
+            for ((d1, &dk), &pk) in dpre1[r * e..(r + 1) * e].iter_mut().zip(dh).zip(pre) {
+                acc += dk * pk.abs();
+                *d1 = qs * dk * sign(pk);
             }
+            dq[s] = acc * inv;
         }
         // 3. pre1_i = A_p p_i + A_g g + a
-        let dpre1_v = View::new(&dpre1, rows, e);
-        let p = View::new(&c.p, rows, m);
+        let dpre1_v = View::new(&dpre1, n_live, e);
+        let p = View::new(&c.p, n_live, m);
         let a_cols = 2 * m;
         gemm_atb(
             ViewMut::new(&mut grads.a.w, e, a_cols).into_cols(0, m),
@@ -387,12 +396,12 @@ impl Mixer {
         );
         add_col_sums(&mut grads.a.b, dpre1_v);
         let mut dsum1 = vec![0.0; n_g * e];
-        for s in 0..rows {
+        for (r, &s) in c.live.iter().enumerate() {
             let gi = s / n_a;
             axpy(
                 &mut dsum1[gi * e..(gi + 1) * e],
                 1.0,
-                &dpre1[s * e..(s + 1) * e],
+                &dpre1[r * e..(r + 1) * e],
             );
         }
         let dsum1 = View::new(&dsum1, n_g, e);
@@ -408,26 +417,24 @@ impl Mixer {
             dsum1,
             self.a.weight().cols_range(m, m),
         );
-        let mut dp = vec![0.0; rows * m];
+        let mut dp = vec![0.0; n_live * m];
         gemm_ab(
-            ViewMut::new(&mut dp, rows, m),
+            ViewMut::new(&mut dp, n_live, m),
             false,
             dpre1_v,
             self.a.weight().cols_range(0, m),
         );
         // 2. g = mean over alive p_i
-        for s in 0..rows {
+        for (r, &s) in c.live.iter().enumerate() {
             let gi = s / n_a;
-            if c.alive[s] {
-                let inv = 1.0 / c.n_alive[gi] as f32;
-                axpy(&mut dp[s * m..(s + 1) * m], inv, &dg[gi * m..(gi + 1) * m]);
-            }
+            let inv = 1.0 / c.n_alive[gi] as f32;
+            axpy(&mut dp[r * m..(r + 1) * m], inv, &dg[gi * m..(gi + 1) * m]);
         }
         // 1. p_i = relu(φ(u_i))
         relu_backward(&c.p, &mut dp);
         self.phi.backward_params(
-            View::new(&c.states, rows, d_s),
-            View::new(&dp, rows, m),
+            View::new(&c.states, n_live, d_s),
+            View::new(&dp, n_live, m),
             &mut grads.phi,
         );
         dq
