@@ -1,5 +1,6 @@
 //! Where a QMIX training run's time goes, phase by phase, at several swarm sizes: the
-//! figure behind the training-throughput work (`BENCHMARKS.md`, "Training run phases").
+//! figure behind the training-throughput work (`BENCHMARKS.md`, "Trainer: where a training
+//! run's time goes").
 //!
 //! For each N it trains the given config (default `configs/teacher-4.toml`, the teacher's
 //! network and schedules) until learning has started (`--warm-steps`, untimed), then resumes
